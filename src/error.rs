@@ -1,0 +1,36 @@
+//! Errors at the library's boundary: every message names the file, camera and field involved.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when loading or checking a user's input.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+
+    #[error("{}: not valid TOML: {message}", path.display())]
+    RigSyntax { path: PathBuf, message: String },
+
+    /// A rig value out of range. `camera` is `None` for the `[grid]` and `[workspace]` tables.
+    #[error("{}: {}field `{field}`: {message}", path.display(), camera_prefix(camera))]
+    RigField { path: PathBuf, camera: Option<String>, field: String, message: String },
+
+    #[error("{}: camera `{camera}`: {message}", path.display())]
+    Frame { path: PathBuf, camera: String, message: String },
+
+    #[error("{}: depth grid map: {message}", path.display())]
+    Map { path: PathBuf, message: String },
+
+    #[error("{}: line {line}: {message}", path.display())]
+    Points { path: PathBuf, line: usize, message: String },
+}
+
+fn camera_prefix(camera: &Option<String>) -> String {
+    match camera {
+        Some(name) => format!("camera `{name}`: "),
+        None => String::new(),
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,120 @@
+//! What each camera's pixels say about space along their rays, for one frame.
+//!
+//! The principal camera: free up to `occupied_from` (metres), then either an observed surface
+//! (an obstacle, eq. (7) case ii) or gray area that secondary cameras must confirm (case iii).
+//! A secondary camera: free of obstacles up to `free_until` (metres); a cell is cleared by it when
+//! the whole cell lies in front of that depth (errata item 3).
+
+use crate::frame::Frame;
+use crate::rig::{RobotTolerance, Rig};
+
+/// What lies behind a robot pixel (errata item 8).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", tag = "policy")]
+pub enum RobotShadow {
+    /// The paper's practice: a robot pixel of a secondary camera never confirms, as if it saw
+    /// free space to infinity. Risk: an obstacle hidden behind the robot from every camera is
+    /// reported free.
+    Free,
+    /// Depths `[d_r, d_r + metres]` behind a robot pixel hold the robot; beyond is unknown.
+    /// Safe wherever `metres` covers the robot's real extent along the ray.
+    Thickness { metres: f64 },
+}
+
+impl Default for RobotShadow {
+    fn default() -> Self {
+        RobotShadow::Thickness { metres: 0.15 }
+    }
+}
+
+/// How a pixel was read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum PixelKind {
+    /// No valid measurement: unknown from the sensor on.
+    Invalid = 0,
+    /// A surface that is not the robot.
+    Surface = 1,
+    /// The robot, within tolerance of its own depth.
+    Robot = 2,
+}
+
+/// Per-camera pixel evidence for one frame, row-major like the images.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evidence {
+    /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
+    pub occupied_from: Vec<f32>,
+    /// Principal camera: whether `occupied_from` is an observed surface (`true`) or where gray
+    /// area starts (`false`).
+    pub observed: Vec<bool>,
+    /// Per secondary camera (rig order, principal excluded): depth up to which the pixel shows
+    /// no obstacle (metres); `0` for invalid pixels, `inf` under [`RobotShadow::Free`].
+    pub free_until: Vec<Vec<f32>>,
+    /// Per camera, every pixel's kind.
+    pub kinds: Vec<Vec<PixelKind>>,
+}
+
+/// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
+pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
+    if m <= 0.0 {
+        PixelKind::Invalid
+    } else if r > 0.0 && ((m - r).abs() as f64) <= tolerance.at(r as f64) {
+        PixelKind::Robot
+    } else {
+        // In front of the robot: something else is there. Behind it: the robot is not where its
+        // model says, and the measurement is what the sensor saw.
+        PixelKind::Surface
+    }
+}
+
+impl Evidence {
+    pub fn new(rig: &Rig, frame: &Frame, shadow: RobotShadow) -> Self {
+        let thickness = match shadow {
+            RobotShadow::Free => None,
+            RobotShadow::Thickness { metres } => Some(metres as f32),
+        };
+        let kinds: Vec<Vec<PixelKind>> = frame
+            .cameras
+            .iter()
+            .map(|c| {
+                let robot = c.robot.as_ref().map(|r| r.metres.as_slice());
+                c.depth
+                    .metres
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &m)| pixel_kind(m, robot.map_or(0.0, |r| r[i]), &rig.robot_tolerance))
+                    .collect()
+            })
+            .collect();
+        let robot_depth = |k: usize, i: usize| frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]);
+        let principal = &frame.cameras[0].depth.metres;
+        let mut occupied_from = Vec::with_capacity(principal.len());
+        let mut observed = Vec::with_capacity(principal.len());
+        for (i, &m) in principal.iter().enumerate() {
+            let (from, seen) = match kinds[0][i] {
+                PixelKind::Invalid => (0.0, false),
+                PixelKind::Surface => (m, true),
+                // Case iv: free up to the robot, the robot's own extent, then gray.
+                PixelKind::Robot => (robot_depth(0, i) + thickness.unwrap_or(0.0), false),
+            };
+            occupied_from.push(from);
+            observed.push(seen);
+        }
+        let free_until = (1..frame.cameras.len())
+            .map(|k| {
+                frame.cameras[k]
+                    .depth
+                    .metres
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &m)| match kinds[k][i] {
+                        PixelKind::Invalid => 0.0,
+                        PixelKind::Surface => m,
+                        PixelKind::Robot => thickness.map_or(f32::INFINITY, |t| robot_depth(k, i) + t),
+                    })
+                    .collect()
+            })
+            .collect();
+        Evidence { occupied_from, observed, free_until, kinds }
+    }
+}

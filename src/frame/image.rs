@@ -1,0 +1,203 @@
+//! Depth images: one depth image per camera of the rig, and optionally the robot's own depth in
+//! that camera (for case iv). Loaded from files or slices and validated here.
+//!
+//! Depth is the camera-frame `z` in metres. 0, NaN, ±inf and negative values are invalid, which
+//! means unknown, never free; they are stored as `0.0`.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::rig::Rig;
+
+/// A depth image in metres, row-major (`y * width + x`), invalid pixels `0.0`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DepthImage {
+    pub width: u32,
+    pub height: u32,
+    pub metres: Vec<f32>,
+}
+
+impl DepthImage {
+    /// Takes metres as given and marks every non-finite or non-positive value invalid.
+    pub fn from_metres(width: u32, height: u32, mut metres: Vec<f32>) -> Option<Self> {
+        if metres.len() != width as usize * height as usize {
+            return None;
+        }
+        for v in &mut metres {
+            if !(v.is_finite() && *v > 0.0) {
+                *v = 0.0;
+            }
+        }
+        Some(DepthImage { width, height, metres })
+    }
+
+    pub fn at(&self, x: u32, y: u32) -> f32 {
+        self.metres[y as usize * self.width as usize + x as usize]
+    }
+
+    pub fn valid_count(&self) -> usize {
+        self.metres.iter().filter(|v| **v > 0.0).count()
+    }
+}
+
+/// One camera's measurements for a frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraFrame {
+    /// Depth as measured, robot included.
+    pub depth: DepthImage,
+    /// The robot's own depth as seen by this camera (`0.0` where no robot), if known.
+    pub robot: Option<DepthImage>,
+}
+
+/// A frame: one [`CameraFrame`] per rig camera, in the rig's order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub cameras: Vec<CameraFrame>,
+}
+
+impl Frame {
+    /// Builds a frame from images in metres, checking their sizes against the rig.
+    /// `source` names the frame in errors.
+    pub fn new(rig: &Rig, cameras: Vec<CameraFrame>, source: &Path) -> Result<Self> {
+        if cameras.len() != rig.cameras.len() {
+            return Err(Error::Frame {
+                path: source.into(),
+                camera: rig.principal().name.clone(),
+                message: format!("{} depth images given, the rig has {} cameras", cameras.len(), rig.cameras.len()),
+            });
+        }
+        for (c, f) in rig.cameras.iter().zip(&cameras) {
+            let i = &c.intrinsics;
+            for (what, img) in [("depth", Some(&f.depth)), ("robot depth", f.robot.as_ref())] {
+                if let Some(img) = img
+                    && (img.width != i.width || img.height != i.height || img.metres.len() != i.pixel_count())
+                {
+                    return Err(Error::Frame {
+                        path: source.into(),
+                        camera: c.name.clone(),
+                        message: format!("{what} image is {}x{}, the rig says {}x{}", img.width, img.height, i.width, i.height),
+                    });
+                }
+            }
+        }
+        Ok(Frame { cameras })
+    }
+
+    /// Builds a frame from raw slices in metres (`depth[k]`, optional `robot[k]`), e.g. straight
+    /// from a driver. Non-finite and non-positive values become invalid.
+    pub fn from_slices(rig: &Rig, depth: &[&[f32]], robot: Option<&[&[f32]]>) -> Result<Self> {
+        let source = Path::new("<slices>");
+        let mut cameras = Vec::with_capacity(depth.len());
+        for (k, d) in depth.iter().enumerate() {
+            let Some(c) = rig.cameras.get(k) else { break };
+            let i = c.intrinsics;
+            let image = |data: &[f32], what: &str| {
+                DepthImage::from_metres(i.width, i.height, data.to_vec()).ok_or_else(|| Error::Frame {
+                    path: source.into(),
+                    camera: c.name.clone(),
+                    message: format!("{what} slice has {} values, expected {}x{} = {}", data.len(), i.width, i.height, i.pixel_count()),
+                })
+            };
+            let robot = match robot.and_then(|r| r.get(k)) {
+                Some(r) => Some(image(r, "robot depth")?),
+                None => None,
+            };
+            cameras.push(CameraFrame { depth: image(d, "depth")?, robot });
+        }
+        Frame::new(rig, cameras, source)
+    }
+
+    /// Loads `<camera>.png` or `<camera>.exr` per camera from `dir`, and `<camera>.robot.png` /
+    /// `.exr` where present.
+    pub fn load_dir(rig: &Rig, dir: &Path) -> Result<Self> {
+        let mut cameras = Vec::with_capacity(rig.cameras.len());
+        for c in &rig.cameras {
+            let depth = match find(dir, &c.name, "") {
+                Some(path) => load_depth(&path, &c.name, c.intrinsics.width, c.intrinsics.height, c.depth_scale)?,
+                None => {
+                    return Err(Error::Frame {
+                        path: dir.into(),
+                        camera: c.name.clone(),
+                        message: format!("no depth image: expected {0}.png (16-bit) or {0}.exr (32-bit float)", c.name),
+                    });
+                }
+            };
+            let robot = match find(dir, &c.name, ".robot") {
+                Some(path) => Some(load_depth(&path, &c.name, c.intrinsics.width, c.intrinsics.height, c.depth_scale)?),
+                None => None,
+            };
+            cameras.push(CameraFrame { depth, robot });
+        }
+        Frame::new(rig, cameras, dir)
+    }
+}
+
+fn find(dir: &Path, camera: &str, suffix: &str) -> Option<PathBuf> {
+    ["png", "exr"].iter().map(|ext| dir.join(format!("{camera}{suffix}.{ext}"))).find(|p| p.is_file())
+}
+
+/// Loads one depth image: a 16-bit grayscale PNG (units of `depth_scale` metres) or a 32-bit
+/// float EXR (metres), checking its size.
+pub fn load_depth(path: &Path, camera: &str, width: u32, height: u32, depth_scale: f64) -> Result<DepthImage> {
+    let err = |message: String| Error::Frame { path: path.into(), camera: camera.into(), message };
+    let image = match path.extension().and_then(|e| e.to_str()) {
+        Some("png") => load_png(path, depth_scale).map_err(err)?,
+        Some("exr") => load_exr(path).map_err(err)?,
+        _ => return Err(err("unknown depth image type: expected .png (16-bit) or .exr (32-bit float)".into())),
+    };
+    if image.width != width || image.height != height {
+        return Err(err(format!("image is {}x{}, the rig says {width}x{height}", image.width, image.height)));
+    }
+    Ok(image)
+}
+
+fn load_png(path: &Path, depth_scale: f64) -> std::result::Result<DepthImage, String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder.read_info().map_err(|e| format!("not a readable PNG: {e}"))?;
+    let info = reader.info();
+    let (width, height, color, depth) = (info.width, info.height, info.color_type, info.bit_depth);
+    if color != png::ColorType::Grayscale || depth != png::BitDepth::Sixteen {
+        return Err(format!("PNG is {color:?} with {} bits per sample, expected 16-bit grayscale", depth as u8));
+    }
+    let size = reader.output_buffer_size().ok_or("PNG too large")?;
+    let mut buf = vec![0u8; size];
+    reader.next_frame(&mut buf).map_err(|e| format!("PNG is truncated or corrupt: {e}"))?;
+    let metres = buf.chunks_exact(2).take(width as usize * height as usize).map(|b| (u16::from_be_bytes([b[0], b[1]]) as f64 * depth_scale) as f32).collect();
+    DepthImage::from_metres(width, height, metres).ok_or_else(|| "PNG data is shorter than its header says".into())
+}
+
+fn load_exr(path: &Path) -> std::result::Result<DepthImage, String> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_file(path)
+        .map_err(|e| format!("not a readable EXR: {e}"))?;
+    let layer = &image.layer_data;
+    let size = layer.size;
+    let channels = &layer.channel_data.list;
+    let pick = ["Z", "Y", "R", "depth"]
+        .iter()
+        .find_map(|n| channels.iter().find(|c| c.name.to_string() == *n))
+        .or(if channels.len() == 1 { channels.first() } else { None })
+        .ok_or_else(|| format!("EXR has channels {:?}, expected one named Z, Y, R or depth", channels.iter().map(|c| c.name.to_string()).collect::<Vec<_>>()))?;
+    let metres = match &pick.sample_data {
+        FlatSamples::F32(v) => v.clone(),
+        other => return Err(format!("EXR channel `{}` holds {:?} samples, expected 32-bit float metres", pick.name, sample_kind(other))),
+    };
+    DepthImage::from_metres(size.0 as u32, size.1 as u32, metres).ok_or_else(|| "EXR data does not match its size".into())
+}
+
+fn sample_kind(s: &exr::prelude::FlatSamples) -> &'static str {
+    match s {
+        exr::prelude::FlatSamples::F16(_) => "f16",
+        exr::prelude::FlatSamples::F32(_) => "f32",
+        exr::prelude::FlatSamples::U32(_) => "u32",
+    }
+}

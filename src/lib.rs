@@ -1,0 +1,17 @@
+//! depthgrid: distances from robot control points to obstacles seen by several depth cameras.
+//!
+//! An implementation of F. Flacco and A. De Luca, "Real-Time Computation of Distance to Dynamic
+//! Obstacles With Multiple Depth Sensors", IEEE RA-L 1(1), 2016, with the corrections a safety
+//! monitor needs (see the README's table of deviations).
+//!
+//! Data flows one way: [`rig`] → [`grid`] → [`map`] → [`frame`] → [`query`] → [`query::PointResult`].
+
+pub mod camera;
+pub mod error;
+pub mod frame;
+pub mod grid;
+pub mod map;
+pub mod query;
+pub mod rig;
+
+pub use error::{Error, Result};

@@ -1,0 +1,303 @@
+//! Evaluating control points against a frame: cases i-iv of Secs. VI-VII with the corrections of
+//! errata items 1-5 and 8, and eq. (11).
+//!
+//! For each principal pixel of the surveillance window, the depths within `rho` of the point lie
+//! around `t*` on the pixel's eq. (5) ray (see [`ColumnRay`]). The pixel is free up to
+//! `occupied_from`; from there on a cell is an obstacle when it holds the observed surface (case
+//! ii) or when it is gray area (cases iii, iv, invalid pixels) confirmed by every secondary
+//! camera that sees all of it. Because the distance grows with `|t - t*|`, the nearest obstacle
+//! cell of the pixel is the first one found walking outward from `t*`; each pixel contributes
+//! that one cell to eq. (11), like the paper's per-pixel search, which this generalizes: case i
+//! is `occupied_from` beyond the range, case iii searches both ways from `t*` but never in front
+//! of the observed surface (errata item 2), case iv starts behind the robot (item 5).
+
+use glam::DVec3;
+
+use crate::camera::Pose;
+use crate::error::Result;
+use crate::frame::Evidence;
+use crate::map::DepthGridMap;
+use crate::query::point_cell_distance::{ColumnRay, direction};
+use crate::query::result::{PointResult, Status};
+use crate::query::window::{PixelWindow, surveillance_window};
+
+use crate::query::control_point::ControlPoint;
+
+/// Which cells of the surveillance cube are searched and what is reported.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Eq. (11): `D_min`, `V_mean` and `N` over every obstacle cell within `rho`.
+    #[default]
+    All,
+    /// `D_min` only (the same value as `All`); the search narrows as nearer cells are found.
+    /// `direction` is the unit vector toward the nearest cell, `count` 1 or 0.
+    Min,
+    /// As `All`, but every pixel of the image is scanned instead of the window: the same answer,
+    /// kept to check the window and to compare with the paper's whole-image evaluation.
+    Image,
+}
+
+/// When a secondary camera confirms gray area.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Confirmation {
+    /// Errata item 3: camera `k` confirms unless every footprint pixel sees beyond the cell's far
+    /// side (`d_o > d_end`).
+    #[default]
+    Conservative,
+    /// As printed (Sec. VI): camera `k` confirms only where a footprint pixel sees a surface in
+    /// front of the whole cell (`d_o < d_start`). Reports free a cell that holds the surface `k`
+    /// sees.
+    Printed,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryOptions {
+    pub mode: Mode,
+    pub confirmation: Confirmation,
+    /// Ignore the secondary cameras: all gray area is obstacle (for comparison).
+    pub principal_only: bool,
+}
+
+/// A plane of the principal camera's monitored volume: inside where `normal · p >= offset`
+/// (principal frame, metres; `normal` unit length).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct BoundaryPlane {
+    normal: DVec3,
+    offset: f64,
+}
+
+/// The on-line evaluator for one map. Cheap to build; holds what every query shares.
+#[derive(Clone, Debug)]
+pub struct Query<'m> {
+    map: &'m DepthGridMap,
+    principal_from_world: Pose,
+    /// Boundaries of the monitored volume beyond which the workspace goes on.
+    boundary: Vec<BoundaryPlane>,
+    /// The workspace in the world frame, grown by the largest cell's diameter (metres), so that a
+    /// cell is dropped only when all of it is outside.
+    workspace_grown: Option<(DVec3, DVec3)>,
+}
+
+impl<'m> Query<'m> {
+    pub fn new(map: &'m DepthGridMap) -> Self {
+        let rig = map.rig();
+        let principal = rig.principal();
+        let principal_from_world = principal.world_from_camera.inverse();
+        let i = principal.intrinsics;
+        let grid = map.grid();
+        let (w, h) = (i.width as f64 - 0.5, i.height as f64 - 0.5);
+        let planes = [
+            (DVec3::new(i.fx, 0.0, i.cx + 0.5), 0.0),
+            (DVec3::new(-i.fx, 0.0, w - i.cx), 0.0),
+            (DVec3::new(0.0, i.fy, i.cy + 0.5), 0.0),
+            (DVec3::new(0.0, -i.fy, h - i.cy), 0.0),
+            (DVec3::Z, grid.d_min()),
+            (DVec3::NEG_Z, -grid.d_max()),
+        ];
+        let workspace_corners = rig.workspace.map(|ws| ws.corners().map(|c| principal_from_world.transform_point(c)));
+        let boundary = planes
+            .into_iter()
+            .map(|(n, offset)| {
+                let len = n.length();
+                BoundaryPlane { normal: n / len, offset: offset / len }
+            })
+            .filter(|plane| match &workspace_corners {
+                None => true,
+                Some(corners) => corners.iter().any(|c| plane.normal.dot(*c) < plane.offset),
+            })
+            .collect();
+        let workspace_grown = rig.workspace.map(|ws| {
+            let d = grid.d_max();
+            let corner_ray = [(-0.5, -0.5), (w, -0.5), (-0.5, h), (w, h)].map(|(x, y)| i.ray_camera(x, y).length()).into_iter().fold(0.0, f64::max);
+            let last = grid.far(grid.cells() - 1) - grid.near(grid.cells() - 1);
+            let diameter = ((d / i.fx).powi(2) + (d / i.fy).powi(2) + (last * corner_ray).powi(2)).sqrt();
+            (ws.min - DVec3::splat(diameter), ws.max + DVec3::splat(diameter))
+        });
+        Query { map, principal_from_world, boundary, workspace_grown }
+    }
+
+    pub fn map(&self) -> &'m DepthGridMap {
+        self.map
+    }
+
+    /// Evaluates every control point (validated first).
+    pub fn evaluate(&self, evidence: &Evidence, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>> {
+        for (n, p) in points.iter().enumerate() {
+            p.validate(std::path::Path::new("<control points>"), n + 1)?;
+        }
+        Ok(points.iter().map(|p| self.evaluate_point(evidence, p, options)).collect())
+    }
+
+    /// Evaluates one control point. The point must be valid (finite position, `rho > 0`).
+    pub fn evaluate_point(&self, evidence: &Evidence, point: &ControlPoint, options: &QueryOptions) -> PointResult {
+        let i = self.map.rig().principal().intrinsics;
+        let grid = self.map.grid();
+        let p = self.principal_from_world.transform_point(point.position);
+        let blind = |status| PointResult { distance: 0.0, direction: DVec3::ZERO, count: 0, nearest: Some(point.position), status };
+        if !(p.z > 0.0) {
+            return blind(Status::BehindCamera);
+        }
+        let q = i.depth_point_from_camera(p);
+        if !i.contains(q.px, q.py) {
+            return blind(Status::OutsideView);
+        }
+        if !(p.z >= grid.d_min() && p.z < grid.d_max()) {
+            return blind(Status::OutsideGrid);
+        }
+        let rho = point.rho;
+        let window = match options.mode {
+            Mode::Image => PixelWindow::whole(&i),
+            Mode::All | Mode::Min => surveillance_window(&i, p, rho).unwrap_or(PixelWindow::whole(&i)),
+        };
+        let mut limit = rho;
+        let (mut best, mut nearest) = (f64::INFINITY, DVec3::ZERO);
+        let (mut sum, mut count) = (DVec3::ZERO, 0u32);
+        let width = i.width as usize;
+        for gy in window.y0..=window.y1 {
+            for gx in window.x0..=window.x1 {
+                let ray = ColumnRay::new(&i, p, q.px, q.py, gx, gy);
+                if ray.h2 >= limit * limit {
+                    continue;
+                }
+                let reach = ((limit * limit - ray.h2) / ray.uu).sqrt();
+                let (lo, hi) = (ray.t_star - reach, ray.t_star + reach);
+                let pixel = gy as usize * width + gx as usize;
+                // Case i: free as far as the range goes.
+                if evidence.occupied_from[pixel] as f64 >= hi {
+                    continue;
+                }
+                let Some(t) = self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options) else { continue };
+                let d = ray.distance_at(t);
+                if d >= limit {
+                    continue;
+                }
+                let o = ray.u * t;
+                count += 1;
+                sum += direction(p, o);
+                if d < best {
+                    best = d;
+                    nearest = o;
+                }
+                if options.mode == Mode::Min {
+                    limit = d;
+                }
+            }
+        }
+        self.finish(p, rho, best, nearest, sum, count, options.mode)
+    }
+
+    /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any.
+    #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
+    fn nearest_obstacle_depth(
+        &self,
+        evidence: &Evidence,
+        gx: u32,
+        gy: u32,
+        pixel: usize,
+        ray: &ColumnRay,
+        lo: f64,
+        hi: f64,
+        options: &QueryOptions,
+    ) -> Option<f64> {
+        let grid = self.map.grid();
+        let start = evidence.occupied_from[pixel] as f64;
+        let a = lo.max(start).max(grid.d_min());
+        let b = hi.min(grid.d_max());
+        if !(a < b) {
+            return None;
+        }
+        // The observed surface's cell is an obstacle without confirmation (case ii); a surface in
+        // front of the grid leaves the whole column gray.
+        let surface = (evidence.observed[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
+        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
+        let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
+        let candidate = |g: u32| {
+            let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
+            let obstacle = (surface == Some(g) || self.is_confirmed(evidence, gx, gy, g, options)) && self.in_workspace(ray.u * t);
+            obstacle.then_some(t)
+        };
+        let up = (g_c..=g_hi).find_map(candidate);
+        let limit_down = up.map_or(f64::INFINITY, |t| t - ray.t_star);
+        let down = (g_lo..g_c).rev().take_while(|&g| ray.t_star - grid.far(g).min(b) < limit_down).find_map(candidate);
+        match (up, down) {
+            (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
+            (u, d) => u.or(d),
+        }
+    }
+
+    /// Whether gray cell `(gx, gy, gd)` is an obstacle: confirmed by every secondary camera that
+    /// sees all of it (errata items 3, 4). A cell no secondary camera sees stays an obstacle.
+    pub fn is_confirmed(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> bool {
+        if options.principal_only {
+            return true;
+        }
+        let grid = self.map.grid();
+        let (near, far) = (grid.near(gd), grid.far(gd));
+        for (s, secondary) in self.map.secondaries().iter().enumerate() {
+            let Some(fp) = secondary.footprint(gx, gy, near, far) else { continue };
+            let free_until = &evidence.free_until[s];
+            let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
+            let clears = (fp.y0..=fp.y1).all(|y| {
+                let row = &free_until[y as usize * width..][fp.x0 as usize..=fp.x1 as usize];
+                match options.confirmation {
+                    Confirmation::Conservative => row.iter().all(|&d| d as f64 > fp.d_end),
+                    Confirmation::Printed => row.iter().all(|&d| d as f64 >= fp.d_start),
+                }
+            });
+            if clears {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn in_workspace(&self, o_principal: DVec3) -> bool {
+        match self.workspace_grown {
+            None => true,
+            Some((min, max)) => {
+                let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
+                o.cmpge(min).all() && o.cmple(max).all()
+            }
+        }
+    }
+
+    #[expect(clippy::too_many_arguments, reason = "the accumulators of eq. (11)")]
+    fn finish(&self, p: DVec3, rho: f64, best: f64, nearest: DVec3, sum: DVec3, count: u32, mode: Mode) -> PointResult {
+        let world = &self.map.rig().principal().world_from_camera;
+        let (mut bound, mut bound_normal) = (f64::INFINITY, DVec3::ZERO);
+        for plane in &self.boundary {
+            let s = plane.normal.dot(p) - plane.offset;
+            if s < bound {
+                bound = s;
+                bound_normal = plane.normal;
+            }
+        }
+        let cells_direction = match mode {
+            Mode::Min => direction(p, nearest),
+            Mode::All | Mode::Image => sum / count.max(1) as f64,
+        };
+        let count = if mode == Mode::Min { u32::from(count > 0) } else { count };
+        if bound < rho && bound <= best {
+            let dir = if count > 0 { cells_direction } else { -bound_normal };
+            return PointResult {
+                distance: bound.max(0.0),
+                direction: world.rotation * dir,
+                count,
+                nearest: Some(world.transform_point(p - bound_normal * bound)),
+                status: Status::Unmonitored,
+            };
+        }
+        if count > 0 {
+            return PointResult {
+                distance: best,
+                direction: world.rotation * cells_direction,
+                count,
+                nearest: Some(world.transform_point(nearest)),
+                status: Status::Obstacle,
+            };
+        }
+        PointResult { distance: f64::INFINITY, direction: DVec3::ZERO, count: 0, nearest: None, status: Status::Clear }
+    }
+}

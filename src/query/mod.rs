@@ -1,0 +1,12 @@
+//! The on-line phase (Sec. VI-VII): distances from control points to what the cameras see.
+
+pub mod control_point;
+pub mod evaluate;
+pub mod point_cell_distance;
+pub mod result;
+pub mod window;
+
+pub use control_point::{ControlPoint, load_points_csv, parse_points_csv};
+pub use evaluate::{Confirmation, Mode, Query, QueryOptions};
+pub use result::{PointResult, Status};
+pub use window::{PixelWindow, surveillance_window, surveillance_window_printed};

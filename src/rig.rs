@@ -1,0 +1,338 @@
+//! A camera rig: the cameras in order (the first is the principal), the depth grid's parameters,
+//! the robot-pixel tolerance and an optional workspace box. Loaded from TOML and validated here,
+//! so that everything downstream can trust it.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DQuat, DVec3};
+use serde::Deserialize;
+
+use crate::camera::{Camera, Intrinsics, Pose};
+use crate::error::{Error, Result};
+use crate::grid::{GridParams, Quantization};
+
+/// An axis-aligned box in the world frame (metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+impl Aabb {
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    pub fn corners(&self) -> [DVec3; 8] {
+        std::array::from_fn(|i| {
+            DVec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
+}
+
+/// When a measured depth counts as the robot: `|measured - robot| <= tolerance(d)` with
+/// `tolerance(d) = absolute + per_metre2 * d^2` (metres), growing with depth like a
+/// structured-light sensor's noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotTolerance {
+    pub absolute: f64,
+    pub per_metre2: f64,
+}
+
+impl Default for RobotTolerance {
+    fn default() -> Self {
+        // 3 sigma of sigma(z) = 1.5e-3 z^2 m, plus a floor for the 1 mm quantization.
+        RobotTolerance { absolute: 0.01, per_metre2: 4.5e-3 }
+    }
+}
+
+impl RobotTolerance {
+    pub fn at(&self, d: f64) -> f64 {
+        self.absolute + self.per_metre2 * d * d
+    }
+}
+
+/// A validated rig.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rig {
+    pub cameras: Vec<Camera>,
+    pub grid: GridParams,
+    pub workspace: Option<Aabb>,
+    pub robot_tolerance: RobotTolerance,
+}
+
+impl Rig {
+    /// Builds a rig from parts, with the same checks as a file gets (`source` names it in errors).
+    pub fn new(
+        cameras: Vec<Camera>,
+        grid: GridParams,
+        workspace: Option<Aabb>,
+        robot_tolerance: RobotTolerance,
+        source: &Path,
+    ) -> Result<Self> {
+        let rig = Rig { cameras, grid, workspace, robot_tolerance };
+        rig.validate(source)?;
+        Ok(rig)
+    }
+
+    pub fn principal(&self) -> &Camera {
+        &self.cameras[0]
+    }
+
+    pub fn secondaries(&self) -> &[Camera] {
+        &self.cameras[1..]
+    }
+
+    pub fn camera(&self, name: &str) -> Option<&Camera> {
+        self.cameras.iter().find(|c| c.name == name)
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses rig TOML; `path` is only used to name the file in errors.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let file: RigFile =
+            toml::from_str(text).map_err(|e| Error::RigSyntax { path: path.into(), message: e.to_string() })?;
+        file.into_rig(path)
+    }
+
+    /// The rig as TOML that [`Rig::from_toml`] reads back to the same values.
+    pub fn to_toml(&self) -> String {
+        use std::fmt::Write;
+        let g = &self.grid;
+        let mut s = String::new();
+        let q = match g.quantization {
+            Quantization::Uniform => "uniform",
+            Quantization::Proportional => "proportional",
+        };
+        let _ = writeln!(s, "[grid]\nd_min = {:?}\ndelta_d = {:?}\ncells = {}\nquantization = \"{q}\"\n", g.d_min, g.delta_d, g.cells);
+        if let Some(w) = &self.workspace {
+            let _ = writeln!(s, "[workspace]\nmin = {}\nmax = {}\n", vec3(w.min), vec3(w.max));
+        }
+        let t = &self.robot_tolerance;
+        let _ = writeln!(s, "[robot]\ntolerance = {:?}\ntolerance_per_m2 = {:?}\n", t.absolute, t.per_metre2);
+        for c in &self.cameras {
+            let i = &c.intrinsics;
+            let r = c.world_from_camera.rotation.transpose();
+            let _ = writeln!(
+                s,
+                "[[camera]]\nname = \"{}\"\nwidth = {}\nheight = {}\nfx = {:?}\nfy = {:?}\ncx = {:?}\ncy = {:?}\ndepth_scale = {:?}\ntranslation = {}\nrotation = [{}, {}, {}]\n",
+                c.name, i.width, i.height, i.fx, i.fy, i.cx, i.cy, c.depth_scale,
+                vec3(c.world_from_camera.translation), vec3(r.x_axis), vec3(r.y_axis), vec3(r.z_axis)
+            );
+        }
+        s
+    }
+
+    fn validate(&self, path: &Path) -> Result<()> {
+        let grid_err = |field: &str, message: String| Error::RigField {
+            path: path.into(),
+            camera: None,
+            field: field.into(),
+            message,
+        };
+        let g = &self.grid;
+        if !(g.d_min.is_finite() && g.d_min > 0.0) {
+            return Err(grid_err("grid.d_min", format!("must be a finite depth > 0 m, got {}", g.d_min)));
+        }
+        if !(g.delta_d.is_finite() && g.delta_d > 0.0) {
+            return Err(grid_err("grid.delta_d", format!("must be a finite depth > 0 m, got {}", g.delta_d)));
+        }
+        if g.cells == 0 {
+            return Err(grid_err("grid.cells", "must be at least 1".into()));
+        }
+        if g.cells > 65_535 {
+            return Err(grid_err("grid.cells", format!("at most 65535 cells per ray, got {}", g.cells)));
+        }
+        let far = crate::grid::DepthGrid::new(*g).d_max();
+        if !far.is_finite() {
+            return Err(grid_err("grid.cells", "the grid's far depth overflows".into()));
+        }
+        if let Some(w) = &self.workspace {
+            if !(w.min.is_finite() && w.max.is_finite()) {
+                return Err(grid_err("workspace", "min and max must be finite".into()));
+            }
+            if !w.min.cmplt(w.max).all() {
+                return Err(grid_err("workspace", format!("min {} must be below max {} on every axis", w.min, w.max)));
+            }
+        }
+        let t = &self.robot_tolerance;
+        if !(t.absolute.is_finite() && t.absolute >= 0.0) {
+            return Err(grid_err("robot.tolerance", format!("must be finite and >= 0 m, got {}", t.absolute)));
+        }
+        if !(t.per_metre2.is_finite() && t.per_metre2 >= 0.0) {
+            return Err(grid_err("robot.tolerance_per_m2", format!("must be finite and >= 0, got {}", t.per_metre2)));
+        }
+        if self.cameras.is_empty() {
+            return Err(grid_err("camera", "the rig needs at least one [[camera]] (the first is the principal)".into()));
+        }
+        for (n, c) in self.cameras.iter().enumerate() {
+            let err = |field: &str, message: String| Error::RigField {
+                path: path.into(),
+                camera: Some(if c.name.is_empty() { format!("#{n}") } else { c.name.clone() }),
+                field: field.into(),
+                message,
+            };
+            if c.name.is_empty() || !c.name.chars().all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch)) {
+                return Err(err("name", "must be non-empty letters, digits, '_', '-' or '.' (it names frame files)".into()));
+            }
+            if self.cameras[..n].iter().any(|o| o.name == c.name) {
+                return Err(err("name", "two cameras have this name".into()));
+            }
+            let i = &c.intrinsics;
+            if i.width == 0 || i.width > 16_384 {
+                return Err(err("width", format!("must be 1..=16384 pixels, got {}", i.width)));
+            }
+            if i.height == 0 || i.height > 16_384 {
+                return Err(err("height", format!("must be 1..=16384 pixels, got {}", i.height)));
+            }
+            for (field, v) in [("fx", i.fx), ("fy", i.fy)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(err(field, format!("focal length must be finite and > 0 pixels, got {v}")));
+                }
+            }
+            for (field, v) in [("cx", i.cx), ("cy", i.cy)] {
+                if !v.is_finite() {
+                    return Err(err(field, format!("must be finite, got {v}")));
+                }
+            }
+            if !(c.depth_scale.is_finite() && c.depth_scale > 0.0) {
+                return Err(err("depth_scale", format!("must be finite and > 0 m per unit, got {}", c.depth_scale)));
+            }
+            let p = &c.world_from_camera;
+            if !p.translation.is_finite() {
+                return Err(err("translation", "must be three finite numbers (metres)".into()));
+            }
+            let r = p.rotation;
+            if !r.is_finite() {
+                return Err(err("rotation", "must be finite".into()));
+            }
+            let off = (r.transpose() * r - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if off > 1e-6 || r.determinant() < 0.0 {
+                return Err(err(
+                    "rotation",
+                    format!("must be orthonormal with determinant +1 within 1e-6 (largest error {off:.3e}, determinant {:.6})", r.determinant()),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn vec3(v: DVec3) -> String {
+    format!("[{:?}, {:?}, {:?}]", v.x, v.y, v.z)
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    grid: GridFile,
+    workspace: Option<WorkspaceFile>,
+    robot: Option<RobotFile>,
+    #[serde(default)]
+    camera: Vec<CameraFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridFile {
+    d_min: f64,
+    delta_d: f64,
+    cells: u32,
+    #[serde(default = "uniform")]
+    quantization: Quantization,
+}
+
+fn uniform() -> Quantization {
+    Quantization::Uniform
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WorkspaceFile {
+    min: [f64; 3],
+    max: [f64; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotFile {
+    tolerance: Option<f64>,
+    tolerance_per_m2: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    name: String,
+    width: u32,
+    height: u32,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    #[serde(default = "millimetres")]
+    depth_scale: f64,
+    translation: [f64; 3],
+    /// Rows of `world_from_camera`'s rotation.
+    rotation: Option<[[f64; 3]; 3]>,
+    /// `[w, x, y, z]`, normalized at load.
+    quaternion: Option<[f64; 4]>,
+}
+
+fn millimetres() -> f64 {
+    0.001
+}
+
+impl RigFile {
+    fn into_rig(self, path: &Path) -> Result<Rig> {
+        let mut cameras = Vec::with_capacity(self.camera.len());
+        for (n, c) in self.camera.into_iter().enumerate() {
+            let field_err = |field: &str, message: &str| Error::RigField {
+                path: PathBuf::from(path),
+                camera: Some(if c.name.is_empty() { format!("#{n}") } else { c.name.clone() }),
+                field: field.into(),
+                message: message.into(),
+            };
+            let rotation = match (c.rotation, c.quaternion) {
+                (Some(rows), None) => DMat3::from_cols_array_2d(&rows).transpose(),
+                (None, Some([w, x, y, z])) => {
+                    let q = DQuat::from_xyzw(x, y, z, w);
+                    let len = q.length();
+                    if !(len.is_finite() && len > 1e-9) {
+                        return Err(field_err("quaternion", "must be finite and non-zero"));
+                    }
+                    DMat3::from_quat(q / len)
+                }
+                (Some(_), Some(_)) => return Err(field_err("rotation", "give either `rotation` or `quaternion`, not both")),
+                (None, None) => return Err(field_err("rotation", "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])")),
+            };
+            cameras.push(Camera {
+                name: c.name,
+                intrinsics: Intrinsics { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height },
+                depth_scale: c.depth_scale,
+                world_from_camera: Pose { rotation, translation: DVec3::from_array(c.translation) },
+            });
+        }
+        let grid = GridParams {
+            d_min: self.grid.d_min,
+            delta_d: self.grid.delta_d,
+            cells: self.grid.cells,
+            quantization: self.grid.quantization,
+        };
+        let workspace = self.workspace.map(|w| Aabb { min: DVec3::from_array(w.min), max: DVec3::from_array(w.max) });
+        let default = RobotTolerance::default();
+        let robot_tolerance = self.robot.map_or(default, |r| RobotTolerance {
+            absolute: r.tolerance.unwrap_or(default.absolute),
+            per_metre2: r.tolerance_per_m2.unwrap_or(default.per_metre2),
+        });
+        Rig::new(cameras, grid, workspace, robot_tolerance, path)
+    }
+}
