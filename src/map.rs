@@ -251,46 +251,94 @@ impl SecondaryMap {
         if lo > hi { [1.0, 0.0] } else { [lo as f32, hi as f32] }
     }
 
-    /// The footprint of cell `(gx, gy)` between principal depths `near` and `far` (metres), or
-    /// `None` when camera `k` does not see all of it.
-    pub fn footprint(&self, gx: u32, gy: u32, near: f64, far: f64) -> Option<Footprint> {
+    /// Whether column `(gx, gy)` may be seen whole by camera `k` between principal depths `near`
+    /// and `far` (metres). A shortcut only: a margin keeps it from overruling the exact test.
+    pub fn may_see(&self, gx: u32, gy: u32, near: f64, far: f64) -> bool {
         let [lo, hi] = self.visible[gy as usize * self.principal_width + gx as usize];
-        // The interval is only a shortcut: a margin keeps it from overruling the exact test.
         let margin = 1e-5 * far;
-        if !(near >= lo as f64 - margin && far <= hi as f64 + margin) {
-            return None;
-        }
+        near >= lo as f64 - margin && far <= hi as f64 + margin
+    }
+
+    /// Where the cross-section of column `(gx, gy)` at principal depth `t` (metres) falls in
+    /// camera `k`: the bounds of its 4 projected corners, or `None` if one is not in front of `k`.
+    pub fn slice(&self, gx: u32, gy: u32, t: f64) -> Option<SliceBounds> {
         let b = self.origin;
-        let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        let (mut d_start, mut d_end) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut s = SliceBounds::EMPTY;
         for a in self.corners(gx, gy) {
-            for t in [near, far] {
-                let z = t * a[2] + b[2];
-                if !(z > MIN_DEPTH_K) {
-                    return None;
-                }
-                let u = (t * a[0] + b[0]) / z;
-                let v = (t * a[1] + b[1]) / z;
-                umin = umin.min(u);
-                umax = umax.max(u);
-                vmin = vmin.min(v);
-                vmax = vmax.max(v);
-                d_start = d_start.min(z);
-                d_end = d_end.max(z);
+            let z = t * a[2] + b[2];
+            if !(z > MIN_DEPTH_K) {
+                return None;
             }
+            let u = (t * a[0] + b[0]) / z;
+            let v = (t * a[1] + b[1]) / z;
+            s.umin = s.umin.min(u);
+            s.umax = s.umax.max(u);
+            s.vmin = s.vmin.min(v);
+            s.vmax = s.vmax.max(v);
+            s.zmin = s.zmin.min(z);
+            s.zmax = s.zmax.max(z);
         }
+        Some(s)
+    }
+
+    /// The footprint of a cell from its near and far slices, or `None` when camera `k` does not
+    /// see all of it.
+    pub fn footprint_of(&self, near: SliceBounds, far: SliceBounds) -> Option<Footprint> {
+        let s = near.union(&far);
         let i = &self.intrinsics;
-        if !(i.contains(umin, vmin) && i.contains(umax, vmax)) {
+        if !(i.contains(s.umin, s.vmin) && i.contains(s.umax, s.vmax)) {
             return None;
         }
         Some(Footprint {
-            x0: pixel_index(umin) as u32,
-            y0: pixel_index(vmin) as u32,
-            x1: pixel_index(umax) as u32,
-            y1: pixel_index(vmax) as u32,
-            d_start,
-            d_end,
+            x0: pixel_index(s.umin) as u32,
+            y0: pixel_index(s.vmin) as u32,
+            x1: pixel_index(s.umax) as u32,
+            y1: pixel_index(s.vmax) as u32,
+            d_start: s.zmin,
+            d_end: s.zmax,
         })
+    }
+
+    /// The footprint of cell `(gx, gy)` between principal depths `near` and `far` (metres), or
+    /// `None` when camera `k` does not see all of it.
+    pub fn footprint(&self, gx: u32, gy: u32, near: f64, far: f64) -> Option<Footprint> {
+        if !self.may_see(gx, gy, near, far) {
+            return None;
+        }
+        self.footprint_of(self.slice(gx, gy, near)?, self.slice(gx, gy, far)?)
+    }
+}
+
+/// Bounds of projected points in camera `k`: image coordinates (pixels) and depth (metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SliceBounds {
+    pub umin: f64,
+    pub umax: f64,
+    pub vmin: f64,
+    pub vmax: f64,
+    pub zmin: f64,
+    pub zmax: f64,
+}
+
+impl SliceBounds {
+    const EMPTY: SliceBounds = SliceBounds {
+        umin: f64::INFINITY,
+        umax: f64::NEG_INFINITY,
+        vmin: f64::INFINITY,
+        vmax: f64::NEG_INFINITY,
+        zmin: f64::INFINITY,
+        zmax: f64::NEG_INFINITY,
+    };
+
+    pub fn union(&self, o: &SliceBounds) -> SliceBounds {
+        SliceBounds {
+            umin: self.umin.min(o.umin),
+            umax: self.umax.max(o.umax),
+            vmin: self.vmin.min(o.vmin),
+            vmax: self.vmax.max(o.vmax),
+            zmin: self.zmin.min(o.zmin),
+            zmax: self.zmax.max(o.zmax),
+        }
     }
 }
 

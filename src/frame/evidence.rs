@@ -5,6 +5,9 @@
 //! A secondary camera: free of obstacles up to `free_until` (metres); a cell is cleared by it when
 //! the whole cell lies in front of that depth (errata item 3).
 
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use crate::frame::Frame;
 use crate::rig::{RobotTolerance, Rig};
 
@@ -40,7 +43,7 @@ pub enum PixelKind {
 }
 
 /// Per-camera pixel evidence for one frame, row-major like the images.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Evidence {
     /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
     pub occupied_from: Vec<f32>,
@@ -52,7 +55,66 @@ pub struct Evidence {
     pub free_until: Vec<Vec<f32>>,
     /// Per camera, every pixel's kind.
     pub kinds: Vec<Vec<PixelKind>>,
+    /// Minimum of `occupied_from` over each `TILE × TILE` block of principal pixels, row-major
+    /// over `ceil(width / TILE) × ceil(height / TILE)` blocks: whole blocks of free space are
+    /// skipped with one comparison.
+    pub tile_min_occupied_from: Vec<f32>,
+    /// Verdicts of the secondary cameras on gray cells, filled as queries ask for them.
+    pub verdicts: CellVerdicts,
 }
+
+impl PartialEq for Evidence {
+    /// Equal evidence; the verdicts are a cache of it and do not take part.
+    fn eq(&self, o: &Self) -> bool {
+        self.occupied_from == o.occupied_from && self.observed == o.observed && self.free_until == o.free_until && self.kinds == o.kinds
+    }
+}
+
+/// A memo of whether each gray cell is confirmed (conservative test, all secondary cameras),
+/// computed at most once per frame however many control points and cycles ask. Lock-free: two
+/// bits per cell (known, confirmed) in atomics; rows of the image are allocated on first use.
+#[derive(Debug)]
+pub struct CellVerdicts {
+    width: usize,
+    words: usize,
+    rows: Vec<OnceLock<Box<[AtomicU64]>>>,
+}
+
+impl CellVerdicts {
+    pub fn new(width: usize, height: usize, cells: u32) -> Self {
+        CellVerdicts { width, words: (cells as usize).div_ceil(64), rows: (0..height).map(|_| OnceLock::new()).collect() }
+    }
+
+    fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
+        let row = self.rows[y].get_or_init(|| (0..2 * self.words * self.width).map(|_| AtomicU64::new(0)).collect());
+        (&row[2 * self.words * x..][..2 * self.words], gd as usize / 64, 1u64 << (gd % 64))
+    }
+
+    /// The stored verdict of cell `(x, y, gd)`, if computed.
+    pub fn get(&self, x: usize, y: usize, gd: u32) -> Option<bool> {
+        let (words, w, bit) = self.slot(x, y, gd);
+        // `known` is published after `confirmed` (Release), so an Acquire that sees it sees both.
+        (words[w].load(Ordering::Acquire) & bit != 0).then(|| words[self.words + w].load(Ordering::Relaxed) & bit != 0)
+    }
+
+    pub fn set(&self, x: usize, y: usize, gd: u32, confirmed: bool) {
+        let (words, w, bit) = self.slot(x, y, gd);
+        if confirmed {
+            words[self.words + w].fetch_or(bit, Ordering::Relaxed);
+        }
+        words[w].fetch_or(bit, Ordering::Release);
+    }
+}
+
+impl Clone for CellVerdicts {
+    /// A fresh, empty memo: verdicts are recomputed on demand.
+    fn clone(&self) -> Self {
+        CellVerdicts::new(self.width, self.rows.len(), (self.words * 64) as u32)
+    }
+}
+
+/// Side of the blocks of [`Evidence::tile_min_occupied_from`] (pixels).
+pub const TILE: usize = 8;
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
 pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
@@ -115,6 +177,22 @@ impl Evidence {
                     .collect()
             })
             .collect();
-        Evidence { occupied_from, observed, free_until, kinds }
+        let i = rig.principal().intrinsics;
+        let tile_min_occupied_from = tile_minima(&occupied_from, i.width as usize, i.height as usize);
+        let verdicts = CellVerdicts::new(i.width as usize, i.height as usize, rig.grid.cells);
+        Evidence { occupied_from, observed, free_until, kinds, tile_min_occupied_from, verdicts }
     }
+}
+
+fn tile_minima(values: &[f32], width: usize, height: usize) -> Vec<f32> {
+    let tiles_x = width.div_ceil(TILE);
+    let mut minima = vec![f32::INFINITY; tiles_x * height.div_ceil(TILE)];
+    for (y, row) in values.chunks_exact(width).enumerate() {
+        let tiles = &mut minima[(y / TILE) * tiles_x..][..tiles_x];
+        for (x, &v) in row.iter().enumerate() {
+            let m = &mut tiles[x / TILE];
+            *m = m.min(v);
+        }
+    }
+    minima
 }

@@ -16,7 +16,8 @@ use glam::DVec3;
 use crate::camera::Pose;
 use crate::error::Result;
 use crate::frame::Evidence;
-use crate::map::DepthGridMap;
+use crate::frame::evidence::TILE;
+use crate::map::{DepthGridMap, SliceBounds};
 use crate::query::point_cell_distance::{ColumnRay, direction};
 use crate::query::result::{PointResult, Status};
 use crate::query::window::{PixelWindow, surveillance_window};
@@ -58,6 +59,8 @@ pub struct QueryOptions {
     pub confirmation: Confirmation,
     /// Ignore the secondary cameras: all gray area is obstacle (for comparison).
     pub principal_only: bool,
+    /// Worker threads for [`Query::evaluate`]; 0 uses every core.
+    pub threads: usize,
 }
 
 /// A plane of the principal camera's monitored volume: inside where `normal · p >= offset`
@@ -66,6 +69,22 @@ pub struct QueryOptions {
 struct BoundaryPlane {
     normal: DVec3,
     offset: f64,
+}
+
+/// Per secondary camera, the projections of the last two cell boundaries of the column being
+/// searched (keyed by boundary index parity: a walk along the column alternates them).
+struct SliceCache {
+    entries: Vec<(u32, Option<SliceBounds>)>,
+}
+
+impl SliceCache {
+    fn new(secondaries: usize) -> Self {
+        SliceCache { entries: vec![(u32::MAX, None); 2 * secondaries] }
+    }
+
+    fn reset(&mut self) {
+        self.entries.iter_mut().for_each(|e| e.0 = u32::MAX);
+    }
 }
 
 /// The on-line evaluator for one map. Cheap to build; holds what every query shares.
@@ -127,7 +146,31 @@ impl<'m> Query<'m> {
         for (n, p) in points.iter().enumerate() {
             p.validate(std::path::Path::new("<control points>"), n + 1)?;
         }
-        Ok(points.iter().map(|p| self.evaluate_point(evidence, p, options)).collect())
+        let threads = match options.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        }
+        .min(points.len());
+        if threads <= 1 {
+            return Ok(points.iter().map(|p| self.evaluate_point(evidence, p, options)).collect());
+        }
+        // Interleaved so that expensive neighbours (points on one link) are shared out.
+        let mut results = vec![None; points.len()];
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads)
+                .map(|t| {
+                    scope.spawn(move || {
+                        (t..points.len()).step_by(threads).map(|n| (n, self.evaluate_point(evidence, &points[n], options))).collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            for worker in workers {
+                for (n, r) in worker.join().expect("a query worker panicked") {
+                    results[n] = Some(r);
+                }
+            }
+        });
+        Ok(results.into_iter().map(|r| r.expect("every point is evaluated")).collect())
     }
 
     /// Evaluates one control point. The point must be valid (finite position, `rho > 0`).
@@ -155,33 +198,51 @@ impl<'m> Query<'m> {
         let (mut best, mut nearest) = (f64::INFINITY, DVec3::ZERO);
         let (mut sum, mut count) = (DVec3::ZERO, 0u32);
         let width = i.width as usize;
-        for gy in window.y0..=window.y1 {
-            for gx in window.x0..=window.x1 {
-                let ray = ColumnRay::new(&i, p, q.px, q.py, gx, gy);
-                if ray.h2 >= limit * limit {
+        let mut slices = SliceCache::new(self.map.secondaries().len());
+        // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
+        let tiles_x = width.div_ceil(TILE);
+        for ty in window.y0 as usize / TILE..=window.y1 as usize / TILE {
+            for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
+                if evidence.tile_min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
                     continue;
                 }
-                let reach = ((limit * limit - ray.h2) / ray.uu).sqrt();
-                let (lo, hi) = (ray.t_star - reach, ray.t_star + reach);
-                let pixel = gy as usize * width + gx as usize;
-                // Case i: free as far as the range goes.
-                if evidence.occupied_from[pixel] as f64 >= hi {
-                    continue;
-                }
-                let Some(t) = self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options) else { continue };
-                let d = ray.distance_at(t);
-                if d >= limit {
-                    continue;
-                }
-                let o = ray.u * t;
-                count += 1;
-                sum += direction(p, o);
-                if d < best {
-                    best = d;
-                    nearest = o;
-                }
-                if options.mode == Mode::Min {
-                    limit = d;
+                let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
+                let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
+                for gy in y0..=y1 {
+                    for gx in x0..=x1 {
+                        let pixel = gy as usize * width + gx as usize;
+                        let start = evidence.occupied_from[pixel] as f64;
+                        if start >= p.z + limit {
+                            continue;
+                        }
+                        let ray = ColumnRay::new(&i, p, q.px, q.py, gx, gy);
+                        if ray.h2 >= limit * limit {
+                            continue;
+                        }
+                        let reach = ((limit * limit - ray.h2) / ray.uu).sqrt();
+                        let (lo, hi) = (ray.t_star - reach, ray.t_star + reach);
+                        // Case i: free as far as the range goes.
+                        if start >= hi {
+                            continue;
+                        }
+                        let Some(t) = self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options, &mut slices) else {
+                            continue;
+                        };
+                        let d = ray.distance_at(t);
+                        if d >= limit {
+                            continue;
+                        }
+                        let o = ray.u * t;
+                        count += 1;
+                        sum += direction(p, o);
+                        if d < best {
+                            best = d;
+                            nearest = o;
+                        }
+                        if options.mode == Mode::Min {
+                            limit = d;
+                        }
+                    }
                 }
             }
         }
@@ -200,6 +261,7 @@ impl<'m> Query<'m> {
         lo: f64,
         hi: f64,
         options: &QueryOptions,
+        slices: &mut SliceCache,
     ) -> Option<f64> {
         let grid = self.map.grid();
         let start = evidence.occupied_from[pixel] as f64;
@@ -213,14 +275,16 @@ impl<'m> Query<'m> {
         let surface = (evidence.observed[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
         let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
         let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
-        let candidate = |g: u32| {
+        slices.reset();
+        let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
-            let obstacle = (surface == Some(g) || self.is_confirmed(evidence, gx, gy, g, options)) && self.in_workspace(ray.u * t);
+            let obstacle =
+                (surface == Some(g) || self.is_confirmed_cached(evidence, gx, gy, g, options, slices)) && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
-        let up = (g_c..=g_hi).find_map(candidate);
+        let up = (g_c..=g_hi).find_map(&mut candidate);
         let limit_down = up.map_or(f64::INFINITY, |t| t - ray.t_star);
-        let down = (g_lo..g_c).rev().take_while(|&g| ray.t_star - grid.far(g).min(b) < limit_down).find_map(candidate);
+        let down = (g_lo..g_c).rev().take_while(|&g| ray.t_star - grid.far(g).min(b) < limit_down).find_map(&mut candidate);
         match (up, down) {
             (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
             (u, d) => u.or(d),
@@ -230,13 +294,43 @@ impl<'m> Query<'m> {
     /// Whether gray cell `(gx, gy, gd)` is an obstacle: confirmed by every secondary camera that
     /// sees all of it (errata items 3, 4). A cell no secondary camera sees stays an obstacle.
     pub fn is_confirmed(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> bool {
+        let mut slices = SliceCache::new(self.map.secondaries().len());
+        self.is_confirmed_cached(evidence, gx, gy, gd, options, &mut slices)
+    }
+
+    /// [`Query::is_confirmed`] with the column's projected cell boundaries kept in `slices`, which
+    /// must have been reset for this column.
+    fn is_confirmed_cached(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions, slices: &mut SliceCache) -> bool {
         if options.principal_only {
             return true;
         }
+        let memo = options.confirmation == Confirmation::Conservative;
+        if memo && let Some(verdict) = evidence.verdicts.get(gx as usize, gy as usize, gd) {
+            return verdict;
+        }
+        let confirmed = self.confirm(evidence, gx, gy, gd, options, slices);
+        if memo {
+            evidence.verdicts.set(gx as usize, gy as usize, gd, confirmed);
+        }
+        confirmed
+    }
+
+    fn confirm(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions, slices: &mut SliceCache) -> bool {
         let grid = self.map.grid();
         let (near, far) = (grid.near(gd), grid.far(gd));
         for (s, secondary) in self.map.secondaries().iter().enumerate() {
-            let Some(fp) = secondary.footprint(gx, gy, near, far) else { continue };
+            if !secondary.may_see(gx, gy, near, far) {
+                continue;
+            }
+            let mut slice = |b: u32, t: f64| {
+                let entry = &mut slices.entries[2 * s + (b & 1) as usize];
+                if entry.0 != b {
+                    *entry = (b, secondary.slice(gx, gy, t));
+                }
+                entry.1
+            };
+            let (Some(a), Some(b)) = (slice(gd, near), slice(gd + 1, far)) else { continue };
+            let Some(fp) = secondary.footprint_of(a, b) else { continue };
             let free_until = &evidence.free_until[s];
             let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
             let clears = (fp.y0..=fp.y1).all(|y| {

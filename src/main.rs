@@ -1,0 +1,333 @@
+//! `depthgrid`: the command line. With no arguments it runs `depthgrid demo`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::{Parser, Subcommand, ValueEnum};
+use depthgrid::frame::{Evidence, Frame, RobotShadow};
+use depthgrid::map::DepthGridMap;
+use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, load_points_csv};
+use depthgrid::rig::Rig;
+
+#[derive(Parser)]
+#[command(name = "depthgrid", version, about = "Distances from robot control points to obstacles seen by several depth cameras")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the bundled scene (the paper's setup) and print a table per control point.
+    Demo {
+        /// Folder holding rig.toml, frame/ and points.csv.
+        #[arg(long, default_value_os_t = bundled_dir())]
+        scene: PathBuf,
+    },
+    /// Evaluate control points against one frame.
+    Eval(EvalArgs),
+    /// The offline depth grid map.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
+    /// Synthetic scenes.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[arg(long)]
+    rig: PathBuf,
+    /// Folder with `<camera>.png|exr` and optional `<camera>.robot.png|exr`.
+    #[arg(long)]
+    frames: PathBuf,
+    /// CSV with header `id,x,y,z,rho` (world frame, metres).
+    #[arg(long)]
+    points: PathBuf,
+    /// A saved map (`depthgrid map build`); built from the rig when absent.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+    #[arg(long)]
+    principal_only: bool,
+    #[arg(long, value_enum, default_value_t = ModeArg::All)]
+    mode: ModeArg,
+    #[arg(long, value_enum, default_value_t = ConfirmationArg::Conservative)]
+    confirmation: ConfirmationArg,
+    #[arg(long, value_enum, default_value_t = ShadowArg::Thickness)]
+    robot_shadow: ShadowArg,
+    /// Robot thickness behind a robot pixel for `--robot-shadow thickness` (metres).
+    #[arg(long, default_value_t = 0.15)]
+    thickness: f64,
+}
+
+#[derive(Subcommand)]
+enum MapCommand {
+    /// Build the depth grid map of a rig and save it.
+    Build {
+        rig: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Regenerate the bundled scene's files (rig.toml, frame/, points.csv) into a folder.
+    Write { dir: PathBuf },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    All,
+    Min,
+    Image,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ConfirmationArg {
+    Conservative,
+    Printed,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ShadowArg {
+    Free,
+    Thickness,
+}
+
+fn bundled_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("bundled")
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Demo { scene: bundled_dir() }) {
+        Command::Demo { scene } => demo(&scene),
+        Command::Eval(args) => eval(&args),
+        Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
+        Command::Scene { command: SceneCommand::Write { dir } } => {
+            depthgrid::scene::bundled::write_assets(&dir).map_err(|e| format!("{}: {e}", dir.display()))
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("depthgrid: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn map_build(rig_path: &Path, output: &Path) -> Result<(), String> {
+    let rig = Rig::load(rig_path).map_err(|e| e.to_string())?;
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}").map_err(|e| e.to_string())?);
+    bar.set_message("building depth grid map");
+    let start = Instant::now();
+    let map = DepthGridMap::build(&rig, &mut |f| bar.set_position((f * 1000.0) as u64));
+    bar.finish_and_clear();
+    let built = start.elapsed();
+    map.save(output).map_err(|e| e.to_string())?;
+    println!(
+        "built the depth grid map of {} ({} secondary cameras) in {:.1} ms, {:.1} MB in memory; saved to {}",
+        rig_path.display(),
+        rig.secondaries().len(),
+        ms(built),
+        map.memory_bytes() as f64 / 1e6,
+        output.display()
+    );
+    Ok(())
+}
+
+/// Median duration of `f` over `runs` runs.
+fn median_time(runs: usize, mut f: impl FnMut()) -> Duration {
+    let mut times: Vec<Duration> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed()
+        })
+        .collect();
+    times.sort();
+    times[runs / 2]
+}
+
+struct Loaded {
+    rig: Rig,
+    map: DepthGridMap,
+    map_ms: f64,
+    map_loaded: bool,
+    frame: Frame,
+    decode_ms: f64,
+    points: Vec<ControlPoint>,
+}
+
+fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<Loaded, String> {
+    let rig = Rig::load(rig).map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    let (map, map_loaded) = match map {
+        Some(path) => (DepthGridMap::load(path, &rig).map_err(|e| e.to_string())?, true),
+        None => (DepthGridMap::build(&rig, &mut |_| {}), false),
+    };
+    let map_ms = ms(t.elapsed());
+    let t = Instant::now();
+    let frame = Frame::load_dir(&rig, frames).map_err(|e| e.to_string())?;
+    let decode_ms = ms(t.elapsed());
+    let points = load_points_csv(points).map_err(|e| e.to_string())?;
+    Ok(Loaded { rig, map, map_ms, map_loaded, frame, decode_ms, points })
+}
+
+fn eval(args: &EvalArgs) -> Result<(), String> {
+    let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
+    let shadow = match args.robot_shadow {
+        ShadowArg::Free => RobotShadow::Free,
+        ShadowArg::Thickness => {
+            if !(args.thickness.is_finite() && args.thickness >= 0.0) {
+                return Err(format!("--thickness must be finite and >= 0 m, got {}", args.thickness));
+            }
+            RobotShadow::Thickness { metres: args.thickness }
+        }
+    };
+    let options = QueryOptions {
+        mode: match args.mode {
+            ModeArg::All => Mode::All,
+            ModeArg::Min => Mode::Min,
+            ModeArg::Image => Mode::Image,
+        },
+        confirmation: match args.confirmation {
+            ConfirmationArg::Conservative => Confirmation::Conservative,
+            ConfirmationArg::Printed => Confirmation::Printed,
+        },
+        principal_only: args.principal_only,
+    };
+    let t = Instant::now();
+    let evidence = Evidence::new(&l.rig, &l.frame, shadow);
+    let evidence_ms = ms(t.elapsed());
+    let query = Query::new(&l.map);
+    let t = Instant::now();
+    let results = query.evaluate(&evidence, &l.points, &options).map_err(|e| e.to_string())?;
+    let query_ms = ms(t.elapsed());
+    if args.json {
+        let points: Vec<_> = l.points.iter().zip(&results).map(|(p, r)| point_json(p, r)).collect();
+        let out = serde_json::json!({
+            "rig": args.rig,
+            "frames": args.frames,
+            "options": {
+                "mode": options.mode,
+                "confirmation": options.confirmation,
+                "principal_only": options.principal_only,
+                "robot_shadow": shadow,
+            },
+            "timing_ms": {
+                "map": l.map_ms,
+                "map_source": if l.map_loaded { "loaded" } else { "built" },
+                "frame_decode": l.decode_ms,
+                "frame_evidence": evidence_ms,
+                "query": query_ms,
+            },
+            "points": points,
+        });
+        println!("{}", serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?);
+    } else {
+        println!("{:<8} {:<13} {:>10} {:>6}  direction", "id", "status", "distance", "count");
+        for (p, r) in l.points.iter().zip(&results) {
+            println!("{:<8} {:<13} {:>10} {:>6}  {}", p.id, status_name(r), distance_text(r), r.count, vec_text(r.direction));
+        }
+        println!(
+            "map {} in {:.1} ms, frame decode {:.1} ms, evidence {:.2} ms, query {:.3} ms",
+            if l.map_loaded { "loaded" } else { "built" },
+            l.map_ms,
+            l.decode_ms,
+            evidence_ms,
+            query_ms
+        );
+    }
+    Ok(())
+}
+
+fn point_json(p: &ControlPoint, r: &PointResult) -> serde_json::Value {
+    serde_json::json!({
+        "id": p.id,
+        "status": r.status,
+        "distance": r.distance.is_finite().then_some(r.distance),
+        "direction": r.direction.to_array(),
+        "count": r.count,
+        "nearest": r.nearest.map(|n| n.to_array()),
+    })
+}
+
+fn status_name(r: &PointResult) -> String {
+    serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
+}
+
+fn distance_text(r: &PointResult) -> String {
+    if r.distance.is_finite() { format!("{:.3} m", r.distance) } else { "-".into() }
+}
+
+fn vec_text(v: glam::DVec3) -> String {
+    format!("({:+.2}, {:+.2}, {:+.2})", v.x, v.y, v.z)
+}
+
+fn demo(scene: &Path) -> Result<(), String> {
+    let l = load(&scene.join("rig.toml"), &scene.join("frame"), &scene.join("points.csv"), None)?;
+    println!(
+        "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}), backend: cpu",
+        scene.display(),
+        l.rig.cameras.len(),
+        l.rig.principal().name,
+        l.rig.principal().intrinsics.width,
+        l.rig.principal().intrinsics.height,
+        l.rig.grid.cells
+    );
+    println!("map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms\n", l.map_ms, l.map.memory_bytes() as f64 / 1e6, l.decode_ms);
+    let query = Query::new(&l.map);
+    let all = QueryOptions::default();
+    let principal = QueryOptions { principal_only: true, ..all };
+    let shadows = [RobotShadow::default(), RobotShadow::Free];
+    let evidence: Vec<Evidence> = shadows.iter().map(|s| Evidence::new(&l.rig, &l.frame, *s)).collect();
+    let run = |e: &Evidence, o: &QueryOptions| query.evaluate(e, &l.points, o).map_err(|e| e.to_string());
+    let (p_only, both, free) = (run(&evidence[0], &principal)?, run(&evidence[0], &all)?, run(&evidence[1], &all)?);
+    let thickness = match shadows[0] {
+        RobotShadow::Thickness { metres } => metres,
+        RobotShadow::Free => 0.0,
+    };
+    println!("{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction (all cameras)", "", "rho", "principal only", "all cameras", "all, robot shadow free");
+    println!("{:<6} {:>5} | {:<24} | {:<24} | {:<24} |", "id", "m", "", format!("(robot thickness {thickness} m)"), "");
+    let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r), r.count);
+    for (i, p) in l.points.iter().enumerate() {
+        println!(
+            "{:<6} {:>5.2} | {} | {} | {} | {}",
+            p.id,
+            p.rho,
+            cell(&p_only[i]),
+            cell(&both[i]),
+            cell(&free[i]),
+            vec_text(both[i].direction)
+        );
+    }
+    let t = Instant::now();
+    let fresh = Evidence::new(&l.rig, &l.frame, shadows[0]);
+    let evidence_ms = ms(t.elapsed());
+    let cycle = median_time(201, || {
+        std::hint::black_box(query.evaluate(&fresh, &l.points, &all).ok());
+    });
+    println!(
+        "\nquery cycle ({} points, all cameras): median {:.3} ms = {:.0} cycles/s; per frame: evidence {:.2} ms",
+        l.points.len(),
+        ms(cycle),
+        1.0 / cycle.as_secs_f64(),
+        evidence_ms
+    );
+    Ok(())
+}
