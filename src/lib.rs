@@ -13,5 +13,6 @@ pub mod grid;
 pub mod map;
 pub mod query;
 pub mod rig;
+pub mod scene;
 
 pub use error::{Error, Result};
