@@ -16,3 +16,8 @@ pub mod rig;
 pub mod scene;
 
 pub use error::{Error, Result};
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -1,0 +1,14 @@
+//! Synthetic scenes and depth frames: solid primitives in the world frame, exact ray-cast depth
+//! images, Kinect-like noise, and the paper's experimental setup bundled as assets.
+
+pub mod bundled;
+pub mod depth_png;
+pub mod noise;
+pub mod primitive;
+pub mod render;
+pub mod world;
+
+pub use noise::NoiseModel;
+pub use primitive::{Capsule, Cuboid, Plane, Shape, Sphere};
+pub use render::DepthRender;
+pub use world::{Hit, Primitive, Scene};
