@@ -167,7 +167,10 @@ impl DepthGridMap {
                 visible.push([r.f32().ok_or_else(truncated)?, r.f32().ok_or_else(truncated)?]);
             }
             if !origin.iter().chain(corner_rays.iter().flatten()).all(|v| v.is_finite()) {
-                return Err(bad(format!("camera `{name}`: truncated or non-finite table")));
+                return Err(bad(format!("camera `{name}`: truncated or non-finite corner-ray table")));
+            }
+            if !visible.iter().flatten().all(|v| v.is_finite()) {
+                return Err(bad(format!("camera `{name}`: non-finite visibility table")));
             }
             secondaries.push(SecondaryMap {
                 camera: k,

@@ -236,8 +236,9 @@ struct RigFile {
     grid: GridFile,
     workspace: Option<WorkspaceFile>,
     robot: Option<RobotFile>,
+    /// Parsed one by one, so that an error names its camera.
     #[serde(default)]
-    camera: Vec<CameraFile>,
+    camera: Vec<toml::Table>,
 }
 
 #[derive(Deserialize)]
@@ -287,6 +288,21 @@ struct CameraFile {
     quaternion: Option<[f64; 4]>,
 }
 
+/// Deserializes one `[[camera]]` table; on error, the field at fault and the message.
+fn camera_file(table: &toml::Table) -> std::result::Result<CameraFile, (String, String)> {
+    // Through text, so that the error's span finds the key even for a wrongly typed value.
+    let text = toml::to_string(table).map_err(|e| ("camera".to_string(), e.to_string()))?;
+    toml::from_str(&text).map_err(|e: toml::de::Error| {
+        let message = e.message().to_string();
+        let at_key = e.span().filter(|s| s.start > 0 && s.start < text.len()).and_then(|s| {
+            let line_start = text[..s.start].rfind('\n').map_or(0, |i| i + 1);
+            text[line_start..].split('=').next().map(|k| k.trim().to_string())
+        });
+        let named = message.split('`').nth(1).map(str::to_string);
+        (named.filter(|_| message.contains("field")).or(at_key).unwrap_or_else(|| "camera".into()), message)
+    })
+}
+
 fn millimetres() -> f64 {
     0.001
 }
@@ -294,7 +310,17 @@ fn millimetres() -> f64 {
 impl RigFile {
     fn into_rig(self, path: &Path) -> Result<Rig> {
         let mut cameras = Vec::with_capacity(self.camera.len());
-        for (n, c) in self.camera.into_iter().enumerate() {
+        for (n, table) in self.camera.into_iter().enumerate() {
+            let label = match table.get("name") {
+                Some(toml::Value::String(name)) if !name.is_empty() => name.clone(),
+                _ => format!("#{n}"),
+            };
+            let c = camera_file(&table).map_err(|(field, message)| Error::RigField {
+                path: path.into(),
+                camera: Some(label.clone()),
+                field,
+                message,
+            })?;
             let field_err = |field: &str, message: &str| Error::RigField {
                 path: PathBuf::from(path),
                 camera: Some(if c.name.is_empty() { format!("#{n}") } else { c.name.clone() }),

@@ -83,13 +83,26 @@ impl Frame {
         Ok(Frame { cameras })
     }
 
-    /// Builds a frame from raw slices in metres (`depth[k]`, optional `robot[k]`), e.g. straight
-    /// from a driver. Non-finite and non-positive values become invalid.
+    /// Builds a frame from raw slices in metres (`depth[k]`, optional `robot[k]`, one per rig
+    /// camera), e.g. straight from a driver. Non-finite and non-positive values become invalid.
     pub fn from_slices(rig: &Rig, depth: &[&[f32]], robot: Option<&[&[f32]]>) -> Result<Self> {
         let source = Path::new("<slices>");
+        let count_err = |what: &str, n: usize| Error::Frame {
+            path: source.into(),
+            camera: rig.principal().name.clone(),
+            message: format!("{n} {what} slices given, the rig has {} cameras", rig.cameras.len()),
+        };
+        if depth.len() != rig.cameras.len() {
+            return Err(count_err("depth", depth.len()));
+        }
+        if let Some(r) = robot
+            && r.len() != rig.cameras.len()
+        {
+            return Err(count_err("robot depth", r.len()));
+        }
         let mut cameras = Vec::with_capacity(depth.len());
-        for (k, d) in depth.iter().enumerate() {
-            let Some(c) = rig.cameras.get(k) else { break };
+        for (c, d) in rig.cameras.iter().zip(depth) {
+            let k = cameras.len();
             let i = c.intrinsics;
             let image = |data: &[f32], what: &str| {
                 DepthImage::from_metres(i.width, i.height, data.to_vec()).ok_or_else(|| Error::Frame {

@@ -38,10 +38,12 @@ pub fn load_points_csv(path: &Path) -> Result<Vec<ControlPoint>> {
 pub fn parse_points_csv(text: &str, path: &Path) -> Result<Vec<ControlPoint>> {
     let err = |line: usize, message: String| Error::Points { path: path.into(), line, message };
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else { return Err(err(1, "empty file: expected the header `id,x,y,z,rho`".into())) };
+    let Some((header_at, header)) = lines.next() else {
+        return Err(err(1, "empty file: expected the header `id,x,y,z,rho`".into()));
+    };
     let columns: Vec<&str> = header.split(',').map(str::trim).collect();
     if columns != ["id", "x", "y", "z", "rho"] {
-        return Err(err(1, format!("header is `{header}`, expected `id,x,y,z,rho`")));
+        return Err(err(header_at + 1, format!("header is `{header}`, expected `id,x,y,z,rho`")));
     }
     let mut points: Vec<ControlPoint> = Vec::new();
     for (n, line) in lines {

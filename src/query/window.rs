@@ -65,5 +65,5 @@ fn clamp_window(i: &Intrinsics, umin: f64, umax: f64, vmin: f64, vmax: f64) -> O
     let (w, h) = (i.width as i64 - 1, i.height as i64 - 1);
     let (x0, x1) = (pixel_index(umin).max(0), pixel_index(umax).min(w));
     let (y0, y1) = (pixel_index(vmin).max(0), pixel_index(vmax).min(h));
-    (x0 <= x1 && y0 <= y1).then(|| PixelWindow { x0: x0 as u32, y0: y0 as u32, x1: x1 as u32, y1: y1 as u32 })
+    (x0 <= x1 && y0 <= y1).then_some(PixelWindow { x0: x0 as u32, y0: y0 as u32, x1: x1 as u32, y1: y1 as u32 })
 }
