@@ -32,12 +32,18 @@ pub struct GridParams {
 pub struct DepthGrid {
     params: GridParams,
     boundaries: Vec<f64>,
+    /// `1 / delta_d` (uniform) or `1 / ln q` (proportional), for the closed form of `r(d)`.
+    inv_step: f64,
 }
 
 impl DepthGrid {
     pub fn new(params: GridParams) -> Self {
         let boundaries = (0..=params.cells).map(|k| boundary(&params, k)).collect();
-        DepthGrid { params, boundaries }
+        let inv_step = match params.quantization {
+            Quantization::Uniform => 1.0 / params.delta_d,
+            Quantization::Proportional => 1.0 / (1.0 + params.delta_d / params.d_min).ln(),
+        };
+        DepthGrid { params, boundaries, inv_step }
     }
 
     pub fn params(&self) -> &GridParams {
@@ -75,15 +81,17 @@ impl DepthGrid {
             return None;
         }
         let p = &self.params;
+        // Non-negative here, so truncation is the floor of eq. (4).
         let guess = match p.quantization {
-            Quantization::Uniform => ((d - p.d_min) / p.delta_d).floor(),
-            Quantization::Proportional => ((d / p.d_min).ln() / (1.0 + p.delta_d / p.d_min).ln()).floor(),
+            Quantization::Uniform => (d - p.d_min) * self.inv_step,
+            Quantization::Proportional => (d / p.d_min).ln() * self.inv_step,
         };
-        let mut k = (guess.max(0.0) as u32).min(p.cells - 1);
-        while k > 0 && d < self.near(k) {
+        let mut k = (guess as u32).min(p.cells - 1);
+        // The closed form is off by at most one near a boundary; the loops make it exact.
+        while k > 0 && d < self.boundaries[k as usize] {
             k -= 1;
         }
-        while k + 1 < p.cells && d >= self.far(k) {
+        while k + 1 < p.cells && d >= self.boundaries[k as usize + 1] {
             k += 1;
         }
         Some(k)

@@ -792,12 +792,9 @@ fn bundled_assets_hold_the_scene() {
         );
         let (_, _, measured) = read_png16(&dir.join("frame").join(format!("{}.png", camera.name)));
         let exact = depth_units(&render.depth, camera.depth_scale);
-        let zeros = measured.iter().filter(|&&u| u == 0).count() as f64 / measured.len() as f64;
-        assert!(
-            (0.02..0.04).contains(&zeros),
-            "{}: {zeros} invalid",
-            camera.name
-        );
+        // `bundled_noise` keeps every measured pixel: invalid only where nothing was hit.
+        let dropped = measured.iter().zip(&exact).filter(|&(&m, &e)| (m == 0) != (e == 0)).count();
+        assert_eq!(dropped, 0, "{}: pixels invalid in one of measured and exact only", camera.name);
         // The noise is within 6 sigma of the exact depth wherever the pixel is valid.
         for (&m, &e) in measured.iter().zip(&exact) {
             if m != 0 {

@@ -90,6 +90,13 @@ impl CellVerdicts {
         (&row[2 * self.words * x..][..2 * self.words], gd as usize / 64, 1u64 << (gd % 64))
     }
 
+    /// The verdicts of column `(x, y)`.
+    pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'_> {
+        let (words, _, _) = self.slot(x, y, 0);
+        let (known, confirmed) = words.split_at(self.words);
+        ColumnVerdicts { known, confirmed }
+    }
+
     /// The stored verdict of cell `(x, y, gd)`, if computed.
     pub fn get(&self, x: usize, y: usize, gd: u32) -> Option<bool> {
         let (words, w, bit) = self.slot(x, y, gd);
@@ -103,6 +110,49 @@ impl CellVerdicts {
             words[self.words + w].fetch_or(bit, Ordering::Relaxed);
         }
         words[w].fetch_or(bit, Ordering::Release);
+    }
+}
+
+/// One column's verdict bits: cell `gd` is bit `gd % 64` of word `gd / 64`.
+pub struct ColumnVerdicts<'a> {
+    known: &'a [AtomicU64],
+    confirmed: &'a [AtomicU64],
+}
+
+impl ColumnVerdicts<'_> {
+    /// Bits of word `w` whose cells may hold an obstacle: not yet judged, or confirmed.
+    fn open(&self, w: usize) -> u64 {
+        !self.known[w].load(Ordering::Acquire) | self.confirmed[w].load(Ordering::Relaxed)
+    }
+
+    /// The first cell in `from..=to` not known to be cleared.
+    pub fn next_open_up(&self, from: u32, to: u32) -> Option<u32> {
+        let (mut w, mut mask) = (from as usize / 64, u64::MAX << (from % 64));
+        while w <= to as usize / 64 {
+            let bits = self.open(w) & mask;
+            if bits != 0 {
+                let g = (w * 64) as u32 + bits.trailing_zeros();
+                return (g <= to).then_some(g);
+            }
+            (w, mask) = (w + 1, u64::MAX);
+        }
+        None
+    }
+
+    /// The last cell in `to..=from` not known to be cleared.
+    pub fn next_open_down(&self, from: u32, to: u32) -> Option<u32> {
+        let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
+        loop {
+            let bits = self.open(w) & mask;
+            if bits != 0 {
+                let g = (w * 64) as u32 + 63 - bits.leading_zeros();
+                return (g >= to).then_some(g);
+            }
+            if w == 0 || w - 1 < to as usize / 64 {
+                return None;
+            }
+            (w, mask) = (w - 1, u64::MAX);
+        }
     }
 }
 

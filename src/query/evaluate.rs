@@ -97,6 +97,8 @@ pub struct Query<'m> {
     /// The workspace in the world frame, grown by the largest cell's diameter (metres), so that a
     /// cell is dropped only when all of it is outside.
     workspace_grown: Option<(DVec3, DVec3)>,
+    inv_fx: f64,
+    inv_fy: f64,
 }
 
 impl<'m> Query<'m> {
@@ -134,7 +136,7 @@ impl<'m> Query<'m> {
             let diameter = ((d / i.fx).powi(2) + (d / i.fy).powi(2) + (last * corner_ray).powi(2)).sqrt();
             (ws.min - DVec3::splat(diameter), ws.max + DVec3::splat(diameter))
         });
-        Query { map, principal_from_world, boundary, workspace_grown }
+        Query { map, principal_from_world, boundary, workspace_grown, inv_fx: 1.0 / i.fx, inv_fy: 1.0 / i.fy }
     }
 
     pub fn map(&self) -> &'m DepthGridMap {
@@ -198,6 +200,7 @@ impl<'m> Query<'m> {
         let (mut best, mut nearest) = (f64::INFINITY, DVec3::ZERO);
         let (mut sum, mut count) = (DVec3::ZERO, 0u32);
         let width = i.width as usize;
+        let p2 = p.length_squared();
         let mut slices = SliceCache::new(self.map.secondaries().len());
         // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
@@ -209,10 +212,17 @@ impl<'m> Query<'m> {
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
                 let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
                 for gy in y0..=y1 {
+                    let uy = (q.py.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
                     for gx in x0..=x1 {
                         let pixel = gy as usize * width + gx as usize;
                         let start = evidence.occupied_from[pixel] as f64;
                         if start >= p.z + limit {
+                            continue;
+                        }
+                        // The lateral test of `ColumnRay` without its divisions: h² < limit².
+                        let ux = (q.px.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx;
+                        let (uu, pu) = (ux * ux + uy * uy + 1.0, p.x * ux + p.y * uy + p.z);
+                        if p2 * uu - pu * pu >= limit * limit * uu {
                             continue;
                         }
                         let ray = ColumnRay::new(&i, p, q.px, q.py, gx, gy);
@@ -282,9 +292,52 @@ impl<'m> Query<'m> {
                 (surface == Some(g) || self.is_confirmed_cached(evidence, gx, gy, g, options, slices)) && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
-        let up = (g_c..=g_hi).find_map(&mut candidate);
+        // Cells already judged free this frame are skipped a word of bits at a time.
+        let memo = (!options.principal_only && options.confirmation == Confirmation::Conservative)
+            .then(|| evidence.verdicts.column(gx as usize, gy as usize));
+        let mut up = None;
+        let mut g = g_c;
+        while g <= g_hi {
+            // The surface lies at or below `g_c`, so only this first step can meet it.
+            if let Some(m) = &memo
+                && surface != Some(g)
+            {
+                match m.next_open_up(g, g_hi) {
+                    Some(open) => g = open,
+                    None => break,
+                }
+            }
+            if let Some(t) = candidate(g) {
+                up = Some(t);
+                break;
+            }
+            g += 1;
+        }
         let limit_down = up.map_or(f64::INFINITY, |t| t - ray.t_star);
-        let down = (g_lo..g_c).rev().take_while(|&g| ray.t_star - grid.far(g).min(b) < limit_down).find_map(&mut candidate);
+        let mut down = None;
+        let mut g = g_c;
+        while g > g_lo {
+            g -= 1;
+            if let Some(m) = &memo
+                && surface != Some(g)
+            {
+                // The observed surface is an obstacle whatever a verdict says.
+                let below = |s: u32| s >= g_lo && s <= g;
+                match (m.next_open_down(g, g_lo), surface.filter(|&s| below(s))) {
+                    (Some(open), Some(s)) => g = open.max(s),
+                    (Some(open), None) => g = open,
+                    (None, Some(s)) => g = s,
+                    (None, None) => break,
+                }
+            }
+            if ray.t_star - grid.far(g).min(b) >= limit_down {
+                break;
+            }
+            if let Some(t) = candidate(g) {
+                down = Some(t);
+                break;
+            }
+        }
         match (up, down) {
             (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
             (u, d) => u.or(d),
