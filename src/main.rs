@@ -210,7 +210,7 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
             ConfirmationArg::Printed => Confirmation::Printed,
         },
         principal_only: args.principal_only,
-        threads: 0,
+        ..QueryOptions::default()
     };
     let t = Instant::now();
     let evidence = Evidence::new(&l.rig, &l.frame, shadow);

@@ -55,6 +55,8 @@ pub struct Evidence {
     pub free_until: Vec<Vec<f32>>,
     /// Per camera, every pixel's kind.
     pub kinds: Vec<Vec<PixelKind>>,
+    /// Principal camera: the robot's depth at robot pixels (metres), `0` elsewhere.
+    pub principal_robot_depth: Vec<f32>,
     /// Minimum of `occupied_from` over each `TILE × TILE` block of principal pixels, row-major
     /// over `ceil(width / TILE) × ceil(height / TILE)` blocks: whole blocks of free space are
     /// skipped with one comparison.
@@ -230,7 +232,9 @@ impl Evidence {
         let i = rig.principal().intrinsics;
         let tile_min_occupied_from = tile_minima(&occupied_from, i.width as usize, i.height as usize);
         let verdicts = CellVerdicts::new(i.width as usize, i.height as usize, rig.grid.cells);
-        Evidence { occupied_from, observed, free_until, kinds, tile_min_occupied_from, verdicts }
+        let principal_robot_depth =
+            kinds[0].iter().enumerate().map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 }).collect();
+        Evidence { occupied_from, observed, free_until, kinds, principal_robot_depth, tile_min_occupied_from, verdicts }
     }
 }
 

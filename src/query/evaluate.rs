@@ -61,6 +61,51 @@ pub struct QueryOptions {
     pub principal_only: bool,
     /// Worker threads for [`Query::evaluate`]; 0 uses every core.
     pub threads: usize,
+    /// Secondary cameras to ignore, bit `s` for the `s`-th secondary (rig order, principal
+    /// excluded): an inspector switches cameras off to see the gray area grow.
+    pub disabled_secondaries: u64,
+}
+
+impl QueryOptions {
+    /// Whether the per-frame verdict memo (conservative test, every secondary camera) applies.
+    fn memoized(&self) -> bool {
+        !self.principal_only && self.confirmation == Confirmation::Conservative && self.disabled_secondaries == 0
+    }
+}
+
+/// What one secondary camera says of a gray cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SecondaryVerdict {
+    /// The camera does not see all of the cell (outside its image or behind it): it abstains.
+    NotSeen,
+    /// Every footprint pixel sees beyond the cell: the camera shows it free.
+    Clears,
+    /// Some footprint pixel sees a surface at or in front of the cell, or is invalid.
+    Confirms,
+}
+
+/// How the principal camera sees a cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PrincipalView {
+    /// In front of what the pixel measured.
+    Free,
+    /// Holds the measured surface: an obstacle (case ii).
+    Surface,
+    /// Inside the robot's own extent behind a robot pixel.
+    Robot,
+    /// Behind what the pixel measured (or the whole ray, for an invalid pixel): unknown.
+    Gray,
+}
+
+/// Everything the method says about one cell, for display.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CellState {
+    pub principal: PrincipalView,
+    /// Per secondary camera (rig order, principal excluded); `None` where disabled, or where the
+    /// cell is not gray.
+    pub verdicts: Vec<Option<SecondaryVerdict>>,
+    /// Whether the cell counts as an obstacle with these options.
+    pub obstacle: bool,
 }
 
 /// A plane of the principal camera's monitored volume: inside where `normal · p >= offset`
@@ -293,8 +338,7 @@ impl<'m> Query<'m> {
             obstacle.then_some(t)
         };
         // Cells already judged free this frame are skipped a word of bits at a time.
-        let memo = (!options.principal_only && options.confirmation == Confirmation::Conservative)
-            .then(|| evidence.verdicts.column(gx as usize, gy as usize));
+        let memo = options.memoized().then(|| evidence.verdicts.column(gx as usize, gy as usize));
         let mut up = None;
         let mut g = g_c;
         while g <= g_hi {
@@ -357,7 +401,7 @@ impl<'m> Query<'m> {
         if options.principal_only {
             return true;
         }
-        let memo = options.confirmation == Confirmation::Conservative;
+        let memo = options.memoized();
         if memo && let Some(verdict) = evidence.verdicts.get(gx as usize, gy as usize, gd) {
             return verdict;
         }
@@ -369,35 +413,84 @@ impl<'m> Query<'m> {
     }
 
     fn confirm(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions, slices: &mut SliceCache) -> bool {
-        let grid = self.map.grid();
-        let (near, far) = (grid.near(gd), grid.far(gd));
-        for (s, secondary) in self.map.secondaries().iter().enumerate() {
-            if !secondary.may_see(gx, gy, near, far) {
-                continue;
-            }
-            let mut slice = |b: u32, t: f64| {
-                let entry = &mut slices.entries[2 * s + (b & 1) as usize];
-                if entry.0 != b {
-                    *entry = (b, secondary.slice(gx, gy, t));
-                }
-                entry.1
-            };
-            let (Some(a), Some(b)) = (slice(gd, near), slice(gd + 1, far)) else { continue };
-            let Some(fp) = secondary.footprint_of(a, b) else { continue };
-            let free_until = &evidence.free_until[s];
-            let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
-            let clears = (fp.y0..=fp.y1).all(|y| {
-                let row = &free_until[y as usize * width..][fp.x0 as usize..=fp.x1 as usize];
-                match options.confirmation {
-                    Confirmation::Conservative => row.iter().all(|&d| d as f64 > fp.d_end),
-                    Confirmation::Printed => row.iter().all(|&d| d as f64 >= fp.d_start),
-                }
-            });
-            if clears {
+        for s in 0..self.map.secondaries().len() {
+            if options.disabled_secondaries & (1 << s) == 0
+                && self.verdict(evidence, s, gx, gy, gd, options.confirmation, slices) == SecondaryVerdict::Clears
+            {
                 return false;
             }
         }
         true
+    }
+
+    /// What secondary camera `s` (principal excluded) says of cell `(gx, gy, gd)`.
+    #[expect(clippy::too_many_arguments, reason = "a cell, a camera and the scan's cache")]
+    fn verdict(
+        &self,
+        evidence: &Evidence,
+        s: usize,
+        gx: u32,
+        gy: u32,
+        gd: u32,
+        confirmation: Confirmation,
+        slices: &mut SliceCache,
+    ) -> SecondaryVerdict {
+        let grid = self.map.grid();
+        let (near, far) = (grid.near(gd), grid.far(gd));
+        let secondary = &self.map.secondaries()[s];
+        if !secondary.may_see(gx, gy, near, far) {
+            return SecondaryVerdict::NotSeen;
+        }
+        let mut slice = |b: u32, t: f64| {
+            let entry = &mut slices.entries[2 * s + (b & 1) as usize];
+            if entry.0 != b {
+                *entry = (b, secondary.slice(gx, gy, t));
+            }
+            entry.1
+        };
+        let (Some(a), Some(b)) = (slice(gd, near), slice(gd + 1, far)) else { return SecondaryVerdict::NotSeen };
+        let Some(fp) = secondary.footprint_of(a, b) else { return SecondaryVerdict::NotSeen };
+        let free_until = &evidence.free_until[s];
+        let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
+        let clears = (fp.y0..=fp.y1).all(|y| {
+            let row = &free_until[y as usize * width..][fp.x0 as usize..=fp.x1 as usize];
+            match confirmation {
+                Confirmation::Conservative => row.iter().all(|&d| d as f64 > fp.d_end),
+                Confirmation::Printed => row.iter().all(|&d| d as f64 >= fp.d_start),
+            }
+        });
+        if clears { SecondaryVerdict::Clears } else { SecondaryVerdict::Confirms }
+    }
+
+    /// Everything the method says about cell `(gx, gy, gd)` with these options.
+    pub fn cell_state(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> CellState {
+        let grid = self.map.grid();
+        let width = self.map.rig().principal().intrinsics.width as usize;
+        let pixel = gy as usize * width + gx as usize;
+        let start = evidence.occupied_from[pixel] as f64;
+        let (near, far) = (grid.near(gd), grid.far(gd));
+        let robot = evidence.principal_robot_depth[pixel] as f64;
+        let principal = if far <= start {
+            if robot > 0.0 && far > robot { PrincipalView::Robot } else { PrincipalView::Free }
+        } else if evidence.observed[pixel] && near <= start {
+            PrincipalView::Surface
+        } else {
+            PrincipalView::Gray
+        };
+        let secondaries = self.map.secondaries().len();
+        let mut slices = SliceCache::new(secondaries);
+        let verdicts: Vec<Option<SecondaryVerdict>> = (0..secondaries)
+            .map(|s| {
+                (principal == PrincipalView::Gray && !options.principal_only && options.disabled_secondaries & (1 << s) == 0)
+                    .then(|| self.verdict(evidence, s, gx, gy, gd, options.confirmation, &mut slices))
+            })
+            .collect();
+        let obstacle = match principal {
+            PrincipalView::Surface => true,
+            PrincipalView::Free | PrincipalView::Robot => false,
+            PrincipalView::Gray => !verdicts.contains(&Some(SecondaryVerdict::Clears)),
+        };
+        CellState { principal, verdicts, obstacle }
     }
 
     fn in_workspace(&self, o_principal: DVec3) -> bool {

@@ -7,6 +7,6 @@ pub mod result;
 pub mod window;
 
 pub use control_point::{ControlPoint, load_points_csv, parse_points_csv};
-pub use evaluate::{Confirmation, Mode, Query, QueryOptions};
+pub use evaluate::{CellState, Confirmation, Mode, PrincipalView, Query, QueryOptions, SecondaryVerdict};
 pub use result::{PointResult, Status};
 pub use window::{PixelWindow, surveillance_window, surveillance_window_printed};
