@@ -193,6 +193,7 @@ impl<'m> Query<'m> {
         for (n, p) in points.iter().enumerate() {
             p.validate(std::path::Path::new("<control points>"), n + 1)?;
         }
+        self.check_evidence(evidence)?;
         let threads = match options.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
@@ -218,6 +219,23 @@ impl<'m> Query<'m> {
             }
         });
         Ok(results.into_iter().map(|r| r.expect("every point is evaluated")).collect())
+    }
+
+    /// Checks that `evidence` comes from a frame of this map's rig.
+    pub fn check_evidence(&self, evidence: &Evidence) -> Result<()> {
+        let rig = self.map.rig();
+        let sizes_match = evidence.occupied_from.len() == rig.principal().intrinsics.pixel_count()
+            && evidence.free_until.len() == rig.secondaries().len()
+            && evidence.free_until.iter().zip(rig.secondaries()).all(|(f, c)| f.len() == c.intrinsics.pixel_count());
+        if sizes_match {
+            Ok(())
+        } else {
+            Err(crate::Error::Frame {
+                path: "<evidence>".into(),
+                camera: rig.principal().name.clone(),
+                message: "the evidence was made from a frame of another rig".into(),
+            })
+        }
     }
 
     /// Evaluates one control point. The point must be valid (finite position, `rho > 0`).
