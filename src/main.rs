@@ -37,6 +37,18 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+    /// Benchmark the on-line cycle against a voxel grid and a k-d tree on the bundled scene.
+    Bench {
+        /// Few repetitions, for CI smoke runs.
+        #[arg(long)]
+        quick: bool,
+        /// Print JSON instead of the markdown tables.
+        #[arg(long)]
+        json: bool,
+        /// Folder for bench.md, bench.json and scaling.png.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -115,6 +127,7 @@ fn main() -> ExitCode {
         Command::Scene { command: SceneCommand::Write { dir } } => {
             depthgrid::scene::bundled::write_assets(&dir).map_err(|e| format!("{}: {e}", dir.display()))
         }
+        Command::Bench { quick, json, out } => depthgrid::bench::run(quick, json, out.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -295,28 +308,38 @@ fn demo(scene: &Path) -> Result<(), String> {
     let query = Query::new(&l.map);
     let all = QueryOptions::default();
     let principal = QueryOptions { principal_only: true, ..all };
-    let shadows = [RobotShadow::default(), RobotShadow::Free];
+    // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
+    let removed = RobotShadow::Thickness { metres: f64::INFINITY };
+    let shadows = [RobotShadow::default(), RobotShadow::Free, removed];
     let evidence: Vec<Evidence> = shadows.iter().map(|s| Evidence::new(&l.rig, &l.frame, *s)).collect();
     let run = |e: &Evidence, o: &QueryOptions| query.evaluate(e, &l.points, o).map_err(|e| e.to_string());
-    let (p_only, both, free) = (run(&evidence[0], &principal)?, run(&evidence[0], &all)?, run(&evidence[1], &all)?);
+    let (one, both, free) = (run(&evidence[2], &principal)?, run(&evidence[0], &all)?, run(&evidence[1], &all)?);
     let thickness = match shadows[0] {
         RobotShadow::Thickness { metres } => metres,
         RobotShadow::Free => 0.0,
     };
-    println!("{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction (all cameras)", "", "rho", "principal only", "all cameras", "all, robot shadow free");
-    println!("{:<6} {:>5} | {:<24} | {:<24} | {:<24} |", "id", "m", "", format!("(robot thickness {thickness} m)"), "");
+    println!(
+        "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction",
+        "", "rho", "principal only,", "all cameras,", "all cameras,"
+    );
+    println!(
+        "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | (all cameras)",
+        "id",
+        "m",
+        "robot removed (Sec. VII)",
+        format!("robot thickness {thickness} m"),
+        "robot shadow free"
+    );
     let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r), r.count);
     for (i, p) in l.points.iter().enumerate() {
-        println!(
-            "{:<6} {:>5.2} | {} | {} | {} | {}",
-            p.id,
-            p.rho,
-            cell(&p_only[i]),
-            cell(&both[i]),
-            cell(&free[i]),
-            vec_text(both[i].direction)
-        );
+        println!("{:<6} {:>5.2} | {} | {} | {} | {}", p.id, p.rho, cell(&one[i]), cell(&both[i]), cell(&free[i]), vec_text(both[i].direction));
     }
+    println!(
+        "\nOne camera with the robot removed sees the person's shadow as an obstacle (Fig. 8) and misses what\n\
+         the robot hides (Fig. 9); with both cameras the shadow is cleared and the hidden hand found. The\n\
+         default keeps {thickness} m behind each robot pixel as robot and the rest as unknown; `free` (the paper's\n\
+         practice) would also clear an obstacle hidden behind the robot from every camera."
+    );
     let t = Instant::now();
     let fresh = Evidence::new(&l.rig, &l.frame, shadows[0]);
     let evidence_ms = ms(t.elapsed());

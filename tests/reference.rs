@@ -1,0 +1,560 @@
+//! The query against an independent brute-force reference on randomized synthetic scenes, and
+//! the two single-camera failures of the paper's Sec. VII (Figs. 8-9) on the bundled scene.
+//!
+//! # The reference
+//!
+//! A Cartesian lattice of voxel centres `x = p + h (i, j, k)` (spacing `h = 1 cm`) around each
+//! control point `p`. A voxel centre is FREE when some camera (principal included) has a valid
+//! pixel at `x`'s projection (pixel index `floor(u + 0.5)`, image `[-0.5, W - 0.5)`) that
+//! measures a depth greater than `x`'s depth in that camera (`x` is in front of the measured
+//! surface); otherwise it is POSSIBLY OCCUPIED (gray area, a surface, or outside every view).
+//! The reference distance `d_ref` is the distance from `p` to the nearest possibly-occupied voxel
+//! centre. It shares no code with the library's map, evidence or query: it only projects points
+//! with its own arithmetic and reads the rendered depth images.
+//!
+//! Test points are chosen so that the cube of half-side `rho + 6 cm` around them lies inside
+//! every camera's image and the principal grid's depth range: no `Unmonitored`, and every cell
+//! that matters has a footprint in every secondary camera.
+//!
+//! # Bounds
+//!
+//! Notation at the point: `D` = `p`'s principal depth + `rho` (the deepest the ball reaches),
+//! `w(D) = D sqrt(1/fx^2 + 1/fy^2)` the diagonal of a principal pixel's cross-section at depth
+//! `D`, `c = w(D) + 1.3 delta_d` a cell's diameter there (`1.3 >= |u|` bounds the ray slant),
+//! `w_k` the same pixel diagonal for secondary camera `k` at `p`'s depth in `k` + `rho`,
+//! `h_v = h sqrt(3) / 2` the voxel half-diagonal, `delta = w_max / 2` the largest half-pixel
+//! diagonal of any camera.
+//!
+//! **Safety, `d_lib <= d_ref + b_safe` with `b_safe = w(D)`.** Let `x*` be the nearest
+//! possibly-occupied voxel centre, in principal column `c` at depth `z*`. It is not free in the
+//! principal, so `z* >= occupied_from(c)` (or the pixel is invalid). Its cell `g` is therefore
+//! the observed surface's cell or a gray cell. A secondary camera `k` clears `g` only if every
+//! pixel of the bounding box of the 8 projected corners measures beyond the cell's far depth
+//! `d_end`; `x*` projects inside that box (the cell is convex) at a depth `<= d_end`, so that
+//! would make `x*` free in `k`. Hence `g` is an obstacle. The library's eq. (5) ray `o(t)` of
+//! column `c` meets the cross-section of the column at depth `z*`, within `w(z*)` of `x*`, so
+//! the library's distance for that column is `<= |o(z*) - p| <= d_ref + w(D)` (and the window
+//! contains column `c` because `x*` lies in the cube). No voxel term: `x*` itself is a point of
+//! possibly-occupied space. When `d_ref + b_safe >= rho` the library may also answer Clear.
+//!
+//! **Usefulness, `d_ref <= d_lib + b_useful` with
+//! `b_useful = w(D) + c + 2 max_k w_k + sqrt(3) (delta + h_v) + h_v`.** The library reports a
+//! point `o` of an obstacle cell. Either (a) it is the principal's surface cell, whose observed
+//! point `s` (the pixel-centre ray at the measured depth) is within `w(D) + delta_d |u|` of `o`;
+//! or (b) it is a gray cell that some pixel of each secondary's bounding-box footprint sees at or
+//! in front of `d_end`: that pixel's centre ray meets a surface `s` within the box around the
+//! cell, no farther than `c + 2 w_k` from `o` (the box adds at most a pixel per side), when the
+//! surface is not in front of the whole cell. In both cases `s` is on a solid (every ray of
+//! these closed rooms hits one), and a voxel centre `x` with the ball `B(x, delta)` inside the
+//! solid lies within `sqrt(3) (delta + h_v) + h_v` of `s` (the solids' features are larger than
+//! `delta + h_v`): every camera's pixel-centre ray through `x`'s pixel passes within `delta` of
+//! `x`, so it hits the solid no deeper than `x`, and `x` is possibly occupied. Summing gives
+//! `b_useful`. Case (b) with a surface in front of the whole cell (the cell is in `k`'s shadow)
+//! is not covered by this argument when several secondaries each shadow a different part of the
+//! cell; the test measures the actual worst deficit and reports it.
+
+mod common;
+
+use common::*;
+use depthgrid::camera::Camera;
+use depthgrid::frame::{Evidence, RobotShadow};
+use depthgrid::map::DepthGridMap;
+use depthgrid::query::{Mode, PointResult, Query, QueryOptions, Status};
+use depthgrid::rig::Rig;
+use depthgrid::scene::{Capsule, Cuboid, Plane, Primitive, Scene, Sphere};
+use glam::DVec3;
+
+/// Voxel spacing of the reference (metres).
+const H: f64 = 0.01;
+const RHO: f64 = 0.3;
+/// Extra half-side of the cube kept inside every view, beyond `rho` (metres).
+const VIEW_MARGIN: f64 = 0.06;
+
+/// The brute-force model of possibly-occupied space of one frame.
+struct Reference<'a> {
+    cameras: &'a [Camera],
+    depth: &'a [Vec<f32>],
+    /// Lattice offsets sorted by length, up to the largest radius asked for.
+    offsets: Vec<(DVec3, f64)>,
+}
+
+impl<'a> Reference<'a> {
+    fn new(cameras: &'a [Camera], depth: &'a [Vec<f32>], radius: f64) -> Self {
+        let n = (radius / H).ceil() as i64;
+        let mut offsets = Vec::new();
+        for i in -n..=n {
+            for j in -n..=n {
+                for k in -n..=n {
+                    let v = DVec3::new(i as f64, j as f64, k as f64) * H;
+                    let l = v.length();
+                    if l <= radius {
+                        offsets.push((v, l));
+                    }
+                }
+            }
+        }
+        offsets.sort_by(|a, b| a.1.total_cmp(&b.1));
+        Reference { cameras, depth, offsets }
+    }
+
+    /// Whether some camera sees beyond `x`.
+    fn free(&self, x: DVec3) -> bool {
+        self.cameras.iter().zip(self.depth).any(|(c, d)| {
+            let q = to_camera(c, x);
+            if q.z <= 0.0 || q.z.is_nan() {
+                return false;
+            }
+            let i = &c.intrinsics;
+            let (u, v) = (q.x * i.fx / q.z + i.cx, q.y * i.fy / q.z + i.cy);
+            let Some((px, py)) = pixel_of(i, u, v) else { return false };
+            let m = d[py * i.width as usize + px];
+            m.is_finite() && m > 0.0 && m as f64 > q.z
+        })
+    }
+
+    /// Distance from `p` to the nearest possibly-occupied voxel centre within `radius`.
+    fn nearest(&self, p: DVec3, radius: f64) -> Option<f64> {
+        self.offsets.iter().take_while(|(_, l)| *l <= radius).find(|(v, _)| !self.free(p + *v)).map(|(_, l)| *l)
+    }
+}
+
+fn pixel_diagonal(c: &Camera, depth: f64) -> f64 {
+    let i = &c.intrinsics;
+    depth * (1.0 / (i.fx * i.fx) + 1.0 / (i.fy * i.fy)).sqrt()
+}
+
+/// `(b_safe, b_useful)` at `p` (see the module doc).
+fn bounds(rig: &Rig, p: DVec3, rho: f64) -> (f64, f64) {
+    let principal = rig.principal();
+    let d = project(principal, p).2 + rho;
+    let w = pixel_diagonal(principal, d);
+    let cell = w + 1.3 * rig.grid.delta_d;
+    let w_k = rig.secondaries().iter().map(|c| pixel_diagonal(c, project(c, p).2 + rho)).fold(0.0, f64::max);
+    let delta = 0.5 * w.max(w_k);
+    let h_v = H * 3f64.sqrt() / 2.0;
+    (w + 1e-9, w + cell + 2.0 * w_k + 3f64.sqrt() * (delta + h_v) + h_v)
+}
+
+/// A closed room (every ray hits something) with random solids around the origin.
+fn random_scene(rng: &mut SplitMix64) -> Scene {
+    let mut primitives = vec![
+        Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z }),
+        Primitive::obstacle(Plane { point: DVec3::new(0.0, 0.0, 3.5), normal: -DVec3::Z }),
+        Primitive::obstacle(Plane { point: DVec3::new(3.5, 0.0, 0.0), normal: -DVec3::X }),
+        Primitive::obstacle(Plane { point: DVec3::new(-3.5, 0.0, 0.0), normal: DVec3::X }),
+        Primitive::obstacle(Plane { point: DVec3::new(0.0, 3.5, 0.0), normal: -DVec3::Y }),
+        Primitive::obstacle(Plane { point: DVec3::new(0.0, -3.5, 0.0), normal: DVec3::Y }),
+    ];
+    let count = 4 + rng.below(4);
+    for _ in 0..count {
+        let centre = DVec3::new(rng.range(-0.7, 0.7), rng.range(-0.7, 0.7), rng.range(0.1, 1.3));
+        let shape: Primitive = match rng.below(3) {
+            0 => Primitive::obstacle(Sphere { centre, radius: rng.range(0.08, 0.25) }),
+            1 => Primitive::obstacle(Cuboid {
+                centre,
+                half_extents: DVec3::new(rng.range(0.05, 0.25), rng.range(0.05, 0.25), rng.range(0.05, 0.25)),
+                rotation: rng.rotation(),
+            }),
+            _ => {
+                let half = rng.unit_vector() * rng.range(0.1, 0.3);
+                Primitive::obstacle(Capsule { a: centre - half, b: centre + half, radius: rng.range(0.05, 0.12) })
+            }
+        };
+        primitives.push(shape);
+    }
+    Scene::new(primitives)
+}
+
+/// 2 or 3 cameras around the scene, all looking at it from 2-2.8 m.
+fn random_rig(rng: &mut SplitMix64, count: usize) -> Rig {
+    let azimuth0 = rng.range(0.0, std::f64::consts::TAU);
+    let mut cameras = Vec::new();
+    for k in 0..count {
+        let azimuth = azimuth0 + if k == 0 { 0.0 } else { rng.range(1.2, 2.6) * if k == 1 { 1.0 } else { -1.0 } };
+        let radius = rng.range(2.0, 2.8);
+        let eye = DVec3::new(radius * azimuth.cos(), radius * azimuth.sin(), rng.range(0.9, 2.3));
+        let target = DVec3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(0.5, 0.7));
+        let (w, h) = if k == 0 { (240, 180) } else { (200 + 8 * rng.below(6) as u32, 150 + 6 * rng.below(6) as u32) };
+        let half_fov = rng.range(33.0, 38.0f64).to_radians();
+        let f = (w as f64 / 2.0) / half_fov.tan();
+        cameras.push(camera(&format!("c{k}"), intrinsics(w, h, f), look_at(eye, target)));
+    }
+    rig(cameras, uniform_grid(0.5, 0.01, 450))
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Free,
+    NearSurface,
+    Gray,
+}
+
+/// Random control points of the three kinds whose surveillance cube is inside every view.
+fn control_points(
+    rng: &mut SplitMix64,
+    rig: &Rig,
+    scene: &Scene,
+    reference: &Reference,
+    per_kind: usize,
+) -> Vec<(DVec3, Kind)> {
+    let grid = &rig.grid;
+    let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
+    let mut out = Vec::new();
+    let mut counts = [0usize; 3];
+    for _ in 0..20_000 {
+        if counts.iter().all(|&c| c >= per_kind) {
+            break;
+        }
+        let p = DVec3::new(rng.range(-0.75, 0.75), rng.range(-0.75, 0.75), rng.range(0.05, 1.4));
+        let to_solid = scene.distance_to_obstacles(p);
+        if to_solid <= 0.0 {
+            continue;
+        }
+        let half = RHO + VIEW_MARGIN;
+        let (principal, rest) = rig.cameras.split_first().unwrap();
+        if !cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05) {
+            continue;
+        }
+        if !rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0)) {
+            continue;
+        }
+        let kind = if !reference.free(p) {
+            Kind::Gray
+        } else if to_solid < 0.08 {
+            Kind::NearSurface
+        } else {
+            Kind::Free
+        };
+        let n = &mut counts[kind as usize];
+        if *n < per_kind {
+            *n += 1;
+            out.push((p, kind));
+        }
+    }
+    out
+}
+
+fn options(mode: Mode, principal_only: bool) -> QueryOptions {
+    QueryOptions { mode, principal_only, ..QueryOptions::default() }
+}
+
+#[derive(Default)]
+struct Stats {
+    points: usize,
+    kinds: [usize; 3],
+    /// Worst `d_lib - d_ref` (how much farther the library is), over points with both finite.
+    worst_farther: f64,
+    /// Worst `d_ref - d_lib` (how much nearer the library is).
+    worst_nearer: f64,
+    worst_farther_of_bound: f64,
+    worst_nearer_of_bound: f64,
+    max_b_safe: f64,
+    max_b_useful: f64,
+    obstacle: usize,
+    clear: usize,
+}
+
+fn check_point(
+    map: &DepthGridMap,
+    evidence: &Evidence,
+    reference: &Reference,
+    p: DVec3,
+    kind: Kind,
+    stats: &mut Stats,
+    failures: &mut Vec<String>,
+) {
+    let rig = map.rig();
+    let (b_safe, b_useful) = bounds(rig, p, RHO);
+    stats.max_b_safe = stats.max_b_safe.max(b_safe);
+    stats.max_b_useful = stats.max_b_useful.max(b_useful);
+    let query = Query::new(map);
+    let run = |o: QueryOptions| query.evaluate_point(evidence, &point(p, RHO), &o);
+    let all = run(options(Mode::All, false));
+    let image = run(options(Mode::Image, false));
+    let min = run(options(Mode::Min, false));
+    let only = run(options(Mode::All, true));
+    let d_ref = reference.nearest(p, RHO + b_useful);
+    let mut fail = |what: &str| {
+        failures.push(format!(
+            "{what}: point {p} ({kind:?}), reference {d_ref:?}, b_safe {b_safe:.4}, b_useful {b_useful:.4}\n  all {all:?}\n  image {image:?}\n  min {min:?}\n  principal only {only:?}"
+        ))
+    };
+    stats.points += 1;
+    stats.kinds[kind as usize] += 1;
+    match all.status {
+        Status::Obstacle => stats.obstacle += 1,
+        Status::Clear => stats.clear += 1,
+        _ => fail("status must be Obstacle or Clear (the cube is inside every view)"),
+    }
+    // (a) Safety.
+    if let Some(d) = d_ref.filter(|&d| d < RHO) {
+        if d + b_safe < RHO {
+            if !(all.status == Status::Obstacle && all.distance <= d + b_safe) {
+                fail("SAFETY: library farther than reference + b_safe");
+            }
+        } else if all.status == Status::Obstacle && all.distance > d + b_safe {
+            fail("SAFETY: library farther than reference + b_safe (near rho)");
+        }
+    }
+    // (b) Usefulness.
+    if all.status == Status::Obstacle {
+        match d_ref {
+            Some(d) if d <= all.distance + b_useful => {}
+            _ => fail("USEFULNESS: library reports an obstacle the reference has nowhere near"),
+        }
+    }
+    if let Some(d) = d_ref
+        && all.status == Status::Obstacle
+    {
+        stats.worst_farther = stats.worst_farther.max(all.distance - d);
+        stats.worst_nearer = stats.worst_nearer.max(d - all.distance);
+        stats.worst_farther_of_bound = stats.worst_farther_of_bound.max((all.distance - d) / b_safe);
+        stats.worst_nearer_of_bound = stats.worst_nearer_of_bound.max((d - all.distance) / b_useful);
+    }
+    // Mode::Image scans every pixel: the same answer as the window.
+    let same = all.status == image.status
+        && all.count == image.count
+        && all.distance.to_bits() == image.distance.to_bits()
+        && all.nearest == image.nearest
+        && (all.direction - image.direction).length() <= 1e-12;
+    if !same {
+        fail("Mode::Image differs from Mode::All");
+    }
+    // Mode::Min: the same distance.
+    let min_same = min.status == all.status
+        && (min.distance == all.distance || (min.distance - all.distance).abs() <= 1e-12)
+        && min.count == u32::from(all.count > 0);
+    if !min_same {
+        fail("Mode::Min distance or status differs from Mode::All");
+    }
+    // Principal only: every gray cell is an obstacle, never farther.
+    if only.distance > all.distance || only.distance.is_nan() {
+        fail("principal_only distance above the all-camera distance");
+    }
+    if all.status == Status::Obstacle && only.status != Status::Obstacle {
+        fail("principal_only Clear where all cameras find an obstacle");
+    }
+}
+
+fn run_scenes(seed: u64, scenes: &[usize], per_kind: usize) {
+    let mut rng = SplitMix64::new(seed);
+    let mut stats = Stats::default();
+    let mut failures = Vec::new();
+    for (n, &cameras) in scenes.iter().enumerate() {
+        let scene = random_scene(&mut rng);
+        let rig = random_rig(&mut rng, cameras);
+        let images = Images::render(&rig, &scene);
+        let map = map(&rig);
+        let evidence = images.evidence(&rig, false, RobotShadow::default());
+        let reference = Reference::new(&rig.cameras, &images.depth, RHO + 0.3);
+        let points = control_points(&mut rng, &rig, &scene, &reference, per_kind);
+        assert!(points.len() >= 2 * per_kind, "scene {n}: only {} usable control points", points.len());
+        for (p, kind) in points {
+            check_point(&map, &evidence, &reference, p, kind, &mut stats, &mut failures);
+        }
+    }
+    println!(
+        "{} points (free {}, near a surface {}, gray {}): {} obstacle, {} clear",
+        stats.points, stats.kinds[0], stats.kinds[1], stats.kinds[2], stats.obstacle, stats.clear
+    );
+    println!(
+        "library farther than reference by at most {:.4} m ({:.3} of b_safe, b_safe <= {:.4}); nearer by at most {:.4} m ({:.3} of b_useful, b_useful <= {:.4})",
+        stats.worst_farther,
+        stats.worst_farther_of_bound,
+        stats.max_b_safe,
+        stats.worst_nearer,
+        stats.worst_nearer_of_bound,
+        stats.max_b_useful
+    );
+    assert!(stats.obstacle > 0 && stats.clear > 0, "the scenes should give both answers");
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn reference_two_cameras_safety_and_usefulness_and_modes_agree() {
+    run_scenes(0x0005_eed0_0002, &[2, 2, 2, 2, 2], 12);
+}
+
+#[test]
+fn reference_three_cameras_safety_and_usefulness_and_modes_agree() {
+    run_scenes(0x0005_eed0_0003, &[3, 3, 3, 3, 3], 12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Figs. 8-9 on the bundled scene, rendered without noise.
+
+struct Bundled {
+    rig: Rig,
+    scene: Scene,
+    points: Vec<depthgrid::query::ControlPoint>,
+    images: Images,
+    map: DepthGridMap,
+}
+
+fn bundled() -> Bundled {
+    let (rig, scene, points) = depthgrid::scene::bundled::scene();
+    let images = Images::render(&rig, &scene);
+    let map = map(&rig);
+    Bundled { rig, scene, points, images, map }
+}
+
+fn describe(r: &PointResult) -> String {
+    format!("{:?} {:.4} nearest {:?}", r.status, r.distance, r.nearest.map(|n| format!("{n:.3}")))
+}
+
+#[test]
+fn fig8_shadow_of_the_raised_arm_is_an_obstacle_to_the_principal_alone_and_cleared_by_both() {
+    use depthgrid::scene::bundled::raised_arm;
+    let b = bundled();
+    let evidence = b.images.evidence(&b.rig, true, RobotShadow::default());
+    let query = Query::new(&b.map);
+    let arm = raised_arm();
+    let principal = b.rig.principal();
+    let eye = principal.world_from_camera.translation;
+    let in_arm_shadow = |x: DVec3| {
+        let v = x - eye;
+        arm.ray(eye, v.normalize()).is_some_and(|t| t < v.length())
+    };
+    // Whether `x` lies behind the arm in the principal's pixels: a pixel within half a pixel of
+    // `x`'s projection measures a point of the arm's surface (the library's reported points lie
+    // on pixel edges).
+    let behind_arm_pixel = |x: DVec3| {
+        let (u, v, d) = project(principal, x);
+        let i = &principal.intrinsics;
+        [(-0.5, 0.0), (0.5, 0.0), (0.0, -0.5), (0.0, 0.5), (0.0, 0.0)].iter().any(|(du, dv)| {
+            pixel_of(i, u + du, v + dv).is_some_and(|(px, py)| {
+                let m = b.images.depth[0][py * i.width as usize + px] as f64;
+                m > 0.0 && m < d && arm.distance(world_at(principal, px as f64, py as f64, m)) < 2e-3
+            })
+        })
+    };
+    let rho = depthgrid::scene::bundled::RHO;
+    // Free-space points beside the robot, where the arm's gray area passes (Fig. 8): on a lattice
+    // around the shadow's points nearest to the bundled control points, outside the shadow, with
+    // no real obstacle and no robot within 0.3 m.
+    let mut candidates = Vec::new();
+    for cp in &b.points {
+        let mut nearest_shadow = (f64::INFINITY, DVec3::ZERO);
+        for i in 0..=40 {
+            let on_axis = arm.a.lerp(arm.b, i as f64 / 40.0);
+            let d = (on_axis - eye).normalize();
+            let t = (cp.position - eye).dot(d).max((on_axis - eye).length() + arm.radius);
+            let x = eye + d * t;
+            if (x - cp.position).length() < nearest_shadow.0 {
+                nearest_shadow = ((x - cp.position).length(), x);
+            }
+        }
+        let x = nearest_shadow.1;
+        for (i, j, k) in (0..125).map(|n| (n % 5, (n / 5) % 5, n / 25)) {
+            let c = x + DVec3::new(i as f64 - 2.0, j as f64 - 2.0, k as f64 - 2.0) * 0.06;
+            if !in_arm_shadow(c) && b.scene.distance_to_robot(c) >= 0.3 && b.scene.distance_to_obstacles(c) >= 0.3 {
+                candidates.push(c);
+            }
+        }
+    }
+    assert!(!candidates.is_empty());
+    let mut shown = 0;
+    for &c in &candidates {
+        let only = query.evaluate_point(&evidence, &point(c, rho), &options(Mode::All, true));
+        let both = query.evaluate_point(&evidence, &point(c, rho), &options(Mode::All, false));
+        // Principal-only never farther than both.
+        assert!(only.distance <= both.distance, "{c}: only {} both {}", describe(&only), describe(&both));
+        let shadow =
+            only.status == Status::Obstacle && only.distance < 0.25 && only.nearest.is_some_and(behind_arm_pixel);
+        if shadow && (both.status == Status::Clear || both.distance > only.distance + 0.1) {
+            if shown < 6 {
+                println!("{c:.3}: principal only {} | both cameras {}", describe(&only), describe(&both));
+            }
+            shown += 1;
+        }
+    }
+    println!(
+        "{shown} of {} free-space points near the robot see the arm's shadow alone and not with both cameras",
+        candidates.len()
+    );
+    assert!(
+        shown >= 10 && 2 * shown >= candidates.len(),
+        "the Fig. 8 effect: a shadow obstacle near the robot for the principal alone, cleared by the second camera"
+    );
+}
+
+#[test]
+fn fig8_bundled_control_points_see_their_own_link_shadow_with_the_principal_alone() {
+    // With the principal alone, the gray area behind each link beyond the default thickness is
+    // unknown space: every bundled control point (on a link axis) reads it at about
+    // T - r (r = link radius 0.04-0.07 m, T = 0.15 m), which masks the arm's shadow of Fig. 8 at
+    // those points. With both cameras the distances are larger.
+    let b = bundled();
+    let evidence = b.images.evidence(&b.rig, true, RobotShadow::default());
+    let query = Query::new(&b.map);
+    for cp in &b.points {
+        let only = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &options(Mode::All, true));
+        let both = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &options(Mode::All, false));
+        println!("{}: principal only {} | both {}", cp.id, describe(&only), describe(&both));
+        assert_eq!(only.status, Status::Obstacle);
+        assert!(only.distance > 0.04 && only.distance < 0.12, "{}: {}", cp.id, describe(&only));
+        assert!(b.scene.distance_to_robot(only.nearest.unwrap()) < 0.06, "{}: nearest not next to the robot", cp.id);
+        assert!(both.distance > only.distance + 0.03, "{}: both {}", cp.id, describe(&both));
+    }
+}
+
+#[test]
+fn fig9_hidden_hand_found_with_both_cameras_missed_by_the_principal_alone() {
+    use depthgrid::scene::bundled::HIDDEN_HAND;
+    let b = bundled();
+    let hand = HIDDEN_HAND;
+    let principal = b.rig.principal();
+    // The hand is hidden from the principal: every pixel toward it sees the robot.
+    let i = &principal.intrinsics;
+    let mut pixels = 0;
+    for n in 0..400 {
+        let dir = SplitMix64::new(n).unit_vector();
+        let s = hand.centre + dir * hand.radius;
+        let (u, v, d) = project(principal, s);
+        let (x, y) = pixel_of(i, u, v).unwrap();
+        let k = y * i.width as usize + x;
+        let (m, r) = (b.images.depth[0][k], b.images.robot[0][k]);
+        assert!(r > 0.0 && m == r && (m as f64) < d, "hand point {s} visible to the principal");
+        pixels += 1;
+    }
+    assert!(pixels > 0);
+    let evidence = b.images.evidence(&b.rig, true, RobotShadow::default());
+    // The paper's single-camera practice: the removed robot leaves free space behind it.
+    let removed = b.images.evidence(&b.rig, true, RobotShadow::Thickness { metres: 10.0 });
+    let query = Query::new(&b.map);
+    let mut found = 0;
+    for cp in &b.points {
+        let truth = hand.distance(cp.position);
+        if !(truth < 0.26 && b.scene.distance_to_obstacles(cp.position) == truth) {
+            continue;
+        }
+        let both = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &options(Mode::All, false));
+        let single = query.evaluate_point(&removed, &point(cp.position, cp.rho), &options(Mode::All, true));
+        println!(
+            "{}: hand at {truth:.4} | both {} | principal alone, robot removed {}",
+            cp.id,
+            describe(&both),
+            describe(&single)
+        );
+        assert_eq!(both.status, Status::Obstacle, "{}", cp.id);
+        let n = both.nearest.unwrap();
+        assert!(hand.distance(n) < 0.05, "{}: nearest obstacle {n} is not at the hand", cp.id);
+        assert!(
+            both.distance <= truth + 1e-3 && both.distance >= truth - 0.05,
+            "{}: {} vs hand at {truth}",
+            cp.id,
+            both.distance
+        );
+        // Alone, with the robot removed, the principal sees nothing at the hand.
+        assert!(
+            single.status == Status::Clear
+                || single.nearest.is_some_and(|n| hand.distance(n) > 0.1)
+                || single.distance > truth + 0.05,
+            "{}: the principal alone should miss the hand: {}",
+            cp.id,
+            describe(&single)
+        );
+        found += 1;
+    }
+    assert!(found >= 4, "the bundled hand should be the nearest obstacle of several control points, got {found}");
+}
