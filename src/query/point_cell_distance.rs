@@ -38,7 +38,8 @@ impl ColumnRay {
         let u = i.ray_camera(hx, hy);
         let uu = u.length_squared();
         let t_star = p.dot(u) / uu;
-        let h2 = (p.length_squared() - uu * t_star * t_star).max(0.0);
+        // Directly, not as |P|² - |u|² t*²: that difference cancels when P is on the ray.
+        let h2 = (p - u * t_star).length_squared();
         ColumnRay { u, uu, t_star, h2 }
     }
 
