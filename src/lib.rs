@@ -6,9 +6,15 @@
 //!
 //! Data flows one way: [`rig`] → [`grid`] → [`map`] → [`frame`] → [`query`] → [`query::PointResult`].
 
+#![allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(a < b)` is how a NaN is turned away")]
+
+pub mod baseline;
+pub mod bench;
+pub mod calibration;
 pub mod camera;
 pub mod error;
 pub mod frame;
+pub mod gpu;
 pub mod grid;
 pub mod map;
 pub mod query;
