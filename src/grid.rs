@@ -97,12 +97,24 @@ impl DepthGrid {
         Some(k)
     }
 
-    /// The cell holding `d`, with depths outside the grid clamped to the first or last cell.
+    /// The cell holding `d`, with depths outside the grid (and NaN) clamped to the first or last
+    /// cell. The query's hot path: one correction step, since the closed form is off by at most
+    /// one cell, and only next to a boundary.
+    #[inline]
     pub fn cell_of_depth_clamped(&self, d: f64) -> u32 {
-        if d < self.d_min() {
-            0
+        let p = &self.params;
+        let guess = match p.quantization {
+            Quantization::Uniform => (d - p.d_min) * self.inv_step,
+            Quantization::Proportional => (d / p.d_min).ln() * self.inv_step,
+        };
+        // `as` saturates: negative and NaN guesses give 0.
+        let k = (guess as u32).min(p.cells - 1);
+        if k > 0 && d < self.boundaries[k as usize] {
+            k - 1
+        } else if k + 1 < p.cells && d >= self.boundaries[k as usize + 1] {
+            k + 1
         } else {
-            self.cell_of_depth(d).unwrap_or(self.params.cells - 1)
+            k
         }
     }
 }
@@ -135,6 +147,23 @@ mod tests {
         assert_eq!(g.cell_of_depth(0.28), None);
         assert_eq!(g.cell_of_depth(g.d_max()), None);
         assert_eq!(g.cell_of_depth(f64::NAN), None);
+    }
+
+    #[test]
+    fn clamped_lookup_agrees_with_the_exact_one() {
+        for q in [Quantization::Uniform, Quantization::Proportional] {
+            let g = grid(q);
+            for k in 0..g.cells() {
+                for d in [g.near(k), g.near(k) + 1e-12, g.far(k) - 1e-12, 0.5 * (g.near(k) + g.far(k))] {
+                    if let Some(exact) = g.cell_of_depth(d) {
+                        assert_eq!(g.cell_of_depth_clamped(d), exact, "{q:?} {d}");
+                    }
+                }
+            }
+            assert_eq!(g.cell_of_depth_clamped(0.0), 0);
+            assert_eq!(g.cell_of_depth_clamped(f64::NAN), 0);
+            assert_eq!(g.cell_of_depth_clamped(1e9), g.cells() - 1);
+        }
     }
 
     #[test]

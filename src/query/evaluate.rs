@@ -288,7 +288,7 @@ impl<'m> Query<'m> {
                         if p2 * uu - pu * pu >= limit * limit * uu {
                             continue;
                         }
-                        let ray = ColumnRay::new(&i, p, q.px, q.py, gx, gy);
+                        let ray = ColumnRay::along(p, DVec3::new(ux, uy, 1.0));
                         if ray.h2 >= limit * limit {
                             continue;
                         }

@@ -35,7 +35,11 @@ impl ColumnRay {
     pub fn new(i: &Intrinsics, p: DVec3, px: f64, py: f64, ox: u32, oy: u32) -> Self {
         let hx = px.clamp(ox as f64 - 0.5, ox as f64 + 0.5);
         let hy = py.clamp(oy as f64 - 0.5, oy as f64 + 0.5);
-        let u = i.ray_camera(hx, hy);
+        Self::along(p, i.ray_camera(hx, hy))
+    }
+
+    /// The ray `t u` (`u.z = 1`) and the point `p` (principal frame, metres).
+    pub fn along(p: DVec3, u: DVec3) -> Self {
         let uu = u.length_squared();
         let t_star = p.dot(u) / uu;
         // Directly, not as |P|² - |u|² t*²: that difference cancels when P is on the ray.
