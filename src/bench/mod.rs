@@ -1,0 +1,19 @@
+//! `depthgrid bench`: the on-line cycle of the depth grid against the baselines of
+//! [`crate::baseline`] on the same frames, its scaling with cameras, control points, `rho` and
+//! image size, and the offline map build's time and memory. Inputs are generated from a fixed
+//! seed before any timing; every number is the median of several runs.
+
+pub mod backend;
+pub mod config;
+pub mod font;
+pub mod inputs;
+pub mod machine;
+pub mod plot;
+pub mod report;
+pub mod run;
+pub mod timing;
+
+pub use backend::CycleBackend;
+pub use config::BenchConfig;
+pub use report::Report;
+pub use run::{run, run_config};

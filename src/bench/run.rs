@@ -1,0 +1,258 @@
+//! The bench runner behind `depthgrid bench`.
+
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::path::Path;
+
+use crate::baseline::{PointCloud, PointCloudTree, VoxelGrid};
+use crate::frame::{Evidence, RobotShadow};
+use crate::map::DepthGridMap;
+use crate::query::{ControlPoint, Query, QueryOptions, Status};
+
+use super::backend::CycleBackend;
+use super::config::BenchConfig;
+use super::inputs::{Frames, bundled_points, rig, sampled_points};
+use super::machine::Machine;
+use super::plot::scaling_png;
+use super::report::{BaselineBuild, BaselineTiming, CaseResult, CycleTiming, Report, RigResult, Sweep};
+use super::timing::measure;
+
+/// `depthgrid bench [--quick] [--json] [--out DIR]`: runs the full (or quick) bench, prints the
+/// markdown tables (or the JSON), and with `out` writes `bench.md`, `bench.json` and
+/// `scaling.png` there.
+pub fn run(quick: bool, json: bool, out: Option<&Path>) -> Result<(), String> {
+    let config = if quick { BenchConfig::quick() } else { BenchConfig::full() };
+    let report = run_config(&config, &mut [])?;
+    let (markdown, json_text) = (report.markdown(), report.to_json());
+    println!("{}", if json { &json_text } else { &markdown });
+    if let Some(dir) = out {
+        let write = |name: &str, bytes: &[u8]| {
+            let path = dir.join(name);
+            std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))
+        };
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        write("bench.md", markdown.as_bytes())?;
+        write("bench.json", json_text.as_bytes())?;
+        write("scaling.png", &scaling_png(&report))?;
+        eprintln!("bench: wrote bench.md, bench.json and scaling.png to {}", dir.display());
+    }
+    Ok(())
+}
+
+/// What a case asks: a rig, a set of points and a radius.
+#[derive(Clone, Debug, PartialEq)]
+struct CaseSpec {
+    sweep: Sweep,
+    cameras: usize,
+    size: (u32, u32),
+    /// `None`: the 9 bundled points; `Some(n)`: `n` sampled points.
+    sampled: Option<usize>,
+    rho: f64,
+}
+
+impl CaseSpec {
+    fn points(&self, seed: u64) -> Vec<ControlPoint> {
+        match self.sampled {
+            None => bundled_points(self.rho),
+            Some(n) => sampled_points(n, self.rho, seed),
+        }
+    }
+}
+
+fn cases(config: &BenchConfig) -> Vec<CaseSpec> {
+    let base = config.resolutions[0];
+    let case = |sweep, cameras, size, sampled, rho| CaseSpec { sweep, cameras, size, sampled, rho };
+    let mut cases: Vec<CaseSpec> = config.cameras.iter().map(|&k| case(Sweep::Cameras, k, base, None, 0.4)).collect();
+    cases.extend(config.points.iter().map(|&n| case(Sweep::Points, 2, base, Some(n), 0.4)));
+    cases.extend(config.rhos.iter().map(|&r| case(Sweep::Rho, 2, base, None, r)));
+    cases.extend(config.resolutions.iter().map(|&s| case(Sweep::Resolution, 2, s, None, 0.4)));
+    cases
+}
+
+const KD_TREE: &str = "k-d tree";
+
+fn voxel_name(side: f64) -> String {
+    format!("voxel {} cm", side * 100.0)
+}
+
+/// Runs `config`: the CPU cycle, each of `backends`, and the baselines on every case. Every input
+/// (rigs, frames, points) is made before the first timing.
+pub fn run_config(config: &BenchConfig, backends: &mut [&mut dyn CycleBackend]) -> Result<Report, String> {
+    if config.resolutions.is_empty() {
+        return Err("bench config has no image size".into());
+    }
+    let cases = cases(config);
+    let mut rigs_wanted: Vec<(usize, (u32, u32))> = Vec::new();
+    for c in &cases {
+        if !rigs_wanted.contains(&(c.cameras, c.size)) {
+            rigs_wanted.push((c.cameras, c.size));
+        }
+    }
+    eprintln!("bench ({}): rendering {} rigs' frames", config.name, rigs_wanted.len());
+    let mut frames = Frames::new();
+    let inputs: Vec<_> = rigs_wanted
+        .iter()
+        .map(|&(k, (w, h))| {
+            let rig = rig(k, w, h);
+            let frame = frames.frame(&rig);
+            (rig, frame)
+        })
+        .collect();
+    let points: Vec<Vec<ControlPoint>> = cases.iter().map(|c| c.points(config.seed)).collect();
+    let shadow = RobotShadow::default();
+    let options = QueryOptions::default();
+    let mut case_results: Vec<Option<CaseResult>> = vec![None; cases.len()];
+    let mut rig_results = Vec::new();
+    for ((cameras, (width, height)), (rig, frame)) in rigs_wanted.iter().copied().zip(&inputs) {
+        eprintln!("bench: {cameras} cameras at {width}x{height}: map build");
+        let mut built = None;
+        let map_build = measure(config.map, || built = Some(DepthGridMap::build(rig, &mut |_| {})));
+        let map = built.expect("measure runs at least once");
+        let query = Query::new(&map);
+        for b in backends.iter_mut() {
+            b.prepare(&map)?;
+        }
+        let workspace = rig.workspace.ok_or("the bench rig has a workspace")?;
+        let with_baselines = config.baselines_on_every_rig || (cameras, (width, height)) == (2, config.resolutions[0]);
+        eprintln!("bench: {cameras} cameras at {width}x{height}: baselines");
+        let mut grids = Vec::new();
+        let mut builds = Vec::new();
+        let voxel_sizes = if with_baselines { config.voxel_sizes.as_slice() } else { &[] };
+        for &side in voxel_sizes {
+            let mut grid = VoxelGrid::new(workspace, side);
+            let build = measure(config.frame, || {
+                grid.clear();
+                grid.insert_frame(rig, frame, shadow, 0);
+            });
+            let elements = grid.dims().iter().product();
+            builds.push(BaselineBuild { name: voxel_name(side), build, memory_bytes: grid.memory_bytes(), elements });
+            grids.push(grid);
+        }
+        let mut tree = None;
+        if with_baselines {
+            let mut built = None;
+            let build = measure(config.frame, || {
+                built = Some(PointCloudTree::build(PointCloud::from_frame(rig, frame, Some(workspace))))
+            });
+            let t = built.expect("measure runs at least once");
+            builds.push(BaselineBuild {
+                name: KD_TREE.into(),
+                build,
+                memory_bytes: t.len() * size_of::<[f32; 3]>(),
+                elements: t.len(),
+            });
+            tree = Some((t, build));
+        }
+
+        for (n, case) in cases.iter().enumerate() {
+            if (case.cameras, case.size) != (cameras, (width, height)) {
+                continue;
+            }
+            // A case repeated in several sweeps is measured once.
+            if let Some(same) = cases[..n].iter().position(|o| {
+                (o.cameras, o.size, o.sampled, o.rho) == (case.cameras, case.size, case.sampled, case.rho)
+            }) {
+                let mut copy = case_results[same].clone().expect("measured above");
+                copy.sweep = case.sweep;
+                case_results[n] = Some(copy);
+                continue;
+            }
+            let points = &points[n];
+            let mut within_rho = BTreeMap::new();
+            let warm_evidence = Evidence::new(rig, frame, shadow);
+            let first = query.evaluate(&warm_evidence, points, &options).map_err(|e| e.to_string())?;
+            let hits = |r: &[crate::query::PointResult]| r.iter().filter(|r| r.status != Status::Clear).count();
+            within_rho.insert("cpu".to_string(), hits(&first));
+            let warm = measure(config.cycle, || {
+                black_box(query.evaluate(&warm_evidence, points, &options).ok());
+            });
+            let new_frame = measure(config.cycle, || {
+                let evidence = Evidence::new(rig, frame, shadow);
+                black_box(query.evaluate(&evidence, points, &options).ok());
+            });
+            let mut cycles = vec![CycleTiming { backend: "cpu".into(), warm, new_frame }];
+            for b in backends.iter_mut() {
+                b.new_frame(frame, shadow)?;
+                let first = b.cycle(points, &options)?;
+                within_rho.insert(b.name().to_string(), hits(&first));
+                let mut failed = None;
+                let warm = measure(config.cycle, || {
+                    if let Err(e) = b.cycle(points, &options) {
+                        failed = Some(e);
+                    }
+                });
+                let new_frame = measure(config.cycle, || {
+                    if let Err(e) = b.new_frame(frame, shadow).and_then(|()| b.cycle(points, &options)) {
+                        failed = Some(e);
+                    }
+                });
+                if let Some(e) = failed {
+                    return Err(format!("backend {}: {e}", b.name()));
+                }
+                cycles.push(CycleTiming { backend: b.name().to_string(), warm, new_frame });
+            }
+            let mut baselines = Vec::new();
+            for (grid, build) in grids.iter().zip(&builds) {
+                within_rho.insert(build.name.clone(), grid.nearest_all(points, 0).iter().flatten().count());
+                let query = measure(config.frame, || {
+                    black_box(grid.nearest_all(points, 0));
+                });
+                baselines.push(BaselineTiming {
+                    name: build.name.clone(),
+                    build: build.build,
+                    query,
+                    total_ms: build.build.median_ms + query.median_ms,
+                });
+            }
+            if let Some((tree, build)) = &tree {
+                within_rho.insert(KD_TREE.into(), tree.nearest_all(points, 0).iter().flatten().count());
+                let query = measure(config.frame, || {
+                    black_box(tree.nearest_all(points, 0));
+                });
+                baselines.push(BaselineTiming {
+                    name: KD_TREE.into(),
+                    build: *build,
+                    query,
+                    total_ms: build.median_ms + query.median_ms,
+                });
+            }
+            eprintln!(
+                "bench: {:?} {cameras} cameras {width}x{height} {} points rho {}: cpu warm {:.3} ms, new frame {:.3} ms",
+                case.sweep,
+                points.len(),
+                case.rho,
+                warm.median_ms,
+                new_frame.median_ms
+            );
+            case_results[n] = Some(CaseResult {
+                sweep: case.sweep,
+                cameras,
+                width,
+                height,
+                points: points.len(),
+                points_source: if case.sampled.is_some() { "sampled" } else { "bundled" }.into(),
+                rho: case.rho,
+                cycles,
+                baselines,
+                within_rho,
+            });
+        }
+        rig_results.push(RigResult {
+            cameras,
+            width,
+            height,
+            cells: rig.grid.cells,
+            map_build,
+            map_memory_bytes: map.memory_bytes(),
+            baselines: builds,
+        });
+    }
+    let report = Report {
+        config: config.name.clone(),
+        machine: Machine::detect(),
+        cases: case_results.into_iter().map(|c| c.expect("every case measured")).collect(),
+        rigs: rig_results,
+        targets: Vec::new(),
+    };
+    Ok(report.with_targets())
+}
