@@ -42,7 +42,9 @@ fn bundled(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("offline");
     group.sample_size(10);
-    group.bench_function("map_build_640x480x343_one_secondary", |b| b.iter(|| black_box(DepthGridMap::build(&rig, &mut |_| {}))));
+    group.bench_function("map_build_640x480x343_one_secondary", |b| {
+        b.iter(|| black_box(DepthGridMap::build(&rig, &mut |_| {})))
+    });
     group.finish();
 }
 

@@ -141,7 +141,11 @@ mod tests {
             intrinsics: Intrinsics { fx: 525.0, fy: 520.0, cx: 319.5, cy: 239.5, width: 640, height: 480 },
             depth_scale: 0.001,
             world_from_camera: Pose {
-                rotation: DMat3::from_cols(DVec3::new(0.0, 1.0, 0.0), DVec3::new(0.0, 0.0, -1.0), DVec3::new(-1.0, 0.0, 0.0)),
+                rotation: DMat3::from_cols(
+                    DVec3::new(0.0, 1.0, 0.0),
+                    DVec3::new(0.0, 0.0, -1.0),
+                    DVec3::new(-1.0, 0.0, 0.0),
+                ),
                 translation: DVec3::new(3.5, 0.0, 1.2),
             },
         }

@@ -6,12 +6,17 @@ use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
+use depthgrid::gpu::{Backend, Chosen, GpuQuery, choose_backend};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, load_points_csv};
 use depthgrid::rig::Rig;
 
 #[derive(Parser)]
-#[command(name = "depthgrid", version, about = "Distances from robot control points to obstacles seen by several depth cameras")]
+#[command(
+    name = "depthgrid",
+    version,
+    about = "Distances from robot control points to obstacles seen by several depth cameras"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -24,6 +29,9 @@ enum Command {
         /// Folder holding rig.toml, frame/ and points.csv.
         #[arg(long, default_value_os_t = bundled_dir())]
         scene: PathBuf,
+        /// Where the query runs: a hardware GPU if there is one (auto), a GPU adapter, or the CPU.
+        #[arg(long, default_value = "auto")]
+        backend: Backend,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -77,6 +85,9 @@ struct EvalArgs {
     /// Robot thickness behind a robot pixel for `--robot-shadow thickness` (metres).
     #[arg(long, default_value_t = 0.15)]
     thickness: f64,
+    /// Where the query runs: a hardware GPU if there is one (auto), a GPU adapter, or the CPU.
+    #[arg(long, default_value = "auto")]
+    backend: Backend,
 }
 
 #[derive(Subcommand)]
@@ -120,8 +131,8 @@ fn bundled_dir() -> PathBuf {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Demo { scene: bundled_dir() }) {
-        Command::Demo { scene } => demo(&scene),
+    let result = match cli.command.unwrap_or(Command::Demo { scene: bundled_dir(), backend: Backend::Auto }) {
+        Command::Demo { scene, backend } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
         Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
         Command::Scene { command: SceneCommand::Write { dir } } => {
@@ -145,7 +156,9 @@ fn ms(d: Duration) -> f64 {
 fn map_build(rig_path: &Path, output: &Path) -> Result<(), String> {
     let rig = Rig::load(rig_path).map_err(|e| e.to_string())?;
     let bar = indicatif::ProgressBar::new(1000);
-    bar.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}").map_err(|e| e.to_string())?);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}").map_err(|e| e.to_string())?,
+    );
     bar.set_message("building depth grid map");
     let start = Instant::now();
     let map = DepthGridMap::build(&rig, &mut |f| bar.set_position((f * 1000.0) as u64));
@@ -201,6 +214,51 @@ fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<
     Ok(Loaded { rig, map, map_ms, map_loaded, frame, decode_ms, points })
 }
 
+/// The query on the backend the user picked.
+enum Engine<'a> {
+    Cpu { rig: &'a Rig, query: Query<'a>, evidence: Option<Evidence> },
+    Gpu(Box<GpuQuery<'a>>),
+}
+
+impl<'a> Engine<'a> {
+    /// `context` holds the GPU device when `chosen` is a GPU; it must outlive the engine.
+    fn new(map: &'a DepthGridMap, chosen: &'a Chosen) -> Result<Self, String> {
+        Ok(match chosen {
+            Chosen::Cpu => Engine::Cpu { rig: map.rig(), query: Query::new(map), evidence: None },
+            Chosen::Gpu(context) => {
+                Engine::Gpu(Box::new(GpuQuery::new(&context.device, &context.queue, map).map_err(|e| e.to_string())?))
+            }
+        })
+    }
+
+    fn describe(chosen: &Chosen) -> String {
+        match chosen {
+            Chosen::Cpu => "cpu".into(),
+            Chosen::Gpu(context) => format!("gpu on {}", context.describe()),
+        }
+    }
+
+    /// Takes a new frame: the pixels' evidence, once per frame.
+    fn new_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<(), String> {
+        match self {
+            Engine::Cpu { rig, evidence, .. } => *evidence = Some(Evidence::new(rig, frame, shadow)),
+            Engine::Gpu(gpu) => gpu.upload_frame(frame, shadow).map_err(|e| e.to_string())?,
+        }
+        Ok(())
+    }
+
+    /// One query cycle on the last frame.
+    fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, String> {
+        match self {
+            Engine::Cpu { query, evidence, .. } => {
+                let evidence = evidence.as_ref().ok_or("no frame given to the query yet")?;
+                query.evaluate(evidence, points, options).map_err(|e| e.to_string())
+            }
+            Engine::Gpu(gpu) => gpu.evaluate(points, options).map_err(|e| e.to_string()),
+        }
+    }
+}
+
 fn eval(args: &EvalArgs) -> Result<(), String> {
     let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
     let shadow = match args.robot_shadow {
@@ -225,18 +283,23 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
         principal_only: args.principal_only,
         ..QueryOptions::default()
     };
+    let chosen = choose_backend(args.backend).map_err(|e| e.to_string())?;
+    let mut engine = Engine::new(&l.map, &chosen)?;
     let t = Instant::now();
-    let evidence = Evidence::new(&l.rig, &l.frame, shadow);
+    engine.new_frame(&l.frame, shadow)?;
     let evidence_ms = ms(t.elapsed());
-    let query = Query::new(&l.map);
     let t = Instant::now();
-    let results = query.evaluate(&evidence, &l.points, &options).map_err(|e| e.to_string())?;
+    for (n, p) in l.points.iter().enumerate() {
+        p.validate(&args.points, n + 2).map_err(|e| e.to_string())?;
+    }
+    let results = engine.evaluate(&l.points, &options)?;
     let query_ms = ms(t.elapsed());
     if args.json {
         let points: Vec<_> = l.points.iter().zip(&results).map(|(p, r)| point_json(p, r)).collect();
         let out = serde_json::json!({
             "rig": args.rig,
             "frames": args.frames,
+            "backend": Engine::describe(&chosen),
             "options": {
                 "mode": options.mode,
                 "confirmation": options.confirmation,
@@ -256,7 +319,14 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
     } else {
         println!("{:<8} {:<13} {:>10} {:>6}  direction", "id", "status", "distance", "count");
         for (p, r) in l.points.iter().zip(&results) {
-            println!("{:<8} {:<13} {:>10} {:>6}  {}", p.id, status_name(r), distance_text(r), r.count, vec_text(r.direction));
+            println!(
+                "{:<8} {:<13} {:>10} {:>6}  {}",
+                p.id,
+                status_name(r),
+                distance_text(r),
+                r.count,
+                vec_text(r.direction)
+            );
         }
         println!(
             "map {} in {:.1} ms, frame decode {:.1} ms, evidence {:.2} ms, query {:.3} ms",
@@ -293,27 +363,36 @@ fn vec_text(v: glam::DVec3) -> String {
     format!("({:+.2}, {:+.2}, {:+.2})", v.x, v.y, v.z)
 }
 
-fn demo(scene: &Path) -> Result<(), String> {
+fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
     let l = load(&scene.join("rig.toml"), &scene.join("frame"), &scene.join("points.csv"), None)?;
+    let chosen = choose_backend(backend).map_err(|e| e.to_string())?;
     println!(
-        "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}), backend: cpu",
+        "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}), backend: {}",
         scene.display(),
         l.rig.cameras.len(),
         l.rig.principal().name,
         l.rig.principal().intrinsics.width,
         l.rig.principal().intrinsics.height,
-        l.rig.grid.cells
+        l.rig.grid.cells,
+        Engine::describe(&chosen)
     );
-    println!("map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms\n", l.map_ms, l.map.memory_bytes() as f64 / 1e6, l.decode_ms);
-    let query = Query::new(&l.map);
+    println!(
+        "map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms\n",
+        l.map_ms,
+        l.map.memory_bytes() as f64 / 1e6,
+        l.decode_ms
+    );
+    let mut engine = Engine::new(&l.map, &chosen)?;
     let all = QueryOptions::default();
     let principal = QueryOptions { principal_only: true, ..all };
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
     let removed = RobotShadow::Thickness { metres: f64::INFINITY };
-    let shadows = [RobotShadow::default(), RobotShadow::Free, removed];
-    let evidence: Vec<Evidence> = shadows.iter().map(|s| Evidence::new(&l.rig, &l.frame, *s)).collect();
-    let run = |e: &Evidence, o: &QueryOptions| query.evaluate(e, &l.points, o).map_err(|e| e.to_string());
-    let (one, both, free) = (run(&evidence[2], &principal)?, run(&evidence[0], &all)?, run(&evidence[1], &all)?);
+    let shadows = [RobotShadow::default(), RobotShadow::Free];
+    let mut run = |shadow: RobotShadow, o: &QueryOptions| {
+        engine.new_frame(&l.frame, shadow)?;
+        engine.evaluate(&l.points, o)
+    };
+    let (one, free, both) = (run(removed, &principal)?, run(shadows[1], &all)?, run(shadows[0], &all)?);
     let thickness = match shadows[0] {
         RobotShadow::Thickness { metres } => metres,
         RobotShadow::Free => 0.0,
@@ -332,7 +411,15 @@ fn demo(scene: &Path) -> Result<(), String> {
     );
     let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r), r.count);
     for (i, p) in l.points.iter().enumerate() {
-        println!("{:<6} {:>5.2} | {} | {} | {} | {}", p.id, p.rho, cell(&one[i]), cell(&both[i]), cell(&free[i]), vec_text(both[i].direction));
+        println!(
+            "{:<6} {:>5.2} | {} | {} | {} | {}",
+            p.id,
+            p.rho,
+            cell(&one[i]),
+            cell(&both[i]),
+            cell(&free[i]),
+            vec_text(both[i].direction)
+        );
     }
     println!(
         "\nOne camera with the robot removed sees the person's shadow as an obstacle (Fig. 8) and misses what\n\
@@ -341,17 +428,21 @@ fn demo(scene: &Path) -> Result<(), String> {
          practice) would also clear an obstacle hidden behind the robot from every camera."
     );
     let t = Instant::now();
-    let fresh = Evidence::new(&l.rig, &l.frame, shadows[0]);
-    let evidence_ms = ms(t.elapsed());
-    let cycle = median_time(201, || {
-        std::hint::black_box(query.evaluate(&fresh, &l.points, &all).ok());
-    });
+    engine.new_frame(&l.frame, shadows[0])?;
+    let first = engine.evaluate(&l.points, &all)?;
+    let first_ms = ms(t.elapsed());
+    let mut same = true;
+    let cycle = median_time(201, || same &= engine.evaluate(&l.points, &all).is_ok_and(|r| r == first));
+    if !same {
+        return Err("the query gave different answers on the same frame".into());
+    }
     println!(
-        "\nquery cycle ({} points, all cameras): median {:.3} ms = {:.0} cycles/s; per frame: evidence {:.2} ms",
+        "\nquery cycle ({} points, all cameras, {}): median {:.3} ms = {:.0} cycles/s; a new frame and its first cycle: {:.1} ms",
         l.points.len(),
+        Engine::describe(&chosen),
         ms(cycle),
         1.0 / cycle.as_secs_f64(),
-        evidence_ms
+        first_ms
     );
     Ok(())
 }

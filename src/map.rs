@@ -25,7 +25,7 @@ use crate::rig::Rig;
 pub const MAP_FORMAT_VERSION: u32 = 1;
 const MAGIC: &[u8; 8] = b"DGRIDMAP";
 /// Points closer than this to camera `k`'s plane (metres) are not seen by it.
-const MIN_DEPTH_K: f64 = 1e-6;
+pub const MIN_DEPTH_K: f64 = 1e-6;
 
 /// Where a cell falls in a secondary camera: pixel rectangle `x0..=x1`, `y0..=y1` (all inside
 /// the image) and depth span `[d_start, d_end]` (metres, camera `k`'s `z`).
@@ -137,10 +137,15 @@ impl DepthGridMap {
         }
         let version = r.u32().ok_or_else(truncated)?;
         if version != MAP_FORMAT_VERSION {
-            return Err(bad(format!("format version {version}, this build reads version {MAP_FORMAT_VERSION}: rebuild it with `depthgrid map build`")));
+            return Err(bad(format!(
+                "format version {version}, this build reads version {MAP_FORMAT_VERSION}: rebuild it with `depthgrid map build`"
+            )));
         }
         if r.u64().ok_or_else(truncated)? != fingerprint(rig) {
-            return Err(bad("built for a different rig (cameras, poses or grid differ): rebuild it with `depthgrid map build`".into()));
+            return Err(bad(
+                "built for a different rig (cameras, poses or grid differ): rebuild it with `depthgrid map build`"
+                    .into(),
+            ));
         }
         let grid = DepthGrid::new(rig.grid);
         let p = rig.principal().intrinsics;
@@ -176,7 +181,10 @@ impl DepthGridMap {
                 camera: k,
                 intrinsics: rig.cameras[k].intrinsics,
                 principal_width: p.width as usize,
-                corner_rays, origin, visible });
+                corner_rays,
+                origin,
+                visible,
+            });
         }
         if r.at != bytes.len() {
             return Err(bad(format!("{} unexpected bytes after the tables", bytes.len() - r.at)));
@@ -205,7 +213,14 @@ impl SecondaryMap {
                 progress(0.5 * j as f64 / ch as f64);
             }
         }
-        let mut map = SecondaryMap { camera: k, intrinsics: ki, principal_width: p.width as usize, corner_rays, origin, visible: Vec::new() };
+        let mut map = SecondaryMap {
+            camera: k,
+            intrinsics: ki,
+            principal_width: p.width as usize,
+            corner_rays,
+            origin,
+            visible: Vec::new(),
+        };
         map.visible = (0..p.pixel_count())
             .map(|c| {
                 if c % 65_536 == 0 {
@@ -224,7 +239,12 @@ impl SecondaryMap {
     fn corners(&self, gx: u32, gy: u32) -> [[f64; 3]; 4] {
         let cw = self.principal_width + 1;
         let base = gy as usize * cw + gx as usize;
-        [self.corner_rays[base], self.corner_rays[base + 1], self.corner_rays[base + cw], self.corner_rays[base + cw + 1]]
+        [
+            self.corner_rays[base],
+            self.corner_rays[base + 1],
+            self.corner_rays[base + cw],
+            self.corner_rays[base + cw + 1],
+        ]
     }
 
     /// Principal depths where column `(gx, gy)`'s four corner rays are inside camera `k`'s image:
@@ -391,7 +411,8 @@ fn fingerprint(rig: &Rig) -> u64 {
         eat(&i.width.to_le_bytes());
         eat(&i.height.to_le_bytes());
         let p = &c.world_from_camera;
-        for v in [i.fx, i.fy, i.cx, i.cy].into_iter().chain(p.rotation.to_cols_array()).chain(p.translation.to_array()) {
+        for v in [i.fx, i.fy, i.cx, i.cy].into_iter().chain(p.rotation.to_cols_array()).chain(p.translation.to_array())
+        {
             eat(&v.to_le_bytes());
         }
     }

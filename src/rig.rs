@@ -112,7 +112,11 @@ impl Rig {
             Quantization::Uniform => "uniform",
             Quantization::Proportional => "proportional",
         };
-        let _ = writeln!(s, "[grid]\nd_min = {:?}\ndelta_d = {:?}\ncells = {}\nquantization = \"{q}\"\n", g.d_min, g.delta_d, g.cells);
+        let _ = writeln!(
+            s,
+            "[grid]\nd_min = {:?}\ndelta_d = {:?}\ncells = {}\nquantization = \"{q}\"\n",
+            g.d_min, g.delta_d, g.cells
+        );
         if let Some(w) = &self.workspace {
             let _ = writeln!(s, "[workspace]\nmin = {}\nmax = {}\n", vec3(w.min), vec3(w.max));
         }
@@ -124,8 +128,18 @@ impl Rig {
             let _ = writeln!(
                 s,
                 "[[camera]]\nname = \"{}\"\nwidth = {}\nheight = {}\nfx = {:?}\nfy = {:?}\ncx = {:?}\ncy = {:?}\ndepth_scale = {:?}\ntranslation = {}\nrotation = [{}, {}, {}]\n",
-                c.name, i.width, i.height, i.fx, i.fy, i.cx, i.cy, c.depth_scale,
-                vec3(c.world_from_camera.translation), vec3(r.x_axis), vec3(r.y_axis), vec3(r.z_axis)
+                c.name,
+                i.width,
+                i.height,
+                i.fx,
+                i.fy,
+                i.cx,
+                i.cy,
+                c.depth_scale,
+                vec3(c.world_from_camera.translation),
+                vec3(r.x_axis),
+                vec3(r.y_axis),
+                vec3(r.z_axis)
             );
         }
         s
@@ -171,7 +185,10 @@ impl Rig {
             return Err(grid_err("robot.tolerance_per_m2", format!("must be finite and >= 0, got {}", t.per_metre2)));
         }
         if self.cameras.is_empty() {
-            return Err(grid_err("camera", "the rig needs at least one [[camera]] (the first is the principal)".into()));
+            return Err(grid_err(
+                "camera",
+                "the rig needs at least one [[camera]] (the first is the principal)".into(),
+            ));
         }
         for (n, c) in self.cameras.iter().enumerate() {
             let err = |field: &str, message: String| Error::RigField {
@@ -181,7 +198,10 @@ impl Rig {
                 message,
             };
             if c.name.is_empty() || !c.name.chars().all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch)) {
-                return Err(err("name", "must be non-empty letters, digits, '_', '-' or '.' (it names frame files)".into()));
+                return Err(err(
+                    "name",
+                    "must be non-empty letters, digits, '_', '-' or '.' (it names frame files)".into(),
+                ));
             }
             if self.cameras[..n].iter().any(|o| o.name == c.name) {
                 return Err(err("name", "two cameras have this name".into()));
@@ -218,7 +238,10 @@ impl Rig {
             if off > 1e-6 || r.determinant() < 0.0 {
                 return Err(err(
                     "rotation",
-                    format!("must be orthonormal with determinant +1 within 1e-6 (largest error {off:.3e}, determinant {:.6})", r.determinant()),
+                    format!(
+                        "must be orthonormal with determinant +1 within 1e-6 (largest error {off:.3e}, determinant {:.6})",
+                        r.determinant()
+                    ),
                 ));
             }
         }
@@ -337,8 +360,12 @@ impl RigFile {
                     }
                     DMat3::from_quat(q / len)
                 }
-                (Some(_), Some(_)) => return Err(field_err("rotation", "give either `rotation` or `quaternion`, not both")),
-                (None, None) => return Err(field_err("rotation", "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])")),
+                (Some(_), Some(_)) => {
+                    return Err(field_err("rotation", "give either `rotation` or `quaternion`, not both"));
+                }
+                (None, None) => {
+                    return Err(field_err("rotation", "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])"));
+                }
             };
             cameras.push(Camera {
                 name: c.name,

@@ -452,7 +452,11 @@ fn rig_zero_or_non_finite_quaternion() {
         "quaternion",
     );
     // Wrong length: the camera and the field are named.
-    expect_rig_field(&edit("quaternion = [1.0, 0.0, 0.0, 0.0]", "quaternion = [1.0, 0.0, 0.0]"), Some("top"), "quaternion");
+    expect_rig_field(
+        &edit("quaternion = [1.0, 0.0, 0.0, 0.0]", "quaternion = [1.0, 0.0, 0.0]"),
+        Some("top"),
+        "quaternion",
+    );
 }
 
 #[test]

@@ -21,98 +21,52 @@ fn close(a: f64, b: f64) -> bool {
 
 #[test]
 fn sphere_ray_hits_at_the_analytic_root() {
-    let s = Sphere {
-        centre: DVec3::new(0.0, 0.0, 5.0),
-        radius: 1.0,
-    };
+    let s = Sphere { centre: DVec3::new(0.0, 0.0, 5.0), radius: 1.0 };
     assert!(close(s.ray(DVec3::ZERO, DVec3::Z).unwrap(), 4.0));
     // Off-centre by 0.6: t = 5 - sqrt(1 - 0.36) = 4.2.
-    assert!(close(
-        s.ray(DVec3::new(0.6, 0.0, 0.0), DVec3::Z).unwrap(),
-        4.2
-    ));
+    assert!(close(s.ray(DVec3::new(0.6, 0.0, 0.0), DVec3::Z).unwrap(), 4.2));
     assert_eq!(s.ray(DVec3::new(1.01, 0.0, 0.0), DVec3::Z), None);
     assert_eq!(s.ray(DVec3::ZERO, -DVec3::Z), None, "behind the origin");
-    assert_eq!(
-        s.ray(DVec3::new(0.0, 0.0, 5.5), DVec3::X),
-        Some(0.0),
-        "from inside"
-    );
+    assert_eq!(s.ray(DVec3::new(0.0, 0.0, 5.5), DVec3::X), Some(0.0), "from inside");
     // Along the diagonal from (-5, 0, 0) the ray passes through the centre at t = sqrt(50).
     let d = DVec3::new(1.0, 0.0, 1.0).normalize();
-    assert!(close(
-        s.ray(DVec3::new(-5.0, 0.0, 0.0), d).unwrap(),
-        50f64.sqrt() - 1.0
-    ));
+    assert!(close(s.ray(DVec3::new(-5.0, 0.0, 0.0), d).unwrap(), 50f64.sqrt() - 1.0));
 }
 
 #[test]
 fn plane_ray_is_the_half_space_entry() {
-    let p = Plane {
-        point: DVec3::new(0.0, 0.0, -0.5),
-        normal: DVec3::new(0.0, 0.0, 2.0),
-    };
+    let p = Plane { point: DVec3::new(0.0, 0.0, -0.5), normal: DVec3::new(0.0, 0.0, 2.0) };
     let d = DVec3::new(3.0, 0.0, -4.0) / 5.0;
     // Height 2.5 above the boundary, descending at 0.8 per metre: t = 3.125.
     assert!(close(p.ray(DVec3::new(0.0, 0.0, 2.0), d).unwrap(), 3.125));
     assert_eq!(p.ray(DVec3::new(0.0, 0.0, 2.0), DVec3::X), None, "parallel");
     assert_eq!(p.ray(DVec3::new(0.0, 0.0, 2.0), DVec3::Z), None, "away");
-    assert_eq!(
-        p.ray(DVec3::new(0.0, 0.0, -1.0), DVec3::Z),
-        Some(0.0),
-        "inside the solid side"
-    );
+    assert_eq!(p.ray(DVec3::new(0.0, 0.0, -1.0), DVec3::Z), Some(0.0), "inside the solid side");
 }
 
 #[test]
 fn rotated_cuboid_ray_uses_the_slab_method_in_its_frame() {
     let r = DMat3::from_rotation_z(std::f64::consts::FRAC_PI_4);
-    let c = Cuboid {
-        centre: DVec3::new(2.0, 0.0, 0.0),
-        half_extents: DVec3::new(0.5, 0.5, 0.5),
-        rotation: r,
-    };
+    let c = Cuboid { centre: DVec3::new(2.0, 0.0, 0.0), half_extents: DVec3::new(0.5, 0.5, 0.5), rotation: r };
     // Along x the box is a diamond whose near vertex is at x = 2 - 0.5 sqrt(2).
-    assert!(close(
-        c.ray(DVec3::ZERO, DVec3::X).unwrap(),
-        2.0 - 0.5 * 2f64.sqrt()
-    ));
+    assert!(close(c.ray(DVec3::ZERO, DVec3::X).unwrap(), 2.0 - 0.5 * 2f64.sqrt()));
     // Passing 0.71 m beside the centre misses the diamond (half-diagonal 0.7071).
     assert_eq!(c.ray(DVec3::new(0.0, 0.71, 0.0), DVec3::X), None);
     let aa = Cuboid::axis_aligned(DVec3::ZERO, DVec3::new(1.0, 2.0, 3.0));
-    assert!(close(
-        aa.ray(DVec3::new(0.0, 0.0, 10.0), -DVec3::Z).unwrap(),
-        7.0
-    ));
-    assert!(close(
-        aa.ray(DVec3::new(0.0, -5.0, 0.0), DVec3::Y).unwrap(),
-        3.0
-    ));
+    assert!(close(aa.ray(DVec3::new(0.0, 0.0, 10.0), -DVec3::Z).unwrap(), 7.0));
+    assert!(close(aa.ray(DVec3::new(0.0, -5.0, 0.0), DVec3::Y).unwrap(), 3.0));
     assert_eq!(aa.ray(DVec3::new(0.5, 0.5, 0.5), DVec3::X), Some(0.0));
 }
 
 #[test]
 fn capsule_ray_hits_tube_and_caps() {
-    let c = Capsule {
-        a: DVec3::new(0.0, 0.0, 0.0),
-        b: DVec3::new(0.0, 0.0, 1.0),
-        radius: 0.1,
-    };
+    let c = Capsule { a: DVec3::new(0.0, 0.0, 0.0), b: DVec3::new(0.0, 0.0, 1.0), radius: 0.1 };
     // Side of the tube.
-    assert!(close(
-        c.ray(DVec3::new(-2.0, 0.0, 0.5), DVec3::X).unwrap(),
-        1.9
-    ));
+    assert!(close(c.ray(DVec3::new(-2.0, 0.0, 0.5), DVec3::X).unwrap(), 1.9));
     // 0.06 off the axis line: t = 2 - sqrt(0.01 - 0.0036).
-    assert!(close(
-        c.ray(DVec3::new(-2.0, 0.06, 0.5), DVec3::X).unwrap(),
-        2.0 - 0.0064f64.sqrt()
-    ));
+    assert!(close(c.ray(DVec3::new(-2.0, 0.06, 0.5), DVec3::X).unwrap(), 2.0 - 0.0064f64.sqrt()));
     // Beside the top cap at height 1.05: the ball at b, t = 2 - sqrt(0.01 - 0.0025).
-    assert!(close(
-        c.ray(DVec3::new(-2.0, 0.0, 1.05), DVec3::X).unwrap(),
-        2.0 - 0.0075f64.sqrt()
-    ));
+    assert!(close(c.ray(DVec3::new(-2.0, 0.0, 1.05), DVec3::X).unwrap(), 2.0 - 0.0075f64.sqrt()));
     // Oblique ray through the bottom cap's pole.
     let d = DVec3::new(1.0, 0.0, 1.0).normalize();
     let t = c.ray(DVec3::new(-1.0, 0.0, -1.0), d).unwrap();
@@ -125,17 +79,11 @@ fn capsule_ray_hits_tube_and_caps() {
 
 #[test]
 fn distances_match_the_closed_forms() {
-    let s = Sphere {
-        centre: DVec3::new(1.0, 2.0, 3.0),
-        radius: 0.5,
-    };
+    let s = Sphere { centre: DVec3::new(1.0, 2.0, 3.0), radius: 0.5 };
     assert!(close(s.distance(DVec3::new(1.0, 2.0, 6.0)), 2.5));
     assert_eq!(s.distance(DVec3::new(1.2, 2.0, 3.0)), 0.0);
 
-    let p = Plane {
-        point: DVec3::new(0.0, 0.0, -0.5),
-        normal: DVec3::new(0.0, 0.0, 3.0),
-    };
+    let p = Plane { point: DVec3::new(0.0, 0.0, -0.5), normal: DVec3::new(0.0, 0.0, 3.0) };
     assert!(close(p.distance(DVec3::new(7.0, -4.0, 1.0)), 1.5));
     assert_eq!(p.distance(DVec3::new(0.0, 0.0, -0.7)), 0.0);
 
@@ -146,11 +94,7 @@ fn distances_match_the_closed_forms() {
     assert!(close(b.distance(DVec3::new(2.0, 3.0, -3.0)), 3.0));
     assert_eq!(b.distance(DVec3::new(0.9, -0.9, 0.9)), 0.0);
 
-    let c = Capsule {
-        a: DVec3::ZERO,
-        b: DVec3::new(2.0, 0.0, 0.0),
-        radius: 0.25,
-    };
+    let c = Capsule { a: DVec3::ZERO, b: DVec3::new(2.0, 0.0, 0.0), radius: 0.25 };
     assert!(close(c.distance(DVec3::new(1.0, 3.0, 4.0)), 4.75));
     assert!(close(c.distance(DVec3::new(5.0, 4.0, 0.0)), 4.75));
     assert!(close(c.distance(DVec3::new(-3.0, 0.0, 0.0)), 2.75));
@@ -160,35 +104,21 @@ fn distances_match_the_closed_forms() {
 #[test]
 fn ray_hit_points_lie_on_the_surface() {
     let shapes: [Shape; 4] = [
-        Sphere {
-            centre: DVec3::new(0.3, -0.2, 3.0),
-            radius: 0.7,
-        }
-        .into(),
+        Sphere { centre: DVec3::new(0.3, -0.2, 3.0), radius: 0.7 }.into(),
         Cuboid {
             centre: DVec3::new(-0.4, 0.1, 2.5),
             half_extents: DVec3::new(0.3, 0.6, 0.2),
             rotation: DMat3::from_euler(glam::EulerRot::ZYX, 0.4, -0.3, 0.9),
         }
         .into(),
-        Capsule {
-            a: DVec3::new(-1.0, 0.5, 3.0),
-            b: DVec3::new(1.0, -0.3, 2.2),
-            radius: 0.15,
-        }
-        .into(),
-        Plane {
-            point: DVec3::new(0.0, 0.0, 4.0),
-            normal: DVec3::new(0.1, 0.2, -1.0),
-        }
-        .into(),
+        Capsule { a: DVec3::new(-1.0, 0.5, 3.0), b: DVec3::new(1.0, -0.3, 2.2), radius: 0.15 }.into(),
+        Plane { point: DVec3::new(0.0, 0.0, 4.0), normal: DVec3::new(0.1, 0.2, -1.0) }.into(),
     ];
     for shape in shapes {
         let mut hits = 0;
         for i in 0..41 {
             for j in 0..41 {
-                let dir =
-                    DVec3::new(-0.6 + 0.03 * i as f64, -0.6 + 0.03 * j as f64, 1.0).normalize();
+                let dir = DVec3::new(-0.6 + 0.03 * i as f64, -0.6 + 0.03 * j as f64, 1.0).normalize();
                 let Some(t) = shape.ray(DVec3::ZERO, dir) else {
                     continue;
                 };
@@ -196,10 +126,7 @@ fn ray_hit_points_lie_on_the_surface() {
                 let p = dir * t;
                 // On the surface: distance 0 there, and positive a hair before it.
                 assert!(shape.distance(p) < 1e-9, "{shape:?} at {p}");
-                assert!(
-                    shape.distance(dir * (t - 1e-6)) > 0.0,
-                    "{shape:?} entered before {t}"
-                );
+                assert!(shape.distance(dir * (t - 1e-6)) > 0.0, "{shape:?} entered before {t}");
             }
         }
         assert!(hits > 20, "{shape:?} was hardly hit ({hits})");
@@ -209,50 +136,22 @@ fn ray_hit_points_lie_on_the_surface() {
 #[test]
 fn scene_nearest_hit_and_obstacle_distance() {
     let scene = Scene::new(vec![
-        Primitive::obstacle(Sphere {
-            centre: DVec3::new(0.0, 0.0, 5.0),
-            radius: 1.0,
-        }),
-        Primitive::robot(Sphere {
-            centre: DVec3::new(0.0, 0.0, 3.0),
-            radius: 0.5,
-        }),
-        Primitive::obstacle(Plane {
-            point: DVec3::new(0.0, 0.0, 10.0),
-            normal: -DVec3::Z,
-        }),
+        Primitive::obstacle(Sphere { centre: DVec3::new(0.0, 0.0, 5.0), radius: 1.0 }),
+        Primitive::robot(Sphere { centre: DVec3::new(0.0, 0.0, 3.0), radius: 0.5 }),
+        Primitive::obstacle(Plane { point: DVec3::new(0.0, 0.0, 10.0), normal: -DVec3::Z }),
     ]);
     let hit = scene.nearest_hit(DVec3::ZERO, DVec3::Z).unwrap();
     assert!(close(hit.t, 2.5) && hit.robot);
-    let hit = scene
-        .nearest_hit(DVec3::new(0.8, 0.0, 0.0), DVec3::Z)
-        .unwrap();
+    let hit = scene.nearest_hit(DVec3::new(0.8, 0.0, 0.0), DVec3::Z).unwrap();
     assert!(close(hit.t, 5.0 - 0.36f64.sqrt()) && !hit.robot);
-    let hit = scene
-        .nearest_hit(DVec3::new(3.0, 0.0, 0.0), DVec3::Z)
-        .unwrap();
+    let hit = scene.nearest_hit(DVec3::new(3.0, 0.0, 0.0), DVec3::Z).unwrap();
     assert!(close(hit.t, 10.0) && !hit.robot);
-    assert_eq!(
-        scene.nearest_hit(DVec3::new(3.0, 0.0, 0.0), -DVec3::Z),
-        None
-    );
+    assert_eq!(scene.nearest_hit(DVec3::new(3.0, 0.0, 0.0), -DVec3::Z), None);
     // The robot sphere at 0.5 m is not an obstacle; the big sphere is 1.5 m away.
-    assert!(close(
-        scene.distance_to_obstacles(DVec3::new(0.0, 0.0, 2.5)),
-        1.5
-    ));
-    assert!(close(
-        scene.distance_to_robot(DVec3::new(0.0, 0.0, 2.0)),
-        0.5
-    ));
-    let robot_only = Scene::new(vec![Primitive::robot(Sphere {
-        centre: DVec3::ZERO,
-        radius: 1.0,
-    })]);
-    assert_eq!(
-        robot_only.distance_to_obstacles(DVec3::X * 3.0),
-        f64::INFINITY
-    );
+    assert!(close(scene.distance_to_obstacles(DVec3::new(0.0, 0.0, 2.5)), 1.5));
+    assert!(close(scene.distance_to_robot(DVec3::new(0.0, 0.0, 2.0)), 0.5));
+    let robot_only = Scene::new(vec![Primitive::robot(Sphere { centre: DVec3::ZERO, radius: 1.0 })]);
+    assert_eq!(robot_only.distance_to_obstacles(DVec3::X * 3.0), f64::INFINITY);
 }
 
 // ---- rendering ---------------------------------------------------------------------------
@@ -262,14 +161,7 @@ fn scene_nearest_hit_and_obstacle_distance() {
 fn test_camera() -> Camera {
     Camera {
         name: "test".into(),
-        intrinsics: Intrinsics {
-            fx: 525.0,
-            fy: 500.0,
-            cx: 320.0,
-            cy: 240.0,
-            width: 640,
-            height: 480,
-        },
+        intrinsics: Intrinsics { fx: 525.0, fy: 500.0, cx: 320.0, cy: 240.0, width: 640, height: 480 },
         depth_scale: 0.001,
         world_from_camera: Pose::IDENTITY,
     }
@@ -289,15 +181,9 @@ fn ball_depth(c: &Camera, x: f64, y: f64, d: f64, r: f64) -> Option<f64> {
 fn render_of_a_ball_gives_analytic_z_depth() {
     let camera = test_camera();
     let (d, r) = (2.0, 0.3);
-    let scene = Scene::new(vec![Primitive::obstacle(Sphere {
-        centre: DVec3::new(0.0, 0.0, d),
-        radius: r,
-    })]);
+    let scene = Scene::new(vec![Primitive::obstacle(Sphere { centre: DVec3::new(0.0, 0.0, d), radius: r })]);
     let img = scene.render(&camera);
-    assert_eq!(
-        (img.width, img.height, img.depth.len()),
-        (640, 480, 640 * 480)
-    );
+    assert_eq!((img.width, img.height, img.depth.len()), (640, 480, 640 * 480));
     assert_eq!(img.depth[img.index(320, 240)], (d - r) as f32);
     let mut inside = 0;
     for y in (0..480).step_by(7) {
@@ -306,10 +192,7 @@ fn render_of_a_ball_gives_analytic_z_depth() {
             match ball_depth(&camera, x as f64, y as f64, d, r) {
                 Some(expected) => {
                     inside += 1;
-                    assert!(
-                        (z as f64 - expected).abs() < 1e-6,
-                        "pixel ({x}, {y}): {z} vs {expected}"
-                    );
+                    assert!((z as f64 - expected).abs() < 1e-6, "pixel ({x}, {y}): {z} vs {expected}");
                 }
                 None => assert_eq!(z, 0.0, "pixel ({x}, {y}) should see nothing"),
             }
@@ -323,19 +206,10 @@ fn render_of_a_ball_gives_analytic_z_depth() {
 fn render_robot_image_ignores_what_occludes_the_robot() {
     let mut camera = test_camera();
     // Move the camera, to check the world-to-camera pose is used: 1 m back along world z.
-    camera.world_from_camera = Pose {
-        rotation: DMat3::IDENTITY,
-        translation: DVec3::new(0.0, 0.0, -1.0),
-    };
+    camera.world_from_camera = Pose { rotation: DMat3::IDENTITY, translation: DVec3::new(0.0, 0.0, -1.0) };
     let scene = Scene::new(vec![
-        Primitive::obstacle(Sphere {
-            centre: DVec3::new(0.0, 0.0, 1.0),
-            radius: 0.2,
-        }),
-        Primitive::robot(Cuboid::axis_aligned(
-            DVec3::new(0.0, 0.0, 3.0),
-            DVec3::new(1.0, 1.0, 0.5),
-        )),
+        Primitive::obstacle(Sphere { centre: DVec3::new(0.0, 0.0, 1.0), radius: 0.2 }),
+        Primitive::robot(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, 3.0), DVec3::new(1.0, 1.0, 0.5))),
     ]);
     let img = scene.render(&camera);
     let centre = img.index(320, 240);
@@ -363,12 +237,7 @@ fn noise_is_deterministic_for_a_seed() {
     assert_ne!(a, c);
     // A fixed value, so that a change of generator cannot pass unnoticed.
     let mut one = vec![1.0f32; 4];
-    NoiseModel {
-        dropout: 0.0,
-        blobs: 0,
-        ..model
-    }
-    .apply(&mut one, 2, 2, 7);
+    NoiseModel { dropout: 0.0, blobs: 0, ..model }.apply(&mut one, 2, 2, 7);
     assert_eq!(one, [1.001, 1.0, 1.0, 1.002]);
 }
 
@@ -377,24 +246,14 @@ fn noise_statistics_match_the_model() {
     let (w, h) = (640, 480);
     let z = 2.0f64;
     let mut img = vec![z as f32; w * h];
-    let model = NoiseModel {
-        blobs: 0,
-        ..NoiseModel::kinect()
-    };
+    let model = NoiseModel { blobs: 0, ..NoiseModel::kinect() };
     model.apply(&mut img, w, h, 1);
     let zeros = img.iter().filter(|&&v| v == 0.0).count() as f64 / (w * h) as f64;
     assert!((zeros - 0.02).abs() < 0.002, "dropout fraction {zeros}");
-    let valid: Vec<f64> = img
-        .iter()
-        .filter(|&&v| v > 0.0)
-        .map(|&v| v as f64)
-        .collect();
+    let valid: Vec<f64> = img.iter().filter(|&&v| v > 0.0).map(|&v| v as f64).collect();
     for &v in &valid {
         let steps = v / 0.001;
-        assert!(
-            (steps - steps.round()).abs() < 1e-3,
-            "{v} is not on the 1 mm grid"
-        );
+        assert!((steps - steps.round()).abs() < 1e-3, "{v} is not on the 1 mm grid");
     }
     let n = valid.len() as f64;
     let mean = valid.iter().sum::<f64>() / n;
@@ -402,28 +261,16 @@ fn noise_statistics_match_the_model() {
     // sigma = 1.5e-3 * 2^2 = 6 mm, plus the 1 mm rounding's variance 1/12 mm^2.
     let expected = (0.006f64.powi(2) + 0.001f64.powi(2) / 12.0).sqrt();
     assert!((mean - z).abs() < 1e-4, "mean {mean}");
-    assert!(
-        (std / expected - 1.0).abs() < 0.02,
-        "std {std} vs {expected}"
-    );
+    assert!((std / expected - 1.0).abs() < 0.02, "std {std} vs {expected}");
 
     // Blobs add discs of zeros on top of the dropouts; invalid input stays invalid.
     let mut spotted = vec![z as f32; w * h];
     spotted[0] = 0.0;
-    NoiseModel {
-        dropout: 0.0,
-        blobs: 3,
-        blob_radius_px: 12.0,
-        ..NoiseModel::kinect()
-    }
-    .apply(&mut spotted, w, h, 1);
+    NoiseModel { dropout: 0.0, blobs: 3, blob_radius_px: 12.0, ..NoiseModel::kinect() }.apply(&mut spotted, w, h, 1);
     let zeros = spotted.iter().filter(|&&v| v == 0.0).count();
     assert_eq!(spotted[0], 0.0);
     // Three discs of radius 6-18 px, each centred on the image (so at least a quarter inside).
-    assert!(
-        zeros > 1 + 3 * 28 && zeros <= 1 + 3 * 1018,
-        "{zeros} blob pixels"
-    );
+    assert!(zeros > 1 + 3 * 28 && zeros <= 1 + 3 * 1018, "{zeros} blob pixels");
 }
 
 // ---- the bundled setup -------------------------------------------------------------------
@@ -439,12 +286,9 @@ fn shadow_point_nearest(eye: DVec3, occluder: &Capsule, target: DVec3) -> DVec3 
             for k in 1..=4 {
                 let angle = std::f64::consts::TAU * j as f64 / 36.0;
                 let radial = occluder.radius * k as f64 / 4.0 * 0.98;
-                let q = occluder.a.lerp(occluder.b, i as f64 / 60.0)
-                    + radial * (u * angle.cos() + w * angle.sin());
+                let q = occluder.a.lerp(occluder.b, i as f64 / 60.0) + radial * (u * angle.cos() + w * angle.sin());
                 let dir = (q - eye).normalize();
-                let t = (target - eye)
-                    .dot(dir)
-                    .max((q - eye).length() + occluder.radius);
+                let t = (target - eye).dot(dir).max((q - eye).length() + occluder.radius);
                 let x = eye + dir * t;
                 let dist = (x - target).length();
                 if dist < best.0 {
@@ -463,13 +307,7 @@ fn eye(camera: &Camera) -> DVec3 {
 #[test]
 fn bundled_rig_matches_the_paper() {
     let (rig, _, points) = bundled::scene();
-    assert_eq!(
-        rig.cameras
-            .iter()
-            .map(|c| c.name.as_str())
-            .collect::<Vec<_>>(),
-        ["right", "left"]
-    );
+    assert_eq!(rig.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["right", "left"]);
     let baseline = (eye(&rig.cameras[0]) - eye(&rig.cameras[1])).length();
     assert!((3.8..4.2).contains(&baseline), "cameras {baseline} m apart");
     for c in &rig.cameras {
@@ -479,10 +317,7 @@ fn bundled_rig_matches_the_paper() {
             (640, 480, 525.0, 525.0, 319.5, 239.5, 0.001)
         );
     }
-    assert_eq!(
-        (rig.grid.d_min, rig.grid.delta_d, rig.grid.cells),
-        (0.2882, 0.01, 343)
-    );
+    assert_eq!((rig.grid.d_min, rig.grid.delta_d, rig.grid.cells), (0.2882, 0.01, 343));
     assert_eq!(points.len(), 9);
     let workspace = rig.workspace.unwrap();
     for (n, p) in points.iter().enumerate() {
@@ -498,25 +333,11 @@ fn bundled_control_points_lie_on_the_links_within_the_principal_grid() {
     let grid = depthgrid::grid::DepthGrid::new(rig.grid);
     let right = rig.principal();
     for p in &points {
-        assert_eq!(
-            scene.distance_to_robot(p.position),
-            0.0,
-            "{} is not inside a link",
-            p.id
-        );
+        assert_eq!(scene.distance_to_robot(p.position), 0.0, "{} is not inside a link", p.id);
         let q = right.depth_point_from_world(p.position);
-        assert!(
-            right.intrinsics.contains(q.px, q.py),
-            "{} is outside the principal image",
-            p.id
-        );
+        assert!(right.intrinsics.contains(q.px, q.py), "{} is outside the principal image", p.id);
         // The whole surveillance cube within the grid's depths.
-        assert!(
-            q.d - p.rho > grid.d_min() && q.d + p.rho < grid.d_max(),
-            "{} at principal depth {}",
-            p.id,
-            q.d
-        );
+        assert!(q.d - p.rho > grid.d_min() && q.d + p.rho < grid.d_max(), "{} at principal depth {}", p.id, q.d);
         // The robot stands clear of obstacles; the nearest is the hidden hand, 0.15 m from cp3.
         assert!(scene.distance_to_obstacles(p.position) > 0.1, "{}", p.id);
     }
@@ -524,11 +345,7 @@ fn bundled_control_points_lie_on_the_links_within_the_principal_grid() {
     let img = scene.render(right);
     let robot: Vec<f32> = img.robot.iter().copied().filter(|&z| z > 0.0).collect();
     assert!(robot.len() > 2000, "robot covers {} pixels", robot.len());
-    assert!(
-        robot
-            .iter()
-            .all(|&z| (z as f64) > grid.d_min() + 0.4 && (z as f64) < grid.d_max() - 0.4)
-    );
+    assert!(robot.iter().all(|&z| (z as f64) > grid.d_min() + 0.4 && (z as f64) < grid.d_max() - 0.4));
 }
 
 #[test]
@@ -553,23 +370,13 @@ fn bundled_hand_is_hidden_from_the_principal_and_seen_by_the_secondary() {
     // Every point of the hand's surface is behind a robot link from the principal camera (Fig. 9).
     for i in 0..24 {
         for j in 0..48 {
-            let (theta, phi) = (
-                std::f64::consts::PI * (i as f64 + 0.5) / 24.0,
-                std::f64::consts::TAU * j as f64 / 48.0,
-            );
-            let p = hand.centre
-                + hand.radius
-                    * DVec3::new(
-                        theta.sin() * phi.cos(),
-                        theta.sin() * phi.sin(),
-                        theta.cos(),
-                    );
+            let (theta, phi) =
+                (std::f64::consts::PI * (i as f64 + 0.5) / 24.0, std::f64::consts::TAU * j as f64 / 48.0);
+            let p =
+                hand.centre + hand.radius * DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
             let v = p - right;
             let hit = scene.nearest_hit(right, v.normalize()).unwrap();
-            assert!(
-                hit.robot && hit.t < v.length() - 0.05,
-                "hand point {p} visible from the principal camera"
-            );
+            assert!(hit.robot && hit.t < v.length() - 0.05, "hand point {p} visible from the principal camera");
         }
     }
     // The secondary camera's ray to the hand's centre ends on the hand.
@@ -578,21 +385,12 @@ fn bundled_hand_is_hidden_from_the_principal_and_seen_by_the_secondary() {
     assert!(!hit.robot);
     assert!(close(hit.t, hand.ray(left, v.normalize()).unwrap()));
     // Close to the arm: 0.15-0.3 m from the nearest control point, and not touching the robot.
-    let nearest = points
-        .iter()
-        .map(|p| hand.distance(p.position))
-        .fold(f64::INFINITY, f64::min);
-    assert!(
-        (0.1..=0.3).contains(&nearest),
-        "hand {nearest} m from the nearest control point"
-    );
+    let nearest = points.iter().map(|p| hand.distance(p.position)).fold(f64::INFINITY, f64::min);
+    assert!((0.1..=0.3).contains(&nearest), "hand {nearest} m from the nearest control point");
     assert!(scene.distance_to_robot(hand.centre) > hand.radius);
     // Its depth in the principal camera is well inside the grid.
     let d = rig.principal().depth_point_from_world(hand.centre).d;
-    assert!(
-        d > 0.2882 + 0.4 && d < 3.7182 - 0.4,
-        "hand at principal depth {d}"
-    );
+    assert!(d > 0.2882 + 0.4 && d < 3.7182 - 0.4, "hand at principal depth {d}");
 }
 
 #[test]
@@ -612,68 +410,40 @@ fn bundled_raised_arm_casts_a_gray_area_that_the_secondary_sees_free() {
             let v = x - right;
             let hit = scene.nearest_hit(right, v.normalize()).unwrap();
             assert!(!hit.robot && hit.t < v.length() - 0.5);
-            assert!(
-                close(hit.t, arm.ray(right, v.normalize()).unwrap()),
-                "occluded by the arm itself"
-            );
+            assert!(close(hit.t, arm.ray(right, v.normalize()).unwrap()), "occluded by the arm itself");
             // ... within the principal grid ...
             let d = rig.principal().depth_point_from_world(x).d;
             assert!(d > 0.2882 + 0.4 && d < 3.7182 - 0.4);
             // ... and seen as free by the secondary camera, whose ray ends well beyond it.
             let v = x - left;
             let hit = scene.nearest_hit(left, v.normalize()).unwrap();
-            assert!(
-                hit.t > v.length() + 0.1,
-                "{} shadow point {x} not seen free from the left",
-                p.id
-            );
+            assert!(hit.t > v.length() + 0.1, "{} shadow point {x} not seen free from the left", p.id);
         }
     }
-    assert!(
-        !near.is_empty(),
-        "the gray area passes within 0.2 m of no control point"
-    );
+    assert!(!near.is_empty(), "the gray area passes within 0.2 m of no control point");
 }
 
 #[test]
 fn bundled_animation_walks_in_and_reaches_toward_the_arm() {
     let (rig, _, _) = bundled::scene();
     let workspace = rig.workspace.unwrap();
-    let trunk_centre = |scene: &Scene| match scene
-        .primitives
-        .iter()
-        .filter(|p| !p.robot)
-        .nth(5)
-        .unwrap()
-        .shape
-    {
+    let trunk_centre = |scene: &Scene| match scene.primitives.iter().filter(|p| !p.robot).nth(5).unwrap().shape {
         Shape::Capsule(c) => c.a,
         other => panic!("expected the person's trunk, got {other:?}"),
     };
     let (start, _) = bundled::scene_at(0.0);
-    assert!(
-        !workspace.contains(trunk_centre(&start)),
-        "the person starts outside the workspace"
-    );
+    assert!(!workspace.contains(trunk_centre(&start)), "the person starts outside the workspace");
     let mut previous: Option<Vec<ControlPoint>> = None;
     for k in 0..=40 {
         let t = k as f64 * 0.25;
         let (scene, points) = bundled::scene_at(t);
         for p in &points {
-            assert!(
-                scene.distance_to_obstacles(p.position) > 0.1,
-                "t = {t}: {} touches an obstacle",
-                p.id
-            );
+            assert!(scene.distance_to_obstacles(p.position) > 0.1, "t = {t}: {} touches an obstacle", p.id);
         }
         if let Some(prev) = &previous {
             // The arm moves slowly: under 0.1 m per 0.25 s.
             for (a, b) in prev.iter().zip(&points) {
-                assert!(
-                    (a.position - b.position).length() < 0.1,
-                    "t = {t}: {} jumps",
-                    a.id
-                );
+                assert!((a.position - b.position).length() < 0.1, "t = {t}: {} jumps", a.id);
             }
         }
         previous = Some(points);
@@ -681,44 +451,24 @@ fn bundled_animation_walks_in_and_reaches_toward_the_arm() {
     let (late, points) = bundled::scene_at(8.0);
     let tip = points[8].position;
     assert!(workspace.contains(trunk_centre(&late)));
-    let right_arm = late
-        .primitives
-        .iter()
-        .filter(|p| !p.robot)
-        .nth(7)
-        .unwrap()
-        .shape;
+    let right_arm = late.primitives.iter().filter(|p| !p.robot).nth(7).unwrap().shape;
     let reach = right_arm.distance(tip);
-    assert!(
-        (0.1..0.3).contains(&reach),
-        "the hand stops {reach} m from the end-effector"
-    );
+    assert!((0.1..0.3).contains(&reach), "the hand stops {reach} m from the end-effector");
 }
 
 // ---- assets ------------------------------------------------------------------------------
 
 fn assets_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets")
-        .join("bundled")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("bundled")
 }
 
 fn unique_temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos();
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
     std::env::temp_dir().join(format!("depthgrid-{tag}-{}-{nanos}", std::process::id()))
 }
 
-const ASSET_FILES: [&str; 6] = [
-    "rig.toml",
-    "points.csv",
-    "frame/right.png",
-    "frame/right.robot.png",
-    "frame/left.png",
-    "frame/left.robot.png",
-];
+const ASSET_FILES: [&str; 6] =
+    ["rig.toml", "points.csv", "frame/right.png", "frame/right.robot.png", "frame/left.png", "frame/left.robot.png"];
 
 /// Checks that the generator still produces the committed assets byte for byte; with
 /// `UPDATE_ASSETS=1` it rewrites those that differ instead (only those, so that tests reading the
@@ -737,9 +487,8 @@ fn bundled_assets_are_reproducible() {
             std::fs::write(&committed_path, &fresh).unwrap();
             continue;
         }
-        let committed = committed.unwrap_or_else(|| {
-            panic!("assets/bundled/{name} is missing (UPDATE_ASSETS=1 creates it)")
-        });
+        let committed =
+            committed.unwrap_or_else(|| panic!("assets/bundled/{name} is missing (UPDATE_ASSETS=1 creates it)"));
         assert!(
             fresh == committed,
             "assets/bundled/{name} differs from the generator's output (UPDATE_ASSETS=1 rewrites it)"
@@ -753,14 +502,8 @@ fn read_png16(path: &Path) -> (u32, u32, Vec<u16>) {
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
-    assert_eq!(
-        (info.color_type, info.bit_depth),
-        (png::ColorType::Grayscale, png::BitDepth::Sixteen)
-    );
-    let units = buf[..info.buffer_size()]
-        .chunks(2)
-        .map(|b| u16::from_be_bytes([b[0], b[1]]))
-        .collect();
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Grayscale, png::BitDepth::Sixteen));
+    let units = buf[..info.buffer_size()].chunks(2).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
     (info.width, info.height, units)
 }
 
@@ -773,23 +516,14 @@ fn bundled_assets_hold_the_scene() {
     let csv = std::fs::read_to_string(dir.join("points.csv")).unwrap();
     assert!(csv.starts_with("id,x,y,z,rho\n"));
     // The project's own reader gets the exact values back.
-    assert_eq!(
-        parse_points_csv(&csv, Path::new("points.csv")).unwrap(),
-        points
-    );
+    assert_eq!(parse_points_csv(&csv, Path::new("points.csv")).unwrap(), points);
     assert_eq!(csv.lines().count(), 1 + points.len());
 
     for camera in &rig.cameras {
         let render = scene.render(camera);
-        let (w, h, robot) =
-            read_png16(&dir.join("frame").join(format!("{}.robot.png", camera.name)));
+        let (w, h, robot) = read_png16(&dir.join("frame").join(format!("{}.robot.png", camera.name)));
         assert_eq!((w, h), (640, 480));
-        assert_eq!(
-            robot,
-            depth_units(&render.robot, camera.depth_scale),
-            "{}: robot image is exact",
-            camera.name
-        );
+        assert_eq!(robot, depth_units(&render.robot, camera.depth_scale), "{}: robot image is exact", camera.name);
         let (_, _, measured) = read_png16(&dir.join("frame").join(format!("{}.png", camera.name)));
         let exact = depth_units(&render.depth, camera.depth_scale);
         // `bundled_noise` keeps every measured pixel: invalid only where nothing was hit.
@@ -799,17 +533,11 @@ fn bundled_assets_hold_the_scene() {
         for (&m, &e) in measured.iter().zip(&exact) {
             if m != 0 {
                 let z = e as f64 * 0.001;
-                assert!(
-                    (m as f64 - e as f64).abs() * 0.001 <= 6.0 * 1.5e-3 * z * z + 0.001,
-                    "{m} vs {e}"
-                );
+                assert!((m as f64 - e as f64).abs() * 0.001 <= 6.0 * 1.5e-3 * z * z + 0.001, "{m} vs {e}");
             }
         }
     }
-    let total: u64 = ASSET_FILES
-        .iter()
-        .map(|f| std::fs::metadata(dir.join(f)).unwrap().len())
-        .sum();
+    let total: u64 = ASSET_FILES.iter().map(|f| std::fs::metadata(dir.join(f)).unwrap().len()).sum();
     assert!(total < 1_000_000, "assets take {total} bytes");
 }
 
@@ -821,9 +549,5 @@ fn bundled_render_time() {
     for camera in &rig.cameras {
         scene.render(camera);
     }
-    eprintln!(
-        "rendered {} 640x480 views in {:?}",
-        rig.cameras.len(),
-        start.elapsed()
-    );
+    eprintln!("rendered {} 640x480 views in {:?}", rig.cameras.len(), start.elapsed());
 }

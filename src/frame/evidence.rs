@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
-use crate::rig::{RobotTolerance, Rig};
+use crate::rig::{Rig, RobotTolerance};
 
 /// What lies behind a robot pixel (errata item 8).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -68,7 +68,10 @@ pub struct Evidence {
 impl PartialEq for Evidence {
     /// Equal evidence; the verdicts are a cache of it and do not take part.
     fn eq(&self, o: &Self) -> bool {
-        self.occupied_from == o.occupied_from && self.observed == o.observed && self.free_until == o.free_until && self.kinds == o.kinds
+        self.occupied_from == o.occupied_from
+            && self.observed == o.observed
+            && self.free_until == o.free_until
+            && self.kinds == o.kinds
     }
 }
 
@@ -84,7 +87,11 @@ pub struct CellVerdicts {
 
 impl CellVerdicts {
     pub fn new(width: usize, height: usize, cells: u32) -> Self {
-        CellVerdicts { width, words: (cells as usize).div_ceil(64), rows: (0..height).map(|_| OnceLock::new()).collect() }
+        CellVerdicts {
+            width,
+            words: (cells as usize).div_ceil(64),
+            rows: (0..height).map(|_| OnceLock::new()).collect(),
+        }
     }
 
     fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
@@ -232,8 +239,11 @@ impl Evidence {
         let i = rig.principal().intrinsics;
         let tile_min_occupied_from = tile_minima(&occupied_from, i.width as usize, i.height as usize);
         let verdicts = CellVerdicts::new(i.width as usize, i.height as usize, rig.grid.cells);
-        let principal_robot_depth =
-            kinds[0].iter().enumerate().map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 }).collect();
+        let principal_robot_depth = kinds[0]
+            .iter()
+            .enumerate()
+            .map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 })
+            .collect();
         Evidence { occupied_from, observed, free_until, kinds, principal_robot_depth, tile_min_occupied_from, verdicts }
     }
 }

@@ -75,7 +75,10 @@ impl Frame {
                     return Err(Error::Frame {
                         path: source.into(),
                         camera: c.name.clone(),
-                        message: format!("{what} image is {}x{}, the rig says {}x{}", img.width, img.height, i.width, i.height),
+                        message: format!(
+                            "{what} image is {}x{}, the rig says {}x{}",
+                            img.width, img.height, i.width, i.height
+                        ),
                     });
                 }
             }
@@ -108,7 +111,13 @@ impl Frame {
                 DepthImage::from_metres(i.width, i.height, data.to_vec()).ok_or_else(|| Error::Frame {
                     path: source.into(),
                     camera: c.name.clone(),
-                    message: format!("{what} slice has {} values, expected {}x{} = {}", data.len(), i.width, i.height, i.pixel_count()),
+                    message: format!(
+                        "{what} slice has {} values, expected {}x{} = {}",
+                        data.len(),
+                        i.width,
+                        i.height,
+                        i.pixel_count()
+                    ),
                 })
             };
             let robot = match robot.and_then(|r| r.get(k)) {
@@ -177,7 +186,11 @@ fn load_png(path: &Path, depth_scale: f64) -> std::result::Result<DepthImage, St
     let size = reader.output_buffer_size().ok_or("PNG too large")?;
     let mut buf = vec![0u8; size];
     reader.next_frame(&mut buf).map_err(|e| format!("PNG is truncated or corrupt: {e}"))?;
-    let metres = buf.chunks_exact(2).take(width as usize * height as usize).map(|b| (u16::from_be_bytes([b[0], b[1]]) as f64 * depth_scale) as f32).collect();
+    let metres = buf
+        .chunks_exact(2)
+        .take(width as usize * height as usize)
+        .map(|b| (u16::from_be_bytes([b[0], b[1]]) as f64 * depth_scale) as f32)
+        .collect();
     DepthImage::from_metres(width, height, metres).ok_or_else(|| "PNG data is shorter than its header says".into())
 }
 
@@ -199,12 +212,24 @@ fn load_exr(path: &Path) -> std::result::Result<DepthImage, String> {
         .iter()
         .find_map(|n| channels.iter().find(|c| c.name.to_string() == *n))
         .or(if channels.len() == 1 { channels.first() } else { None })
-        .ok_or_else(|| format!("EXR has channels {:?}, expected one named Z, Y, R or depth", channels.iter().map(|c| c.name.to_string()).collect::<Vec<_>>()))?;
+        .ok_or_else(|| {
+            format!(
+                "EXR has channels {:?}, expected one named Z, Y, R or depth",
+                channels.iter().map(|c| c.name.to_string()).collect::<Vec<_>>()
+            )
+        })?;
     let metres = match &pick.sample_data {
         FlatSamples::F32(v) => v.clone(),
-        other => return Err(format!("EXR channel `{}` holds {:?} samples, expected 32-bit float metres", pick.name, sample_kind(other))),
+        other => {
+            return Err(format!(
+                "EXR channel `{}` holds {:?} samples, expected 32-bit float metres",
+                pick.name,
+                sample_kind(other)
+            ));
+        }
     };
-    DepthImage::from_metres(size.0 as u32, size.1 as u32, metres).ok_or_else(|| "EXR data does not match its size".into())
+    DepthImage::from_metres(size.0 as u32, size.1 as u32, metres)
+        .ok_or_else(|| "EXR data does not match its size".into())
 }
 
 fn sample_kind(s: &exr::prelude::FlatSamples) -> &'static str {

@@ -53,7 +53,9 @@ pub fn parse_points_csv(text: &str, path: &Path) -> Result<Vec<ControlPoint>> {
             return Err(err(line_no, format!("{} fields, expected 5 (id,x,y,z,rho)", fields.len())));
         }
         let num = |i: usize, name: &str| {
-            fields[i].parse::<f64>().map_err(|_| err(line_no, format!("field `{name}` is `{}`, not a number", fields[i])))
+            fields[i]
+                .parse::<f64>()
+                .map_err(|_| err(line_no, format!("field `{name}` is `{}`, not a number", fields[i])))
         };
         let point = ControlPoint {
             id: fields[0].to_string(),

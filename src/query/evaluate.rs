@@ -111,9 +111,18 @@ pub struct CellState {
 /// A plane of the principal camera's monitored volume: inside where `normal · p >= offset`
 /// (principal frame, metres; `normal` unit length).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct BoundaryPlane {
-    normal: DVec3,
-    offset: f64,
+pub(crate) struct BoundaryPlane {
+    pub(crate) normal: DVec3,
+    pub(crate) offset: f64,
+}
+
+/// Where the grid's answers stop: the boundaries of the principal camera's monitored volume
+/// beyond which the workspace goes on, and the workspace in the world frame grown by the largest
+/// cell's diameter (metres), so that a cell is dropped only when all of it is outside.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct MonitoredVolume {
+    pub(crate) boundary: Vec<BoundaryPlane>,
+    pub(crate) workspace_grown: Option<(DVec3, DVec3)>,
 }
 
 /// Per secondary camera, the projections of the last two cell boundaries of the column being
@@ -137,17 +146,13 @@ impl SliceCache {
 pub struct Query<'m> {
     map: &'m DepthGridMap,
     principal_from_world: Pose,
-    /// Boundaries of the monitored volume beyond which the workspace goes on.
-    boundary: Vec<BoundaryPlane>,
-    /// The workspace in the world frame, grown by the largest cell's diameter (metres), so that a
-    /// cell is dropped only when all of it is outside.
-    workspace_grown: Option<(DVec3, DVec3)>,
+    volume: MonitoredVolume,
     inv_fx: f64,
     inv_fy: f64,
 }
 
-impl<'m> Query<'m> {
-    pub fn new(map: &'m DepthGridMap) -> Self {
+impl MonitoredVolume {
+    pub(crate) fn new(map: &DepthGridMap) -> Self {
         let rig = map.rig();
         let principal = rig.principal();
         let principal_from_world = principal.world_from_camera.inverse();
@@ -176,12 +181,79 @@ impl<'m> Query<'m> {
             .collect();
         let workspace_grown = rig.workspace.map(|ws| {
             let d = grid.d_max();
-            let corner_ray = [(-0.5, -0.5), (w, -0.5), (-0.5, h), (w, h)].map(|(x, y)| i.ray_camera(x, y).length()).into_iter().fold(0.0, f64::max);
+            let corner_ray = [(-0.5, -0.5), (w, -0.5), (-0.5, h), (w, h)]
+                .map(|(x, y)| i.ray_camera(x, y).length())
+                .into_iter()
+                .fold(0.0, f64::max);
             let last = grid.far(grid.cells() - 1) - grid.near(grid.cells() - 1);
             let diameter = ((d / i.fx).powi(2) + (d / i.fy).powi(2) + (last * corner_ray).powi(2)).sqrt();
             (ws.min - DVec3::splat(diameter), ws.max + DVec3::splat(diameter))
         });
-        Query { map, principal_from_world, boundary, workspace_grown, inv_fx: 1.0 / i.fx, inv_fy: 1.0 / i.fy }
+        MonitoredVolume { boundary, workspace_grown }
+    }
+
+    /// Eq. (11)'s answer from the scan's accumulators (principal frame: the point `p`, the nearest
+    /// obstacle distance `best` and point `nearest`, the sum of unit vectors `sum` over `count`
+    /// pixels), with the unmonitored space and the statuses, in the world frame.
+    #[expect(clippy::too_many_arguments, reason = "the accumulators of eq. (11)")]
+    pub(crate) fn finish(
+        &self,
+        world: &Pose,
+        p: DVec3,
+        rho: f64,
+        best: f64,
+        nearest: DVec3,
+        sum: DVec3,
+        count: u32,
+        mode: Mode,
+    ) -> PointResult {
+        let (mut bound, mut bound_normal) = (f64::INFINITY, DVec3::ZERO);
+        for plane in &self.boundary {
+            let s = plane.normal.dot(p) - plane.offset;
+            if s < bound {
+                bound = s;
+                bound_normal = plane.normal;
+            }
+        }
+        let cells_direction = match mode {
+            Mode::Min => direction(p, nearest),
+            Mode::All | Mode::Image => sum / count.max(1) as f64,
+        };
+        let count = if mode == Mode::Min { u32::from(count > 0) } else { count };
+        if bound < rho && bound <= best {
+            let dir = if count > 0 { cells_direction } else { -bound_normal };
+            return PointResult {
+                distance: bound.max(0.0),
+                direction: world.rotation * dir,
+                count,
+                nearest: Some(world.transform_point(p - bound_normal * bound)),
+                status: Status::Unmonitored,
+            };
+        }
+        if count > 0 {
+            return PointResult {
+                distance: best,
+                direction: world.rotation * cells_direction,
+                count,
+                nearest: Some(world.transform_point(nearest)),
+                status: Status::Obstacle,
+            };
+        }
+        PointResult { distance: f64::INFINITY, direction: DVec3::ZERO, count: 0, nearest: None, status: Status::Clear }
+    }
+}
+
+impl<'m> Query<'m> {
+    pub fn new(map: &'m DepthGridMap) -> Self {
+        let principal = map.rig().principal();
+        let i = principal.intrinsics;
+        Query {
+            map,
+            principal_from_world: principal.world_from_camera.inverse(),
+            volume: MonitoredVolume::new(map),
+            inv_fx: 1.0 / i.fx,
+            inv_fy: 1.0 / i.fy,
+        }
     }
 
     pub fn map(&self) -> &'m DepthGridMap {
@@ -189,7 +261,12 @@ impl<'m> Query<'m> {
     }
 
     /// Evaluates every control point (validated first).
-    pub fn evaluate(&self, evidence: &Evidence, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>> {
+    pub fn evaluate(
+        &self,
+        evidence: &Evidence,
+        points: &[ControlPoint],
+        options: &QueryOptions,
+    ) -> Result<Vec<PointResult>> {
         for (n, p) in points.iter().enumerate() {
             p.validate(std::path::Path::new("<control points>"), n + 1)?;
         }
@@ -208,7 +285,10 @@ impl<'m> Query<'m> {
             let workers: Vec<_> = (0..threads)
                 .map(|t| {
                     scope.spawn(move || {
-                        (t..points.len()).step_by(threads).map(|n| (n, self.evaluate_point(evidence, &points[n], options))).collect::<Vec<_>>()
+                        (t..points.len())
+                            .step_by(threads)
+                            .map(|n| (n, self.evaluate_point(evidence, &points[n], options)))
+                            .collect::<Vec<_>>()
                     })
                 })
                 .collect();
@@ -243,7 +323,13 @@ impl<'m> Query<'m> {
         let i = self.map.rig().principal().intrinsics;
         let grid = self.map.grid();
         let p = self.principal_from_world.transform_point(point.position);
-        let blind = |status| PointResult { distance: 0.0, direction: DVec3::ZERO, count: 0, nearest: Some(point.position), status };
+        let blind = |status| PointResult {
+            distance: 0.0,
+            direction: DVec3::ZERO,
+            count: 0,
+            nearest: Some(point.position),
+            status,
+        };
         if !(p.z > 0.0) {
             return blind(Status::BehindCamera);
         }
@@ -298,7 +384,9 @@ impl<'m> Query<'m> {
                         if start >= hi {
                             continue;
                         }
-                        let Some(t) = self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options, &mut slices) else {
+                        let Some(t) =
+                            self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options, &mut slices)
+                        else {
                             continue;
                         };
                         let d = ray.distance_at(t);
@@ -319,7 +407,8 @@ impl<'m> Query<'m> {
                 }
             }
         }
-        self.finish(p, rho, best, nearest, sum, count, options.mode)
+        let world = &self.map.rig().principal().world_from_camera;
+        self.volume.finish(world, p, rho, best, nearest, sum, count, options.mode)
     }
 
     /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any.
@@ -351,8 +440,8 @@ impl<'m> Query<'m> {
         slices.reset();
         let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
-            let obstacle =
-                (surface == Some(g) || self.is_confirmed_cached(evidence, gx, gy, g, options, slices)) && self.in_workspace(ray.u * t);
+            let obstacle = (surface == Some(g) || self.is_confirmed_cached(evidence, gx, gy, g, options, slices))
+                && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
         // Cells already judged free this frame are skipped a word of bits at a time.
@@ -415,7 +504,15 @@ impl<'m> Query<'m> {
 
     /// [`Query::is_confirmed`] with the column's projected cell boundaries kept in `slices`, which
     /// must have been reset for this column.
-    fn is_confirmed_cached(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions, slices: &mut SliceCache) -> bool {
+    fn is_confirmed_cached(
+        &self,
+        evidence: &Evidence,
+        gx: u32,
+        gy: u32,
+        gd: u32,
+        options: &QueryOptions,
+        slices: &mut SliceCache,
+    ) -> bool {
         if options.principal_only {
             return true;
         }
@@ -430,7 +527,15 @@ impl<'m> Query<'m> {
         confirmed
     }
 
-    fn confirm(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions, slices: &mut SliceCache) -> bool {
+    fn confirm(
+        &self,
+        evidence: &Evidence,
+        gx: u32,
+        gy: u32,
+        gd: u32,
+        options: &QueryOptions,
+        slices: &mut SliceCache,
+    ) -> bool {
         for s in 0..self.map.secondaries().len() {
             if options.disabled_secondaries & (1 << s) == 0
                 && self.verdict(evidence, s, gx, gy, gd, options.confirmation, slices) == SecondaryVerdict::Clears
@@ -499,7 +604,9 @@ impl<'m> Query<'m> {
         let mut slices = SliceCache::new(secondaries);
         let verdicts: Vec<Option<SecondaryVerdict>> = (0..secondaries)
             .map(|s| {
-                (principal == PrincipalView::Gray && !options.principal_only && options.disabled_secondaries & (1 << s) == 0)
+                (principal == PrincipalView::Gray
+                    && !options.principal_only
+                    && options.disabled_secondaries & (1 << s) == 0)
                     .then(|| self.verdict(evidence, s, gx, gy, gd, options.confirmation, &mut slices))
             })
             .collect();
@@ -512,50 +619,12 @@ impl<'m> Query<'m> {
     }
 
     fn in_workspace(&self, o_principal: DVec3) -> bool {
-        match self.workspace_grown {
+        match self.volume.workspace_grown {
             None => true,
             Some((min, max)) => {
                 let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
                 o.cmpge(min).all() && o.cmple(max).all()
             }
         }
-    }
-
-    #[expect(clippy::too_many_arguments, reason = "the accumulators of eq. (11)")]
-    fn finish(&self, p: DVec3, rho: f64, best: f64, nearest: DVec3, sum: DVec3, count: u32, mode: Mode) -> PointResult {
-        let world = &self.map.rig().principal().world_from_camera;
-        let (mut bound, mut bound_normal) = (f64::INFINITY, DVec3::ZERO);
-        for plane in &self.boundary {
-            let s = plane.normal.dot(p) - plane.offset;
-            if s < bound {
-                bound = s;
-                bound_normal = plane.normal;
-            }
-        }
-        let cells_direction = match mode {
-            Mode::Min => direction(p, nearest),
-            Mode::All | Mode::Image => sum / count.max(1) as f64,
-        };
-        let count = if mode == Mode::Min { u32::from(count > 0) } else { count };
-        if bound < rho && bound <= best {
-            let dir = if count > 0 { cells_direction } else { -bound_normal };
-            return PointResult {
-                distance: bound.max(0.0),
-                direction: world.rotation * dir,
-                count,
-                nearest: Some(world.transform_point(p - bound_normal * bound)),
-                status: Status::Unmonitored,
-            };
-        }
-        if count > 0 {
-            return PointResult {
-                distance: best,
-                direction: world.rotation * cells_direction,
-                count,
-                nearest: Some(world.transform_point(nearest)),
-                status: Status::Obstacle,
-            };
-        }
-        PointResult { distance: f64::INFINITY, direction: DVec3::ZERO, count: 0, nearest: None, status: Status::Clear }
     }
 }

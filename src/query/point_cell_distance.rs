@@ -63,7 +63,16 @@ impl ColumnRay {
 /// (principal frame, metres, projecting to `(px, py)`) to cell `(ox, oy)` between depths `d1`
 /// and `d2`, with `ô_d = clamp(d_p, d1, d2)`, and the point `Ô` used.
 #[expect(clippy::too_many_arguments, reason = "the paper's symbols, one by one")]
-pub fn point_cell_distance_printed(i: &Intrinsics, p: DVec3, px: f64, py: f64, ox: u32, oy: u32, d1: f64, d2: f64) -> (f64, DVec3) {
+pub fn point_cell_distance_printed(
+    i: &Intrinsics,
+    p: DVec3,
+    px: f64,
+    py: f64,
+    ox: u32,
+    oy: u32,
+    d1: f64,
+    d2: f64,
+) -> (f64, DVec3) {
     let hx = px.clamp(ox as f64 - 0.5, ox as f64 + 0.5);
     let hy = py.clamp(oy as f64 - 0.5, oy as f64 + 0.5);
     let od = p.z.clamp(d1, d2);

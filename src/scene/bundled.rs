@@ -37,10 +37,7 @@ pub const LOOK_AT: DVec3 = DVec3::new(0.0, 0.0, 0.45);
 
 /// The hand right behind the robot in the principal view (Fig. 9), hidden by the upper arm.
 /// Its centre is 0.2 m beyond control point cp3 on the principal camera's ray through cp3.
-pub const HIDDEN_HAND: Sphere = Sphere {
-    centre: DVec3::new(-0.244, 0.102, 0.453),
-    radius: 0.05,
-};
+pub const HIDDEN_HAND: Sphere = Sphere { centre: DVec3::new(-0.244, 0.102, 0.453), radius: 0.05 };
 
 /// Joint angles (radians) of the arm in the static scene: a bent pose, elbow up, wrist forward.
 pub const STATIC_JOINTS: [f64; 7] = [0.35, 0.6, 0.0, -1.35, 0.0, 0.9, 0.0];
@@ -50,20 +47,10 @@ pub const STATIC_JOINTS: [f64; 7] = [0.35, 0.6, 0.0, -1.35, 0.0, 0.9, 0.0];
 const PERSON_STATIC: DVec3 = DVec3::new(-0.06, -1.45, FLOOR_Z);
 const PERSON_STATIC_HAND: DVec3 = DVec3::new(0.53, -1.35, 1.275);
 
-const INTRINSICS: Intrinsics = Intrinsics {
-    fx: 525.0,
-    fy: 525.0,
-    cx: 319.5,
-    cy: 239.5,
-    width: 640,
-    height: 480,
-};
+const INTRINSICS: Intrinsics = Intrinsics { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, width: 640, height: 480 };
 
 /// Noise seed of each camera's bundled frame.
-const NOISE_SEEDS: [(&str, u64); 2] = [
-    ("right", 0x5249_4748_5400_0001),
-    ("left", 0x4c45_4654_0000_0002),
-];
+const NOISE_SEEDS: [(&str, u64); 2] = [("right", 0x5249_4748_5400_0001), ("left", 0x4c45_4654_0000_0002)];
 
 /// The world pose of a camera at `eye` whose optical axis (`z`) points at `target`, with image
 /// `x` horizontal (to the right of the view) and image `y` toward the floor (OpenCV frame).
@@ -71,10 +58,7 @@ pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
     let z = (target - eye).normalize();
     let x = z.cross(DVec3::Z).normalize();
     let y = z.cross(x);
-    Pose {
-        rotation: DMat3::from_cols(x, y, z),
-        translation: eye,
-    }
+    Pose { rotation: DMat3::from_cols(x, y, z), translation: eye }
 }
 
 /// The bundled rig: "right" (principal) and "left", Kinect v1 intrinsics at 640x480, the paper's
@@ -86,16 +70,8 @@ pub fn rig() -> Rig {
         depth_scale: 0.001,
         world_from_camera: look_at(eye, LOOK_AT),
     };
-    let grid = GridParams {
-        d_min: 0.2882,
-        delta_d: 0.01,
-        cells: 343,
-        quantization: Quantization::Uniform,
-    };
-    let workspace = Aabb {
-        min: DVec3::new(-1.5, -1.5, -0.5),
-        max: DVec3::new(1.5, 1.5, 1.5),
-    };
+    let grid = GridParams { d_min: 0.2882, delta_d: 0.01, cells: 343, quantization: Quantization::Uniform };
+    let workspace = Aabb { min: DVec3::new(-1.5, -1.5, -0.5), max: DVec3::new(1.5, 1.5, 1.5) };
     Rig::new(
         vec![camera("right", RIGHT_EYE), camera("left", LEFT_EYE)],
         grid,
@@ -134,14 +110,7 @@ pub fn arm_points(q: [f64; 7]) -> [DVec3; 6] {
         origins[i + 1] = p;
     }
     let tip = p + r * DVec3::new(0.0, 0.0, TOOL);
-    [
-        DVec3::ZERO,
-        origins[1],
-        origins[3],
-        origins[5],
-        origins[7],
-        tip,
-    ]
+    [DVec3::ZERO, origins[1], origins[3], origins[5], origins[7], tip]
 }
 
 /// The arm's solids (robot = true) and its 9 control points, on the link axes.
@@ -175,11 +144,7 @@ fn arm(q: [f64; 7]) -> (Vec<Primitive>, Vec<ControlPoint>) {
     let points = positions
         .iter()
         .enumerate()
-        .map(|(i, &position)| ControlPoint {
-            id: format!("cp{i}"),
-            position,
-            rho: RHO,
-        })
+        .map(|(i, &position)| ControlPoint { id: format!("cp{i}"), position, rho: RHO })
         .collect();
     (solids, points)
 }
@@ -200,20 +165,9 @@ fn person(feet: DVec3, facing: DVec3, right_hand: DVec3) -> Vec<Primitive> {
     let right_hand = right_shoulder + reach.clamp_length_max(0.62);
     // Keep the right arm at index RIGHT_ARM.
     vec![
-        Primitive::obstacle(Capsule {
-            a: up(0.18),
-            b: up(1.28),
-            radius: 0.16,
-        }),
-        Primitive::obstacle(Sphere {
-            centre: up(1.58),
-            radius: 0.11,
-        }),
-        Primitive::obstacle(Capsule {
-            a: right_shoulder,
-            b: right_hand,
-            radius: 0.045,
-        }),
+        Primitive::obstacle(Capsule { a: up(0.18), b: up(1.28), radius: 0.16 }),
+        Primitive::obstacle(Sphere { centre: up(1.58), radius: 0.11 }),
+        Primitive::obstacle(Capsule { a: right_shoulder, b: right_hand, radius: 0.045 }),
         Primitive::obstacle(Capsule {
             a: left_shoulder,
             b: left_shoulder - DVec3::Z * 0.6 + facing * 0.08,
@@ -231,10 +185,7 @@ fn room() -> Vec<Primitive> {
         plane(DVec3::new(-2.5, 0.0, 0.0), DVec3::X),
         plane(DVec3::new(0.0, 2.5, 0.0), -DVec3::Y),
         plane(DVec3::new(0.0, -2.5, 0.0), DVec3::Y),
-        Primitive::obstacle(Cuboid::axis_aligned(
-            DVec3::new(-0.8, 0.1, -0.2),
-            DVec3::new(0.3, 0.5, 0.3),
-        )),
+        Primitive::obstacle(Cuboid::axis_aligned(DVec3::new(-0.8, 0.1, -0.2), DVec3::new(0.3, 0.5, 0.3))),
     ]
 }
 
@@ -272,8 +223,7 @@ fn smoothstep(t: f64, t0: f64, t1: f64) -> f64 {
 /// reaches toward the end-effector during 4-7 s, the hand stopping 0.25 m short of it, and stays.
 pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
     let t = t_seconds;
-    let wave =
-        |amplitude: f64, period: f64, phase: f64| amplitude * (2.0 * PI * t / period + phase).sin();
+    let wave = |amplitude: f64, period: f64, phase: f64| amplitude * (2.0 * PI * t / period + phase).sin();
     let mut q = STATIC_JOINTS;
     q[0] += wave(0.3, 20.0, 0.0);
     q[1] += wave(0.15, 15.0, 1.0);
@@ -301,20 +251,14 @@ pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
 pub fn points_csv(points: &[ControlPoint]) -> String {
     let mut s = String::from("id,x,y,z,rho\n");
     for p in points {
-        s += &format!(
-            "{},{:?},{:?},{:?},{:?}\n",
-            p.id, p.position.x, p.position.y, p.position.z, p.rho
-        );
+        s += &format!("{},{:?},{:?},{:?},{:?}\n", p.id, p.position.x, p.position.y, p.position.z, p.rho);
     }
     s
 }
 
 /// The noise seed of a bundled camera's frame.
 pub fn noise_seed(camera: &str) -> u64 {
-    NOISE_SEEDS
-        .iter()
-        .find(|(name, _)| *name == camera)
-        .map_or(0, |&(_, seed)| seed)
+    NOISE_SEEDS.iter().find(|(name, _)| *name == camera).map_or(0, |&(_, seed)| seed)
 }
 
 /// The bundled frames' noise: Kinect depth noise and millimetre quantization, without the dropouts
@@ -336,27 +280,10 @@ pub fn write_assets(dir: &Path) -> std::io::Result<()> {
     let noise = bundled_noise();
     for camera in &rig.cameras {
         let mut render = scene.render(camera);
-        noise.apply(
-            &mut render.depth,
-            render.width,
-            render.height,
-            noise_seed(&camera.name),
-        );
+        noise.apply(&mut render.depth, render.width, render.height, noise_seed(&camera.name));
         let (w, h, scale) = (render.width, render.height, camera.depth_scale);
-        write_depth_png(
-            &dir.join("frame").join(format!("{}.png", camera.name)),
-            &render.depth,
-            w,
-            h,
-            scale,
-        )?;
-        write_depth_png(
-            &dir.join("frame").join(format!("{}.robot.png", camera.name)),
-            &render.robot,
-            w,
-            h,
-            scale,
-        )?;
+        write_depth_png(&dir.join("frame").join(format!("{}.png", camera.name)), &render.depth, w, h, scale)?;
+        write_depth_png(&dir.join("frame").join(format!("{}.robot.png", camera.name)), &render.robot, w, h, scale)?;
     }
     Ok(())
 }

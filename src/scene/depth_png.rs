@@ -10,29 +10,15 @@ pub fn depth_units(depth: &[f32], depth_scale: f64) -> Vec<u16> {
         .iter()
         .map(|&z| {
             let u = (z as f64 / depth_scale).round();
-            if z > 0.0 && u.is_finite() && u <= u16::MAX as f64 {
-                u as u16
-            } else {
-                0
-            }
+            if z > 0.0 && u.is_finite() && u <= u16::MAX as f64 { u as u16 } else { 0 }
         })
         .collect()
 }
 
 /// Writes a row-major depth image (metres) as a 16-bit grayscale PNG in units of `depth_scale`.
 /// Compression and filter are fixed (`Balanced`), so the same image gives the same bytes.
-pub fn write_depth_png(
-    path: &Path,
-    depth: &[f32],
-    width: usize,
-    height: usize,
-    depth_scale: f64,
-) -> io::Result<()> {
-    assert_eq!(
-        depth.len(),
-        width * height,
-        "depth image is not width x height"
-    );
+pub fn write_depth_png(path: &Path, depth: &[f32], width: usize, height: usize, depth_scale: f64) -> io::Result<()> {
+    assert_eq!(depth.len(), width * height, "depth image is not width x height");
     let units = depth_units(depth, depth_scale);
     let mut bytes = Vec::with_capacity(units.len() * 2);
     for u in units {

@@ -22,13 +22,7 @@ pub struct NoiseModel {
 impl NoiseModel {
     /// A Kinect v1 at VGA: `sigma = 1.5e-3 z^2` m, 1 mm steps, 2 % dropouts, 5 spots of ~10 px.
     pub fn kinect() -> Self {
-        NoiseModel {
-            sigma_per_m2: 1.5e-3,
-            quantization_m: 0.001,
-            dropout: 0.02,
-            blobs: 5,
-            blob_radius_px: 10.0,
-        }
+        NoiseModel { sigma_per_m2: 1.5e-3, quantization_m: 0.001, dropout: 0.02, blobs: 5, blob_radius_px: 10.0 }
     }
 
     /// Adds the noise to the row-major `depth` image (metres, `0.0` = invalid) in place:
@@ -37,11 +31,7 @@ impl NoiseModel {
     /// number of random values whether valid or not, so a pixel's noise depends only on the seed
     /// and its index.
     pub fn apply(&self, depth: &mut [f32], width: usize, height: usize, seed: u64) {
-        assert_eq!(
-            depth.len(),
-            width * height,
-            "depth image is not width x height"
-        );
+        assert_eq!(depth.len(), width * height, "depth image is not width x height");
         let mut rng = SplitMix64::new(seed);
         for z in depth.iter_mut() {
             let n = rng.normal();
@@ -61,14 +51,8 @@ impl NoiseModel {
             let cx = rng.uniform() * width as f64;
             let cy = rng.uniform() * height as f64;
             let r = self.blob_radius_px * (0.5 + rng.uniform());
-            let (x0, x1) = (
-                (cx - r).floor().max(0.0) as usize,
-                ((cx + r).ceil().max(0.0) as usize).min(width),
-            );
-            let (y0, y1) = (
-                (cy - r).floor().max(0.0) as usize,
-                ((cy + r).ceil().max(0.0) as usize).min(height),
-            );
+            let (x0, x1) = ((cx - r).floor().max(0.0) as usize, ((cx + r).ceil().max(0.0) as usize).min(width));
+            let (y0, y1) = ((cy - r).floor().max(0.0) as usize, ((cy + r).ceil().max(0.0) as usize).min(height));
             for y in y0..y1 {
                 for x in x0..x1 {
                     let (dx, dy) = (x as f64 - cx, y as f64 - cy);
@@ -91,10 +75,7 @@ pub struct SplitMix64 {
 
 impl SplitMix64 {
     pub fn new(seed: u64) -> Self {
-        SplitMix64 {
-            state: seed,
-            spare: None,
-        }
+        SplitMix64 { state: seed, spare: None }
     }
 
     pub fn next_u64(&mut self) -> u64 {
@@ -179,17 +160,11 @@ mod tests {
     fn own_ln_and_trig_match_std() {
         for i in 1..2000 {
             let x = i as f64 / 1999.0;
-            assert!(
-                (ln(x) - x.ln()).abs() < 4e-16 * x.ln().abs().max(1.0),
-                "ln({x})"
-            );
+            assert!((ln(x) - x.ln()).abs() < 4e-16 * x.ln().abs().max(1.0), "ln({x})");
             let u = (i - 1) as f64 / 1999.0;
             let (s, c) = sin_cos_turns(u);
             let a = u * std::f64::consts::TAU;
-            assert!(
-                (s - a.sin()).abs() < 1e-15 && (c - a.cos()).abs() < 1e-15,
-                "sin_cos({u})"
-            );
+            assert!((s - a.sin()).abs() < 1e-15 && (c - a.cos()).abs() < 1e-15, "sin_cos({u})");
         }
     }
 

@@ -102,12 +102,7 @@ impl Plane {
     fn span(&self, origin: DVec3, dir: DVec3) -> Span {
         let n = self.unit_normal();
         // Solid where s0 + t (dir . n) <= 0.
-        slab(
-            self.signed_distance(origin),
-            dir.dot(n),
-            f64::NEG_INFINITY,
-            0.0,
-        )
+        slab(self.signed_distance(origin), dir.dot(n), f64::NEG_INFINITY, 0.0)
     }
 
     /// Nearest `t >= 0` (metres) with `origin + t dir` in the half-space: `0` if `s(origin) <= 0`,
@@ -125,11 +120,7 @@ impl Plane {
 impl Cuboid {
     /// An axis-aligned box.
     pub fn axis_aligned(centre: DVec3, half_extents: DVec3) -> Self {
-        Cuboid {
-            centre,
-            half_extents,
-            rotation: DMat3::IDENTITY,
-        }
+        Cuboid { centre, half_extents, rotation: DMat3::IDENTITY }
     }
 
     fn box_from_world(&self, v: DVec3) -> DVec3 {
@@ -164,11 +155,7 @@ impl Cuboid {
 impl Sphere {
     fn span(&self, origin: DVec3, dir: DVec3) -> Span {
         let oc = origin - self.centre;
-        quadratic_span(
-            dir.length_squared(),
-            oc.dot(dir),
-            oc.length_squared() - self.radius * self.radius,
-        )
+        quadratic_span(dir.length_squared(), oc.dot(dir), oc.length_squared() - self.radius * self.radius)
     }
 
     /// Nearest `t >= 0` (metres) inside the ball: the smaller root of
@@ -224,18 +211,9 @@ impl Capsule {
     /// smallest of the parts' entries (see [`Sphere::ray`] and the cylinder quadratic
     /// `|d_perp|^2 t^2 + 2 (w_perp . d_perp) t + |w_perp|^2 - r^2 = 0`).
     pub fn ray(&self, origin: DVec3, dir: DVec3) -> Option<f64> {
-        let ends = [self.a, self.b].map(|centre| {
-            Sphere {
-                centre,
-                radius: self.radius,
-            }
-            .ray(origin, dir)
-        });
+        let ends = [self.a, self.b].map(|centre| Sphere { centre, radius: self.radius }.ray(origin, dir));
         let tube = nearest_non_negative(self.cylinder_span(origin, dir));
-        ends.into_iter()
-            .chain([tube])
-            .flatten()
-            .min_by(f64::total_cmp)
+        ends.into_iter().chain([tube]).flatten().min_by(f64::total_cmp)
     }
 
     /// Euclidean distance (metres) from `p` to the capsule: `max(|p - nearest_on_axis(p)| -
@@ -271,15 +249,11 @@ impl Shape {
     pub fn bounding_sphere(&self) -> Option<Sphere> {
         match self {
             Shape::Plane(_) => None,
-            Shape::Cuboid(c) => Some(Sphere {
-                centre: c.centre,
-                radius: c.half_extents.length(),
-            }),
+            Shape::Cuboid(c) => Some(Sphere { centre: c.centre, radius: c.half_extents.length() }),
             Shape::Sphere(s) => Some(*s),
-            Shape::Capsule(c) => Some(Sphere {
-                centre: (c.a + c.b) * 0.5,
-                radius: (c.b - c.a).length() * 0.5 + c.radius,
-            }),
+            Shape::Capsule(c) => {
+                Some(Sphere { centre: (c.a + c.b) * 0.5, radius: (c.b - c.a).length() * 0.5 + c.radius })
+            }
         }
     }
 }
@@ -323,11 +297,7 @@ mod tests {
 
     #[test]
     fn capsule_ray_along_its_axis_hits_the_end_cap() {
-        let c = Capsule {
-            a: DVec3::ZERO,
-            b: DVec3::Z,
-            radius: 0.25,
-        };
+        let c = Capsule { a: DVec3::ZERO, b: DVec3::Z, radius: 0.25 };
         let t = c.ray(DVec3::new(0.0, 0.0, -2.0), DVec3::Z).unwrap();
         assert!((t - 1.75).abs() < EPS);
         // Parallel to the axis but outside the tube and the caps.
@@ -337,11 +307,7 @@ mod tests {
     #[test]
     fn rotated_cuboid_distance_uses_its_frame() {
         let r = DMat3::from_rotation_z(std::f64::consts::FRAC_PI_4);
-        let c = Cuboid {
-            centre: DVec3::ZERO,
-            half_extents: DVec3::new(1.0, 0.1, 0.1),
-            rotation: r,
-        };
+        let c = Cuboid { centre: DVec3::ZERO, half_extents: DVec3::new(1.0, 0.1, 0.1), rotation: r };
         // Along the box's long axis (world diagonal), 2 m from the centre: 1 m from its end face.
         let p = r * DVec3::new(2.0, 0.0, 0.0);
         assert!((c.distance(p) - 1.0).abs() < EPS);

@@ -39,40 +39,25 @@ impl Scene {
         let rows_per_chunk = height.div_ceil(THREADS).max(1);
         let pose = &camera.world_from_camera;
         let render_rows = |y0: usize, depth: &mut [f32], robot: &mut [f32]| {
-            for (k, (d_row, r_row)) in depth
-                .chunks_mut(width)
-                .zip(robot.chunks_mut(width))
-                .enumerate()
-            {
+            for (k, (d_row, r_row)) in depth.chunks_mut(width).zip(robot.chunks_mut(width)).enumerate() {
                 let y = (y0 + k) as f64;
                 for (x, (d, r)) in d_row.iter_mut().zip(r_row.iter_mut()).enumerate() {
                     let ray_camera = i.ray_camera(x as f64, y);
                     let len = ray_camera.length();
                     let dir = pose.rotation * (ray_camera / len);
                     let origin = pose.translation;
-                    *d = self
-                        .nearest_hit(origin, dir)
-                        .map_or(0.0, |h| (h.t / len) as f32);
-                    *r = self
-                        .nearest_robot_hit(origin, dir)
-                        .map_or(0.0, |h| (h.t / len) as f32);
+                    *d = self.nearest_hit(origin, dir).map_or(0.0, |h| (h.t / len) as f32);
+                    *r = self.nearest_robot_hit(origin, dir).map_or(0.0, |h| (h.t / len) as f32);
                 }
             }
         };
         std::thread::scope(|s| {
-            let chunks = depth
-                .chunks_mut(rows_per_chunk * width)
-                .zip(robot.chunks_mut(rows_per_chunk * width));
+            let chunks = depth.chunks_mut(rows_per_chunk * width).zip(robot.chunks_mut(rows_per_chunk * width));
             for (n, (d, r)) in chunks.enumerate() {
                 let render_rows = &render_rows;
                 s.spawn(move || render_rows(n * rows_per_chunk, d, r));
             }
         });
-        DepthRender {
-            width,
-            height,
-            depth,
-            robot,
-        }
+        DepthRender { width, height, depth, robot }
     }
 }

@@ -33,24 +33,16 @@ fn may_hit(bound: &Sphere, origin: DVec3, dir: DVec3, t_max: f64) -> bool {
     let oc = bound.centre - origin;
     let along = oc.dot(dir);
     let r2 = bound.radius * bound.radius;
-    along + bound.radius >= 0.0
-        && along - bound.radius < t_max
-        && oc.length_squared() - along * along <= r2
+    along + bound.radius >= 0.0 && along - bound.radius < t_max && oc.length_squared() - along * along <= r2
 }
 
 impl Primitive {
     pub fn obstacle(shape: impl Into<Shape>) -> Self {
-        Primitive {
-            shape: shape.into(),
-            robot: false,
-        }
+        Primitive { shape: shape.into(), robot: false }
     }
 
     pub fn robot(shape: impl Into<Shape>) -> Self {
-        Primitive {
-            shape: shape.into(),
-            robot: true,
-        }
+        Primitive { shape: shape.into(), robot: true }
     }
 }
 
@@ -61,12 +53,7 @@ impl Scene {
 
     /// The nearest surface hit by the ray from `origin` along the unit direction `dir` among the
     /// primitives that `keep` accepts.
-    pub fn nearest_hit_among(
-        &self,
-        origin: DVec3,
-        dir: DVec3,
-        keep: impl Fn(&Primitive) -> bool,
-    ) -> Option<Hit> {
+    pub fn nearest_hit_among(&self, origin: DVec3, dir: DVec3, keep: impl Fn(&Primitive) -> bool) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         for p in self.primitives.iter().filter(|p| keep(p)) {
             let t_max = best.map_or(f64::INFINITY, |h| h.t);
@@ -98,20 +85,12 @@ impl Scene {
     /// Exact Euclidean distance (metres) from the world point `p` to the nearest non-robot solid,
     /// `min_i distance_i(p)`; `f64::INFINITY` when the scene has no obstacle.
     pub fn distance_to_obstacles(&self, p: DVec3) -> f64 {
-        self.primitives
-            .iter()
-            .filter(|q| !q.robot)
-            .map(|q| q.shape.distance(p))
-            .fold(f64::INFINITY, f64::min)
+        self.primitives.iter().filter(|q| !q.robot).map(|q| q.shape.distance(p)).fold(f64::INFINITY, f64::min)
     }
 
     /// Exact Euclidean distance (metres) from `p` to the robot's own body.
     pub fn distance_to_robot(&self, p: DVec3) -> f64 {
-        self.primitives
-            .iter()
-            .filter(|q| q.robot)
-            .map(|q| q.shape.distance(p))
-            .fold(f64::INFINITY, f64::min)
+        self.primitives.iter().filter(|q| q.robot).map(|q| q.shape.distance(p)).fold(f64::INFINITY, f64::min)
     }
 
     /// Whether the world point `p` is visible from `origin`: nothing lies on the open segment
@@ -119,7 +98,6 @@ impl Scene {
     pub fn visible_from(&self, origin: DVec3, p: DVec3, margin: f64) -> bool {
         let v = p - origin;
         let len = v.length();
-        self.nearest_hit(origin, v / len)
-            .is_none_or(|h| h.t >= len - margin)
+        self.nearest_hit(origin, v / len).is_none_or(|h| h.t >= len - margin)
     }
 }

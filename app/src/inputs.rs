@@ -1,0 +1,80 @@
+//! Where the inspector's data comes from: a rig, a frame folder and control points given on the
+//! command line or in the window, or the bundled synthetic scene.
+
+use std::path::{Path, PathBuf};
+
+use depthgrid::frame::Frame;
+use depthgrid::query::{ControlPoint, load_points_csv};
+use depthgrid::rig::Rig;
+use depthgrid::scene::bundled;
+
+/// Paths to load; every one empty means the bundled scene.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct InputPaths {
+    pub rig: Option<PathBuf>,
+    pub frames: Option<PathBuf>,
+    pub points: Option<PathBuf>,
+}
+
+/// A rig, one frame of it and the control points to evaluate.
+#[derive(Clone, Debug)]
+pub struct Inputs {
+    pub rig: Rig,
+    pub frame: Frame,
+    pub points: Vec<ControlPoint>,
+    /// Where they came from, in words.
+    pub source: String,
+}
+
+impl Inputs {
+    /// The bundled scene (the paper's Figs. 8-9), rendered with the bundled noise and seeds: the
+    /// same images as `assets/bundled/frame/`.
+    pub fn bundled() -> Self {
+        let (rig, scene, points) = bundled::scene();
+        Inputs { frame: render(&rig, &scene, true), rig, points, source: "bundled scene (static)".into() }
+    }
+
+    /// Loads what `paths` names, or the bundled scene when it names nothing. Errors are the
+    /// library's messages (file, camera, field), ready to show.
+    pub fn load(paths: &InputPaths) -> Result<Self, String> {
+        let (rig_path, frames) = match (&paths.rig, &paths.frames, &paths.points) {
+            (None, None, None) => return Ok(Inputs::bundled()),
+            (Some(rig), Some(frames), _) => (rig, frames),
+            (None, _, _) => return Err("--rig is missing: give --rig, --frames and --points together, or none".into()),
+            (Some(_), None, _) => {
+                return Err("--frames is missing: give --rig, --frames and --points together, or none".into());
+            }
+        };
+        let rig = Rig::load(rig_path).map_err(|e| e.to_string())?;
+        let frame = Frame::load_dir(&rig, frames).map_err(|e| e.to_string())?;
+        let points = match &paths.points {
+            Some(p) => load_points_csv(p).map_err(|e| e.to_string())?,
+            None => Vec::new(),
+        };
+        Ok(Inputs { rig, frame, points, source: describe(rig_path, frames, paths.points.as_deref()) })
+    }
+}
+
+fn describe(rig: &Path, frames: &Path, points: Option<&Path>) -> String {
+    let points = points.map_or("no control points".to_string(), |p| p.display().to_string());
+    format!("{}, {}, {}", rig.display(), frames.display(), points)
+}
+
+/// Renders `scene` from every camera of `rig`, with the bundled noise when `noisy`.
+pub fn render(rig: &Rig, scene: &depthgrid::scene::Scene, noisy: bool) -> Frame {
+    let noise = bundled::bundled_noise();
+    let renders: Vec<_> = rig
+        .cameras
+        .iter()
+        .map(|c| {
+            let mut r = scene.render(c);
+            if noisy {
+                noise.apply(&mut r.depth, r.width, r.height, bundled::noise_seed(&c.name));
+            }
+            r
+        })
+        .collect();
+    let depth: Vec<&[f32]> = renders.iter().map(|r| r.depth.as_slice()).collect();
+    let robot: Vec<&[f32]> = renders.iter().map(|r| r.robot.as_slice()).collect();
+    Frame::from_slices(rig, &depth, Some(&robot)).expect("renders of the rig's own cameras fit it")
+}

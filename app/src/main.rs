@@ -1,0 +1,57 @@
+//! The inspector's binary: parses the command line and runs [`depthgrid_inspector`].
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use depthgrid_inspector::args::Args;
+use depthgrid_inspector::{Inspector, View, app, screenshot};
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let Some(view) = View::from_name(&args.view) else {
+        let names: Vec<&str> = View::ALL.iter().map(|v| v.name()).collect();
+        eprintln!("depthgrid-inspector: unknown --view `{}`: expected one of {}", args.view, names.join(", "));
+        return ExitCode::FAILURE;
+    };
+    let mut inspector = Inspector::from_paths(&args.input_paths());
+    inspector.view = view;
+    if let Some(t) = args.live {
+        inspector.live_start_t = t;
+        inspector.start_live(None);
+    }
+    let Some(path) = &args.screenshot else {
+        return match app::run(inspector) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("depthgrid-inspector: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    };
+    let size = match args.window_size() {
+        Ok(size) => size,
+        Err(e) => {
+            eprintln!("depthgrid-inspector: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if inspector.live.is_some() {
+        // One frame of the animation, paused, so that the picture is that frame.
+        inspector.sync();
+        inspector.wait_for_live_frame(Duration::from_secs(60));
+        if let Some(live) = &mut inspector.live {
+            live.paused = true;
+        }
+    }
+    match screenshot::save(inspector, size, path) {
+        Ok(()) => {
+            println!("{}", path.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("depthgrid-inspector: screenshot: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,89 @@
+// What each pixel says about space along its ray, for one frame. CPU twin:
+// src/gpu/cpu/frame_evidence.rs; core: Evidence::new and pixel_kind in src/frame/evidence.rs.
+// Output `evidence_depth`: the principal's occupied_from, then each secondary's free_until, in the
+// global pixel index space of EvidenceParams.cameras.
+
+@group(0) @binding(0) var<uniform> params: EvidenceParams;
+@group(0) @binding(1) var<storage, read> depth_in: array<u32>;
+@group(0) @binding(2) var<storage, read> robot_in: array<u32>;
+@group(0) @binding(3) var<storage, read_write> evidence_depth: array<f32>;
+@group(0) @binding(4) var<storage, read_write> observed: array<u32>;
+
+// The word holding global pixel `g`: one f32 each, or two u16 (low half first).
+fn word_index(g: u32) -> u32 {
+    if params.units == UNITS_U16 {
+        return g >> 1u;
+    }
+    return g;
+}
+
+// Metres of pixel `g` from its word; 0 for invalid (0, NaN, inf, negative).
+fn to_metres(word: u32, g: u32, depth_scale: f32) -> f32 {
+    if params.units == UNITS_U16 {
+        let units = (word >> ((g & 1u) * 16u)) & 0xffffu;
+        return f32(units) * depth_scale;
+    }
+    let v = bitcast<f32>(word);
+    if (word & INF_BITS) == INF_BITS || !(v > 0.0) {
+        return 0.0;
+    }
+    return v;
+}
+
+fn pixel_kind(m: f32, r: f32) -> u32 {
+    if m <= 0.0 {
+        return KIND_INVALID;
+    } else if r > 0.0 && abs(m - r) <= params.tolerance_abs + params.tolerance_per_m2 * r * r {
+        return KIND_ROBOT;
+    }
+    return KIND_SURFACE;
+}
+
+@compute @workgroup_size(WG_LINEAR)
+fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    let g = flat_workgroup(wid, nwg) * WG_LINEAR + li;
+    if g >= params.total_pixels {
+        return;
+    }
+    var k = 0u;
+    for (var c = 1u; c < params.camera_count; c++) {
+        if g >= params.cameras[c].pixel_offset {
+            k = c;
+        }
+    }
+    let camera = params.cameras[k];
+    if g - camera.pixel_offset >= camera.pixel_count {
+        return;
+    }
+    let m = to_metres(depth_in[word_index(g)], g, camera.depth_scale);
+    var r = 0.0;
+    if camera.has_robot != 0u {
+        r = to_metres(robot_in[word_index(g)], g, camera.depth_scale);
+    }
+    let kind = pixel_kind(m, r);
+    if k == 0u {
+        var occupied = 0.0;
+        var seen = 0u;
+        if kind == KIND_SURFACE {
+            occupied = m;
+            seen = 1u;
+        } else if kind == KIND_ROBOT {
+            // Case iv: free up to the robot, the robot's own extent, then gray.
+            occupied = r + params.thickness;
+        }
+        evidence_depth[g] = occupied;
+        observed[g] = seen;
+    } else {
+        var free = 0.0;
+        if kind == KIND_SURFACE {
+            free = m;
+        } else if kind == KIND_ROBOT {
+            if params.shadow_free != 0u {
+                free = infinity();
+            } else {
+                free = r + params.thickness;
+            }
+        }
+        evidence_depth[g] = free;
+    }
+}

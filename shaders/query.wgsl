@@ -1,0 +1,364 @@
+// Every control point's surveillance window, one workgroup per WIN x WIN tile of it, one
+// invocation per principal pixel. CPU twin: src/gpu/cpu/query.rs; core: Query::evaluate_point,
+// nearest_obstacle_depth and is_confirmed in src/query/evaluate.rs (module doc there for the
+// semantics), without the per-frame verdict memo. Per tile the hits are reduced with workgroup
+// atomics into one Accum; query_reduce.wgsl reduces the tiles of each point.
+
+@group(0) @binding(0) var<uniform> params: QueryParams;
+@group(0) @binding(1) var<storage, read> boundaries: array<f32>;
+@group(0) @binding(2) var<storage, read> secondaries: array<Secondary>;
+@group(0) @binding(3) var<storage, read> rays: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> visible: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read> evidence_depth: array<f32>;
+@group(0) @binding(6) var<storage, read> observed: array<u32>;
+@group(0) @binding(7) var<storage, read> points: array<PointJob>;
+@group(0) @binding(8) var<storage, read_write> partials: array<Accum>;
+
+var<workgroup> wg_best: atomic<u32>;
+var<workgroup> wg_key: atomic<u32>;
+var<workgroup> wg_count: atomic<u32>;
+var<workgroup> wg_sum: array<atomic<i32>, 3>;
+var<workgroup> wg_nearest: vec3<f32>;
+
+// Eq. (5)'s ray for one column (see ColumnRay in src/query/point_cell_distance.rs). `h2` is
+// taken as |p - t* u|^2, which keeps its precision in f32 where |p|^2 - |u|^2 t*^2 cancels.
+struct ColumnRay {
+    u: vec3<f32>,
+    uu: f32,
+    t_star: f32,
+    h2: f32,
+}
+
+struct Found {
+    found: bool,
+    t: f32,
+}
+
+struct PixelHit {
+    found: bool,
+    d: f32,
+    o: vec3<f32>,
+}
+
+fn near(g: u32) -> f32 {
+    return boundaries[g];
+}
+
+fn far(g: u32) -> f32 {
+    return boundaries[g + 1u];
+}
+
+// Eq. (4), checked against the stored boundaries; NO_CELL outside [d_min, d_max).
+fn cell_of_depth(d: f32) -> u32 {
+    let cells = params.cells;
+    if !(d >= boundaries[0] && d < boundaries[cells]) {
+        return NO_CELL;
+    }
+    var guess: f32;
+    if params.quantization == QUANTIZATION_UNIFORM {
+        guess = floor((d - params.d_min) / params.delta_d);
+    } else {
+        guess = floor(log(d / params.d_min) / params.log_q);
+    }
+    var k = min(u32(max(guess, 0.0)), cells - 1u);
+    while k > 0u && d < near(k) {
+        k -= 1u;
+    }
+    while k + 1u < cells && d >= far(k) {
+        k += 1u;
+    }
+    return k;
+}
+
+fn cell_of_depth_clamped(d: f32) -> u32 {
+    if d < boundaries[0] {
+        return 0u;
+    }
+    let k = cell_of_depth(d);
+    if k == NO_CELL {
+        return params.cells - 1u;
+    }
+    return k;
+}
+
+fn column_ray(p: vec3<f32>, px: f32, py: f32, gx: u32, gy: u32) -> ColumnRay {
+    let hx = clamp(px, f32(gx) - 0.5, f32(gx) + 0.5);
+    let hy = clamp(py, f32(gy) - 0.5, f32(gy) + 0.5);
+    let u = vec3<f32>((hx - params.cx) / params.fx, (hy - params.cy) / params.fy, 1.0);
+    let uu = dot(u, u);
+    let t_star = dot(p, u) / uu;
+    let e = p - u * t_star;
+    return ColumnRay(u, uu, t_star, dot(e, e));
+}
+
+// Eq. (7) at ray depth t.
+fn distance_at(ray: ColumnRay, t: f32) -> f32 {
+    let dt = t - ray.t_star;
+    return sqrt(ray.uu * dt * dt + ray.h2);
+}
+
+fn in_workspace(o: vec3<f32>) -> bool {
+    if params.workspace == 0u {
+        return true;
+    }
+    let w = params.rot0.xyz * o.x + params.rot1.xyz * o.y + params.rot2.xyz * o.z + params.trans.xyz;
+    return all(w >= params.ws_min.xyz) && all(w <= params.ws_max.xyz);
+}
+
+// Whether gray cell (gx, gy, gd) is an obstacle: confirmed by every secondary camera that sees
+// all of it (errata items 3, 4).
+fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
+    if params.principal_only != 0u {
+        return true;
+    }
+    let near_t = near(gd);
+    let far_t = far(gd);
+    let cw = params.width + 1u;
+    let pixel = gy * params.width + gx;
+    for (var s = 0u; s < params.secondary_count; s++) {
+        if (params.disabled_secondaries & (1u << s)) != 0u {
+            continue;
+        }
+        let sec = secondaries[s];
+        // may_see: the column's visible interval, with its margin.
+        let vis = visible[sec.visible_offset + pixel];
+        let margin = VISIBLE_MARGIN * far_t;
+        if !(near_t >= vis.x - margin && far_t <= vis.y + margin) {
+            continue;
+        }
+        // slice(near) and slice(far), united: the 8 projected corners.
+        let base = sec.corner_offset + gy * cw + gx;
+        let b = sec.origin.xyz;
+        var umin = infinity();
+        var umax = -infinity();
+        var vmin = infinity();
+        var vmax = -infinity();
+        var zmin = infinity();
+        var zmax = -infinity();
+        var seen = true;
+        for (var n = 0u; n < 8u; n++) {
+            let a = rays[base + (n & 1u) + ((n >> 1u) & 1u) * cw].xyz;
+            let t = select(near_t, far_t, n >= 4u);
+            let z = t * a.z + b.z;
+            if !(z > MIN_DEPTH_K) {
+                seen = false;
+                break;
+            }
+            let u = (t * a.x + b.x) / z;
+            let v = (t * a.y + b.y) / z;
+            umin = min(umin, u);
+            umax = max(umax, u);
+            vmin = min(vmin, v);
+            vmax = max(vmax, v);
+            zmin = min(zmin, z);
+            zmax = max(zmax, z);
+        }
+        if !seen {
+            continue;
+        }
+        // footprint_of: all of the cell inside camera k's image.
+        let w = f32(sec.width) - 0.5;
+        let h = f32(sec.height) - 0.5;
+        if !(umin >= -0.5 && vmin >= -0.5 && umin < w && vmin < h && umax >= -0.5 && vmax >= -0.5 && umax < w && vmax < h) {
+            continue;
+        }
+        let x0 = u32(floor(umin + 0.5));
+        let x1 = u32(floor(umax + 0.5));
+        let y0 = u32(floor(vmin + 0.5));
+        let y1 = u32(floor(vmax + 0.5));
+        var clears = true;
+        for (var y = y0; y <= y1 && clears; y++) {
+            for (var x = x0; x <= x1; x++) {
+                let d = evidence_depth[sec.free_offset + y * sec.width + x];
+                var beyond: bool;
+                if params.confirmation == CONFIRMATION_CONSERVATIVE {
+                    beyond = d > zmax;
+                } else {
+                    beyond = d >= zmin;
+                }
+                if !beyond {
+                    clears = false;
+                    break;
+                }
+            }
+        }
+        if clears {
+            return false;
+        }
+    }
+    return true;
+}
+
+fn candidate(ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
+    let t = clamp(ray.t_star, max(near(g), a), min(far(g), b));
+    let obstacle = in_workspace(ray.u * t) && (surface == g || is_confirmed(gx, gy, g));
+    return Found(obstacle, t);
+}
+
+// The depth of the nearest obstacle point on the ray within [lo, hi]: walking outward from t*.
+fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32, hi: f32, start: f32) -> Found {
+    let d_min = boundaries[0];
+    let a = max(max(lo, start), d_min);
+    let b = min(hi, boundaries[params.cells]);
+    if !(a < b) {
+        return Found(false, 0.0);
+    }
+    var surface = NO_CELL;
+    if observed[pixel] != 0u && start >= d_min {
+        surface = cell_of_depth_clamped(start);
+    }
+    let g_lo = cell_of_depth_clamped(a);
+    let g_hi = cell_of_depth_clamped(b);
+    let g_c = cell_of_depth_clamped(clamp(ray.t_star, a, b));
+    var up = Found(false, 0.0);
+    for (var g = g_c; g <= g_hi; g++) {
+        let c = candidate(ray, a, b, g, surface, gx, gy);
+        if c.found {
+            up = c;
+            break;
+        }
+    }
+    var limit_down = infinity();
+    if up.found {
+        limit_down = up.t - ray.t_star;
+    }
+    var down = Found(false, 0.0);
+    var g = g_c;
+    loop {
+        if g <= g_lo {
+            break;
+        }
+        g -= 1u;
+        if !(ray.t_star - min(far(g), b) < limit_down) {
+            break;
+        }
+        let c = candidate(ray, a, b, g, surface, gx, gy);
+        if c.found {
+            down = c;
+            break;
+        }
+    }
+    if up.found && down.found {
+        if ray.t_star - down.t < up.t - ray.t_star {
+            return down;
+        }
+        return up;
+    }
+    if up.found {
+        return up;
+    }
+    return down;
+}
+
+// One principal pixel of a point's window: its nearest obstacle point within rho, if any.
+fn evaluate_pixel(point: PointJob, gx: u32, gy: u32) -> PixelHit {
+    let miss = PixelHit(false, 0.0, vec3<f32>(0.0));
+    let limit = point.rho;
+    let pixel = gy * params.width + gx;
+    let start = evidence_depth[pixel];
+    if start >= point.p.z + limit {
+        return miss;
+    }
+    let ray = column_ray(point.p, point.px, point.py, gx, gy);
+    if ray.h2 >= limit * limit {
+        return miss;
+    }
+    let reach = sqrt((limit * limit - ray.h2) / ray.uu);
+    let lo = ray.t_star - reach;
+    let hi = ray.t_star + reach;
+    // Case i: free as far as the range goes.
+    if start >= hi {
+        return miss;
+    }
+    let f = nearest_obstacle_depth(gx, gy, pixel, ray, lo, hi, start);
+    if !f.found {
+        return miss;
+    }
+    let d = distance_at(ray, f.t);
+    if d >= limit {
+        return miss;
+    }
+    return PixelHit(true, d, ray.u * f.t);
+}
+
+// The CPU scan's order: TILE x TILE tiles row-major, pixels row-major inside.
+fn scan_key(gx: u32, gy: u32) -> u32 {
+    return ((gy / TILE) * params.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE;
+}
+
+// Eq. (10), quantized for the integer atomics: round(v * SUM_SCALE), ties to even.
+fn direction_fixed(p: vec3<f32>, o: vec3<f32>) -> vec3<i32> {
+    let v = o - p;
+    let l = sqrt(dot(v, v));
+    var dir = vec3<f32>(0.0);
+    if l > 0.0 {
+        dir = v / l;
+    }
+    return vec3<i32>(round(dir * SUM_SCALE));
+}
+
+// The point whose jobs hold `job`: the last with job_offset <= job.
+fn find_point(job: u32) -> u32 {
+    var lo = 0u;
+    var hi = params.point_count;
+    while lo + 1u < hi {
+        let mid = (lo + hi) / 2u;
+        if points[mid].job_offset <= job {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+@compute @workgroup_size(WIN, WIN)
+fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    let job = flat_workgroup(wid, nwg);
+    if li == 0u {
+        atomicStore(&wg_best, INF_BITS);
+        atomicStore(&wg_key, NO_HIT);
+        atomicStore(&wg_count, 0u);
+        atomicStore(&wg_sum[0], 0);
+        atomicStore(&wg_sum[1], 0);
+        atomicStore(&wg_sum[2], 0);
+        wg_nearest = vec3<f32>(0.0);
+    }
+    workgroupBarrier();
+    var hit = PixelHit(false, 0.0, vec3<f32>(0.0));
+    var key = NO_HIT;
+    var p = vec3<f32>(0.0);
+    if job < params.job_count {
+        let point = points[find_point(job)];
+        p = point.p;
+        let tile = job - point.job_offset;
+        let gx = point.x0 + (tile % point.tiles_x) * WIN + lid.x;
+        let gy = point.y0 + (tile / point.tiles_x) * WIN + lid.y;
+        if gx <= point.x1 && gy <= point.y1 {
+            hit = evaluate_pixel(point, gx, gy);
+            key = scan_key(gx, gy);
+        }
+    }
+    if hit.found {
+        atomicMin(&wg_best, bitcast<u32>(hit.d));
+        atomicAdd(&wg_count, 1u);
+        let q = direction_fixed(p, hit.o);
+        atomicAdd(&wg_sum[0], q.x);
+        atomicAdd(&wg_sum[1], q.y);
+        atomicAdd(&wg_sum[2], q.z);
+    }
+    workgroupBarrier();
+    let best = atomicLoad(&wg_best);
+    if hit.found && bitcast<u32>(hit.d) == best {
+        atomicMin(&wg_key, key);
+    }
+    workgroupBarrier();
+    if hit.found && key == atomicLoad(&wg_key) {
+        wg_nearest = hit.o;
+    }
+    workgroupBarrier();
+    if li == 0u && job < params.job_count {
+        let sum = vec3<f32>(f32(atomicLoad(&wg_sum[0])), f32(atomicLoad(&wg_sum[1])), f32(atomicLoad(&wg_sum[2]))) / SUM_SCALE;
+        partials[job] = Accum(wg_nearest, bitcast<f32>(best), sum, atomicLoad(&wg_count), atomicLoad(&wg_key), 0u, 0u, 0u);
+    }
+}

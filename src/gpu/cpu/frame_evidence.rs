@@ -1,0 +1,84 @@
+//! CPU twin of `shaders/frame_evidence.wgsl`, line for line in f32.
+
+use crate::gpu::layout::{EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE, UNITS_U16};
+
+fn word_index(params: &EvidenceParams, g: u32) -> u32 {
+    if params.units == UNITS_U16 {
+        return g >> 1;
+    }
+    g
+}
+
+fn to_metres(params: &EvidenceParams, word: u32, g: u32, depth_scale: f32) -> f32 {
+    if params.units == UNITS_U16 {
+        let units = (word >> ((g & 1) * 16)) & 0xffff;
+        return units as f32 * depth_scale;
+    }
+    let v = f32::from_bits(word);
+    if (word & INF_BITS) == INF_BITS || !(v > 0.0) {
+        return 0.0;
+    }
+    v
+}
+
+/// Twin of `pixel_kind` (the core's is [`crate::frame::evidence::pixel_kind`], in f64 tolerance).
+pub fn pixel_kind(params: &EvidenceParams, m: f32, r: f32) -> u32 {
+    if m <= 0.0 {
+        return KIND_INVALID;
+    } else if r > 0.0 && (m - r).abs() <= params.tolerance_abs + params.tolerance_per_m2 * r * r {
+        return KIND_ROBOT;
+    }
+    KIND_SURFACE
+}
+
+/// Twin of the `frame_evidence` entry point.
+pub fn frame_evidence(
+    params: &EvidenceParams,
+    depth_in: &[u32],
+    robot_in: &[u32],
+    evidence_depth: &mut [f32],
+    observed: &mut [u32],
+) {
+    for g in 0..params.total_pixels {
+        let mut k = 0;
+        for c in 1..params.camera_count {
+            if g >= params.cameras[c as usize].pixel_offset {
+                k = c;
+            }
+        }
+        let camera = params.cameras[k as usize];
+        if g - camera.pixel_offset >= camera.pixel_count {
+            continue;
+        }
+        let m = to_metres(params, depth_in[word_index(params, g) as usize], g, camera.depth_scale);
+        let mut r = 0.0;
+        if camera.has_robot != 0 {
+            r = to_metres(params, robot_in[word_index(params, g) as usize], g, camera.depth_scale);
+        }
+        let kind = pixel_kind(params, m, r);
+        if k == 0 {
+            let mut occupied = 0.0;
+            let mut seen = 0;
+            if kind == KIND_SURFACE {
+                occupied = m;
+                seen = 1;
+            } else if kind == KIND_ROBOT {
+                occupied = r + params.thickness;
+            }
+            evidence_depth[g as usize] = occupied;
+            observed[g as usize] = seen;
+        } else {
+            let mut free = 0.0;
+            if kind == KIND_SURFACE {
+                free = m;
+            } else if kind == KIND_ROBOT {
+                if params.shadow_free != 0 {
+                    free = f32::INFINITY;
+                } else {
+                    free = r + params.thickness;
+                }
+            }
+            evidence_depth[g as usize] = free;
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! CPU twin of `shaders/query.wgsl`, line for line in f32: the same functions, the same walk,
+//! and the workgroup reduction done the way the atomics leave it (order-independent: min of the
+//! distance bits, lowest key among the nearest, integer sums).
+
+use glam::Vec3;
+
+use crate::gpu::layout::*;
+
+/// The buffers `query.wgsl` binds, in binding order.
+pub struct QueryBindings<'a> {
+    pub params: &'a QueryParams,
+    pub boundaries: &'a [f32],
+    pub secondaries: &'a [Secondary],
+    pub rays: &'a [[f32; 4]],
+    pub visible: &'a [[f32; 2]],
+    pub evidence_depth: &'a [f32],
+    pub observed: &'a [u32],
+    pub points: &'a [PointJob],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct ColumnRay {
+    u: Vec3,
+    uu: f32,
+    t_star: f32,
+    h2: f32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Found {
+    found: bool,
+    t: f32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct PixelHit {
+    found: bool,
+    d: f32,
+    o: Vec3,
+}
+
+fn clamp(e: f32, low: f32, high: f32) -> f32 {
+    e.max(low).min(high)
+}
+
+fn xyz(v: [f32; 4]) -> Vec3 {
+    Vec3::new(v[0], v[1], v[2])
+}
+
+impl QueryBindings<'_> {
+    fn near(&self, g: u32) -> f32 {
+        self.boundaries[g as usize]
+    }
+
+    fn far(&self, g: u32) -> f32 {
+        self.boundaries[g as usize + 1]
+    }
+
+    fn cell_of_depth(&self, d: f32) -> u32 {
+        let params = self.params;
+        let cells = params.cells;
+        if !(d >= self.boundaries[0] && d < self.boundaries[cells as usize]) {
+            return NO_CELL;
+        }
+        let guess = if params.quantization == QUANTIZATION_UNIFORM {
+            ((d - params.d_min) / params.delta_d).floor()
+        } else {
+            ((d / params.d_min).ln() / params.log_q).floor()
+        };
+        let mut k = (guess.max(0.0) as u32).min(cells - 1);
+        while k > 0 && d < self.near(k) {
+            k -= 1;
+        }
+        while k + 1 < cells && d >= self.far(k) {
+            k += 1;
+        }
+        k
+    }
+
+    fn cell_of_depth_clamped(&self, d: f32) -> u32 {
+        if d < self.boundaries[0] {
+            return 0;
+        }
+        let k = self.cell_of_depth(d);
+        if k == NO_CELL {
+            return self.params.cells - 1;
+        }
+        k
+    }
+
+    fn column_ray(&self, p: Vec3, px: f32, py: f32, gx: u32, gy: u32) -> ColumnRay {
+        let params = self.params;
+        let hx = clamp(px, gx as f32 - 0.5, gx as f32 + 0.5);
+        let hy = clamp(py, gy as f32 - 0.5, gy as f32 + 0.5);
+        let u = Vec3::new((hx - params.cx) / params.fx, (hy - params.cy) / params.fy, 1.0);
+        let uu = u.dot(u);
+        let t_star = p.dot(u) / uu;
+        let e = p - u * t_star;
+        ColumnRay { u, uu, t_star, h2: e.dot(e) }
+    }
+
+    fn in_workspace(&self, o: Vec3) -> bool {
+        let params = self.params;
+        if params.workspace == 0 {
+            return true;
+        }
+        let w = xyz(params.rot0) * o.x + xyz(params.rot1) * o.y + xyz(params.rot2) * o.z + xyz(params.trans);
+        w.cmpge(xyz(params.ws_min)).all() && w.cmple(xyz(params.ws_max)).all()
+    }
+
+    fn is_confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
+        let params = self.params;
+        if params.principal_only != 0 {
+            return true;
+        }
+        let near_t = self.near(gd);
+        let far_t = self.far(gd);
+        let cw = params.width + 1;
+        let pixel = gy * params.width + gx;
+        for s in 0..params.secondary_count as usize {
+            if (params.disabled_secondaries & (1 << s)) != 0 {
+                continue;
+            }
+            let sec = self.secondaries[s];
+            let vis = self.visible[(sec.visible_offset + pixel) as usize];
+            let margin = VISIBLE_MARGIN * far_t;
+            if !(near_t >= vis[0] - margin && far_t <= vis[1] + margin) {
+                continue;
+            }
+            let base = sec.corner_offset + gy * cw + gx;
+            let b = xyz(sec.origin);
+            let (mut umin, mut umax) = (f32::INFINITY, f32::NEG_INFINITY);
+            let (mut vmin, mut vmax) = (f32::INFINITY, f32::NEG_INFINITY);
+            let (mut zmin, mut zmax) = (f32::INFINITY, f32::NEG_INFINITY);
+            let mut seen = true;
+            for n in 0..8u32 {
+                let a = xyz(self.rays[(base + (n & 1) + ((n >> 1) & 1) * cw) as usize]);
+                let t = if n >= 4 { far_t } else { near_t };
+                let z = t * a.z + b.z;
+                if !(z > MIN_DEPTH_K) {
+                    seen = false;
+                    break;
+                }
+                let u = (t * a.x + b.x) / z;
+                let v = (t * a.y + b.y) / z;
+                umin = umin.min(u);
+                umax = umax.max(u);
+                vmin = vmin.min(v);
+                vmax = vmax.max(v);
+                zmin = zmin.min(z);
+                zmax = zmax.max(z);
+            }
+            if !seen {
+                continue;
+            }
+            let w = sec.width as f32 - 0.5;
+            let h = sec.height as f32 - 0.5;
+            if !(umin >= -0.5
+                && vmin >= -0.5
+                && umin < w
+                && vmin < h
+                && umax >= -0.5
+                && vmax >= -0.5
+                && umax < w
+                && vmax < h)
+            {
+                continue;
+            }
+            let x0 = (umin + 0.5).floor() as u32;
+            let x1 = (umax + 0.5).floor() as u32;
+            let y0 = (vmin + 0.5).floor() as u32;
+            let y1 = (vmax + 0.5).floor() as u32;
+            let mut clears = true;
+            let mut y = y0;
+            while y <= y1 && clears {
+                for x in x0..=x1 {
+                    let d = self.evidence_depth[(sec.free_offset + y * sec.width + x) as usize];
+                    let beyond = if params.confirmation == CONFIRMATION_CONSERVATIVE { d > zmax } else { d >= zmin };
+                    if !beyond {
+                        clears = false;
+                        break;
+                    }
+                }
+                y += 1;
+            }
+            if clears {
+                return false;
+            }
+        }
+        true
+    }
+
+    #[expect(clippy::too_many_arguments, reason = "the shader function's parameters, one by one")]
+    fn candidate(&self, ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
+        let t = clamp(ray.t_star, self.near(g).max(a), self.far(g).min(b));
+        let obstacle = self.in_workspace(ray.u * t) && (surface == g || self.is_confirmed(gx, gy, g));
+        Found { found: obstacle, t }
+    }
+
+    #[expect(clippy::too_many_arguments, reason = "the shader function's parameters, one by one")]
+    fn nearest_obstacle_depth(
+        &self,
+        gx: u32,
+        gy: u32,
+        pixel: u32,
+        ray: ColumnRay,
+        lo: f32,
+        hi: f32,
+        start: f32,
+    ) -> Found {
+        let d_min = self.boundaries[0];
+        let a = lo.max(start).max(d_min);
+        let b = hi.min(self.boundaries[self.params.cells as usize]);
+        if !(a < b) {
+            return Found { found: false, t: 0.0 };
+        }
+        let mut surface = NO_CELL;
+        if self.observed[pixel as usize] != 0 && start >= d_min {
+            surface = self.cell_of_depth_clamped(start);
+        }
+        let g_lo = self.cell_of_depth_clamped(a);
+        let g_hi = self.cell_of_depth_clamped(b);
+        let g_c = self.cell_of_depth_clamped(clamp(ray.t_star, a, b));
+        let mut up = Found { found: false, t: 0.0 };
+        for g in g_c..=g_hi {
+            let c = self.candidate(ray, a, b, g, surface, gx, gy);
+            if c.found {
+                up = c;
+                break;
+            }
+        }
+        let mut limit_down = f32::INFINITY;
+        if up.found {
+            limit_down = up.t - ray.t_star;
+        }
+        let mut down = Found { found: false, t: 0.0 };
+        let mut g = g_c;
+        loop {
+            if g <= g_lo {
+                break;
+            }
+            g -= 1;
+            if !(ray.t_star - self.far(g).min(b) < limit_down) {
+                break;
+            }
+            let c = self.candidate(ray, a, b, g, surface, gx, gy);
+            if c.found {
+                down = c;
+                break;
+            }
+        }
+        if up.found && down.found {
+            if ray.t_star - down.t < up.t - ray.t_star {
+                return down;
+            }
+            return up;
+        }
+        if up.found {
+            return up;
+        }
+        down
+    }
+
+    fn evaluate_pixel(&self, point: &PointJob, gx: u32, gy: u32) -> PixelHit {
+        let miss = PixelHit { found: false, d: 0.0, o: Vec3::ZERO };
+        let limit = point.rho;
+        let p = Vec3::from(point.p);
+        let pixel = gy * self.params.width + gx;
+        let start = self.evidence_depth[pixel as usize];
+        if start >= p.z + limit {
+            return miss;
+        }
+        let ray = self.column_ray(p, point.px, point.py, gx, gy);
+        if ray.h2 >= limit * limit {
+            return miss;
+        }
+        let reach = ((limit * limit - ray.h2) / ray.uu).sqrt();
+        let lo = ray.t_star - reach;
+        let hi = ray.t_star + reach;
+        if start >= hi {
+            return miss;
+        }
+        let f = self.nearest_obstacle_depth(gx, gy, pixel, ray, lo, hi, start);
+        if !f.found {
+            return miss;
+        }
+        let dt = f.t - ray.t_star;
+        let d = (ray.uu * dt * dt + ray.h2).sqrt();
+        if d >= limit {
+            return miss;
+        }
+        PixelHit { found: true, d, o: ray.u * f.t }
+    }
+
+    fn scan_key(&self, gx: u32, gy: u32) -> u32 {
+        ((gy / TILE) * self.params.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE
+    }
+
+    fn find_point(&self, job: u32) -> usize {
+        let (mut lo, mut hi) = (0u32, self.params.point_count);
+        while lo + 1 < hi {
+            let mid = (lo + hi) / 2;
+            if self.points[mid as usize].job_offset <= job {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo as usize
+    }
+}
+
+fn direction_fixed(p: Vec3, o: Vec3) -> [i32; 3] {
+    let v = o - p;
+    let l = v.dot(v).sqrt();
+    let mut dir = Vec3::ZERO;
+    if l > 0.0 {
+        dir = v / l;
+    }
+    (dir * SUM_SCALE).to_array().map(|c| c.round_ties_even() as i32)
+}
+
+/// Twin of the `query` entry point: one [`Accum`] per job (window tile) into `partials`.
+pub fn query(bindings: &QueryBindings, partials: &mut [Accum]) {
+    let params = bindings.params;
+    for job in 0..params.job_count {
+        let point = bindings.points[bindings.find_point(job)];
+        let p = Vec3::from(point.p);
+        let tile = job - point.job_offset;
+        let mut hits = Vec::new();
+        for ly in 0..WIN {
+            for lx in 0..WIN {
+                let gx = point.x0 + (tile % point.tiles_x) * WIN + lx;
+                let gy = point.y0 + (tile / point.tiles_x) * WIN + ly;
+                if gx <= point.x1 && gy <= point.y1 {
+                    let hit = bindings.evaluate_pixel(&point, gx, gy);
+                    if hit.found {
+                        hits.push((hit, bindings.scan_key(gx, gy)));
+                    }
+                }
+            }
+        }
+        // The workgroup atomics: count, integer direction sums, min of the distance bits, then
+        // the lowest key among the hits at that distance.
+        let mut sum = [0i32; 3];
+        for (hit, _) in &hits {
+            let q = direction_fixed(p, hit.o);
+            for c in 0..3 {
+                sum[c] = sum[c].wrapping_add(q[c]);
+            }
+        }
+        let best = hits.iter().map(|(h, _)| h.d.to_bits()).fold(INF_BITS, u32::min);
+        let key = hits.iter().filter(|(h, _)| h.d.to_bits() == best).map(|(_, k)| *k).fold(NO_HIT, u32::min);
+        let nearest = hits.iter().find(|(_, k)| *k == key).map_or(Vec3::ZERO, |(h, _)| h.o);
+        partials[job as usize] = Accum {
+            nearest: nearest.to_array(),
+            best: f32::from_bits(best),
+            sum: sum.map(|s| s as f32 / SUM_SCALE),
+            count: hits.len() as u32,
+            key,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
+        };
+    }
+}

@@ -1,0 +1,373 @@
+//! What the GPU passes are given, computed on the host in f64 from the map's rig and rounded to
+//! f32 once: the map build's per-camera parameters, the query's constants, the evidence layout,
+//! the per-point jobs (window and status as [`crate::query::Query::evaluate_point`] decides
+//! them) and the last step, [`Plan::finish`], which mirrors `Query::finish`.
+
+use glam::DVec3;
+
+use crate::camera::Intrinsics;
+use crate::camera::Pose;
+use crate::frame::{Frame, RobotShadow};
+use crate::grid::{DepthGrid, Quantization};
+use crate::map::DepthGridMap;
+use crate::query::Confirmation;
+use crate::query::evaluate::MonitoredVolume;
+use crate::query::{ControlPoint, Mode, PixelWindow, PointResult, QueryOptions, Status, surveillance_window};
+
+use super::error::GpuError;
+use super::layout::*;
+
+/// The host's part of the GPU path for one map.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub principal: Intrinsics,
+    pub grid: DepthGrid,
+    pub world_from_principal: Pose,
+    pub principal_from_world: Pose,
+    /// Per secondary camera, its map build.
+    pub map_params: Vec<MapParams>,
+    pub secondaries: Vec<Secondary>,
+    /// Cell boundaries, `cells + 1` (metres).
+    pub boundaries: Vec<f32>,
+    /// Per camera, its slice of the frame buffers.
+    pub cameras: Vec<EvidenceCamera>,
+    pub total_pixels: u32,
+    /// Corners per secondary camera's table.
+    pub corners: u32,
+    pub query: QueryParams,
+    volume: MonitoredVolume,
+    tolerance: (f32, f32),
+}
+
+/// Where each point of a cycle stands before the GPU sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedPoint {
+    /// Principal frame (metres), f64.
+    pub p: DVec3,
+    /// Set when the point itself is not monitored; its job has no tiles.
+    pub blind: Option<Status>,
+}
+
+impl Plan {
+    pub fn new(map: &DepthGridMap) -> Result<Self, GpuError> {
+        let rig = map.rig();
+        if rig.cameras.len() > MAX_CAMERAS {
+            return Err(GpuError::TooManyCameras { cameras: rig.cameras.len(), max: MAX_CAMERAS });
+        }
+        let principal = rig.principal();
+        let i = principal.intrinsics;
+        let grid = map.grid().clone();
+        let world_from_principal = principal.world_from_camera;
+        let principal_from_world = world_from_principal.inverse();
+        let corners = (i.width + 1) * (i.height + 1);
+        let pixels = i.width * i.height;
+        let mut cameras = Vec::with_capacity(rig.cameras.len());
+        let mut offset = 0u32;
+        for c in &rig.cameras {
+            let count = c.intrinsics.width * c.intrinsics.height;
+            cameras.push(EvidenceCamera {
+                pixel_offset: offset,
+                pixel_count: count,
+                depth_scale: c.depth_scale as f32,
+                has_robot: 0,
+            });
+            // Even offsets: a camera's u16 pixels start a word.
+            offset += count + (count & 1);
+        }
+        let (mut map_params, mut secondaries) = (Vec::new(), Vec::new());
+        for (s, camera) in rig.secondaries().iter().enumerate() {
+            let k = camera.intrinsics;
+            let k_from_p = camera.world_from_camera.inverse().compose(&world_from_principal);
+            let homogeneous = |v: DVec3| DVec3::new(k.fx * v.x + k.cx * v.z, k.fy * v.y + k.cy * v.z, v.z);
+            let m = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| homogeneous(k_from_p.rotation * e));
+            let origin = homogeneous(k_from_p.translation);
+            let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+            map_params.push(MapParams {
+                m0: v4(m[0]),
+                m1: v4(m[1]),
+                m2: v4(m[2]),
+                origin: v4(origin),
+                fx: i.fx as f32,
+                fy: i.fy as f32,
+                cx: i.cx as f32,
+                cy: i.cy as f32,
+                width: i.width,
+                height: i.height,
+                k_width: k.width,
+                k_height: k.height,
+                d_min: grid.d_min() as f32,
+                d_max: grid.d_max() as f32,
+                corner_offset: s as u32 * corners,
+                visible_offset: s as u32 * pixels,
+            });
+            secondaries.push(Secondary {
+                origin: v4(origin),
+                width: k.width,
+                height: k.height,
+                corner_offset: s as u32 * corners,
+                visible_offset: s as u32 * pixels,
+                free_offset: cameras[s + 1].pixel_offset,
+                ..Default::default()
+            });
+        }
+        let boundaries: Vec<f32> =
+            (0..=grid.cells()).map(|g| if g < grid.cells() { grid.near(g) } else { grid.d_max() } as f32).collect();
+        let r = world_from_principal.rotation;
+        let t = world_from_principal.translation;
+        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+        let volume = MonitoredVolume::new(map);
+        let workspace_grown = volume.workspace_grown;
+        let p = grid.params();
+        let query = QueryParams {
+            rot0: v4(r.x_axis),
+            rot1: v4(r.y_axis),
+            rot2: v4(r.z_axis),
+            trans: v4(t),
+            ws_min: workspace_grown.map_or([0.0; 4], |w| v4(w.0)),
+            ws_max: workspace_grown.map_or([0.0; 4], |w| v4(w.1)),
+            fx: i.fx as f32,
+            fy: i.fy as f32,
+            cx: i.cx as f32,
+            cy: i.cy as f32,
+            width: i.width,
+            height: i.height,
+            cells: grid.cells(),
+            secondary_count: secondaries.len() as u32,
+            d_min: p.d_min as f32,
+            d_max: grid.d_max() as f32,
+            delta_d: p.delta_d as f32,
+            log_q: (1.0 + p.delta_d / p.d_min).ln() as f32,
+            quantization: match p.quantization {
+                Quantization::Uniform => QUANTIZATION_UNIFORM,
+                Quantization::Proportional => QUANTIZATION_PROPORTIONAL,
+            },
+            workspace: u32::from(workspace_grown.is_some()),
+            tiles_x: i.width.div_ceil(TILE),
+            ..Default::default()
+        };
+        let tolerance = (rig.robot_tolerance.absolute as f32, rig.robot_tolerance.per_metre2 as f32);
+        Ok(Plan {
+            principal: i,
+            grid,
+            world_from_principal,
+            principal_from_world,
+            map_params,
+            secondaries,
+            boundaries,
+            cameras,
+            total_pixels: offset,
+            corners,
+            query,
+            volume,
+            tolerance,
+        })
+    }
+
+    pub fn pixels(&self) -> u32 {
+        self.principal.width * self.principal.height
+    }
+
+    /// The evidence pass's parameters for a frame in `units`, `has_robot[k]` per camera.
+    pub fn evidence_params(&self, shadow: RobotShadow, units: u32, has_robot: &[bool]) -> EvidenceParams {
+        let mut cameras = [EvidenceCamera::default(); MAX_CAMERAS];
+        for (k, c) in self.cameras.iter().enumerate() {
+            cameras[k] = EvidenceCamera { has_robot: u32::from(has_robot.get(k).copied().unwrap_or(false)), ..*c };
+        }
+        let (thickness, shadow_free) = match shadow {
+            RobotShadow::Free => (0.0, 1),
+            RobotShadow::Thickness { metres } => (metres as f32, 0),
+        };
+        EvidenceParams {
+            cameras,
+            tolerance_abs: self.tolerance.0,
+            tolerance_per_m2: self.tolerance.1,
+            thickness,
+            shadow_free,
+            camera_count: self.cameras.len() as u32,
+            total_pixels: self.total_pixels,
+            units,
+            pad0: 0,
+        }
+    }
+
+    /// Packs a frame (metres) into the evidence pass's input words; returns `has_robot` per camera.
+    pub fn pack_frame(
+        &self,
+        frame: &Frame,
+        depth: &mut Vec<u32>,
+        robot: &mut Vec<u32>,
+        has_robot: &mut Vec<bool>,
+    ) -> Result<(), GpuError> {
+        self.check_frame(
+            frame.cameras.len(),
+            |k| frame.cameras[k].depth.metres.len(),
+            |k| frame.cameras[k].robot.as_ref().map(|r| r.metres.len()),
+        )?;
+        depth.clear();
+        depth.resize(self.total_pixels as usize, 0);
+        robot.clear();
+        robot.resize(self.total_pixels as usize, 0);
+        has_robot.clear();
+        for (c, f) in self.cameras.iter().zip(&frame.cameras) {
+            let at = c.pixel_offset as usize;
+            for (w, m) in depth[at..].iter_mut().zip(&f.depth.metres) {
+                *w = m.to_bits();
+            }
+            if let Some(r) = &f.robot {
+                for (w, m) in robot[at..].iter_mut().zip(&r.metres) {
+                    *w = m.to_bits();
+                }
+            }
+            has_robot.push(f.robot.is_some());
+        }
+        Ok(())
+    }
+
+    /// Packs 16-bit frames (units of each camera's `depth_scale`), two pixels a word.
+    pub fn pack_frame_u16(
+        &self,
+        depth: &[&[u16]],
+        robot: Option<&[&[u16]]>,
+        depth_words: &mut Vec<u32>,
+        robot_words: &mut Vec<u32>,
+        has_robot: &mut Vec<bool>,
+    ) -> Result<(), GpuError> {
+        self.check_frame(depth.len(), |k| depth[k].len(), |k| robot.and_then(|r| r.get(k)).map(|r| r.len()))?;
+        let words = (self.total_pixels as usize).div_ceil(2);
+        depth_words.clear();
+        depth_words.resize(words, 0);
+        robot_words.clear();
+        robot_words.resize(words, 0);
+        has_robot.clear();
+        let put = |words: &mut [u32], at: usize, values: &[u16]| {
+            for (n, &v) in values.iter().enumerate() {
+                let g = at + n;
+                words[g / 2] |= (v as u32) << ((g & 1) * 16);
+            }
+        };
+        for (k, c) in self.cameras.iter().enumerate() {
+            put(depth_words, c.pixel_offset as usize, depth[k]);
+            let r = robot.and_then(|r| r.get(k));
+            if let Some(r) = r {
+                put(robot_words, c.pixel_offset as usize, r);
+            }
+            has_robot.push(r.is_some());
+        }
+        Ok(())
+    }
+
+    fn check_frame(
+        &self,
+        cameras: usize,
+        depth_len: impl Fn(usize) -> usize,
+        robot_len: impl Fn(usize) -> Option<usize>,
+    ) -> Result<(), GpuError> {
+        if cameras != self.cameras.len() {
+            return Err(GpuError::Frame {
+                camera: 0,
+                message: format!("{cameras} depth images given, the rig has {} cameras", self.cameras.len()),
+            });
+        }
+        for (k, c) in self.cameras.iter().enumerate() {
+            for (what, len) in [("depth", Some(depth_len(k))), ("robot depth", robot_len(k))] {
+                if let Some(len) = len
+                    && len != c.pixel_count as usize
+                {
+                    return Err(GpuError::Frame {
+                        camera: k,
+                        message: format!("{what} image has {len} pixels, the rig says {}", c.pixel_count),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The query's constants for a cycle with `options`.
+    pub fn query_params(&self, options: &QueryOptions, job_count: u32, point_count: u32) -> QueryParams {
+        QueryParams {
+            confirmation: match options.confirmation {
+                Confirmation::Conservative => CONFIRMATION_CONSERVATIVE,
+                Confirmation::Printed => CONFIRMATION_PRINTED,
+            },
+            principal_only: u32::from(options.principal_only),
+            // The GPU path has at most MAX_CAMERAS - 1 secondaries.
+            disabled_secondaries: (options.disabled_secondaries & u64::from(u32::MAX)) as u32,
+            mode: options.mode as u32,
+            job_count,
+            point_count,
+            ..self.query
+        }
+    }
+
+    /// Each point's job, as `Query::evaluate_point` starts: principal frame, statuses of points
+    /// the grid cannot answer for, the window (errata item 1), cut into `WIN × WIN` tiles.
+    /// Returns the number of jobs (tiles).
+    pub fn prepare_points(
+        &self,
+        points: &[ControlPoint],
+        mode: Mode,
+        jobs: &mut Vec<PointJob>,
+        prepared: &mut Vec<PreparedPoint>,
+    ) -> u32 {
+        let i = self.principal;
+        jobs.clear();
+        prepared.clear();
+        let mut offset = 0u32;
+        for point in points {
+            let p = self.principal_from_world.transform_point(point.position);
+            let q = i.depth_point_from_camera(p);
+            let blind = if !(p.z > 0.0) {
+                Some(Status::BehindCamera)
+            } else if !i.contains(q.px, q.py) {
+                Some(Status::OutsideView)
+            } else if !(p.z >= self.grid.d_min() && p.z < self.grid.d_max()) {
+                Some(Status::OutsideGrid)
+            } else {
+                None
+            };
+            let window = match mode {
+                Mode::Image => PixelWindow::whole(&i),
+                Mode::All | Mode::Min => surveillance_window(&i, p, point.rho).unwrap_or(PixelWindow::whole(&i)),
+            };
+            let tiles_x = (window.x1 - window.x0 + 1).div_ceil(WIN);
+            let tiles_y = (window.y1 - window.y0 + 1).div_ceil(WIN);
+            let n = if blind.is_some() { 0 } else { tiles_x * tiles_y };
+            jobs.push(PointJob {
+                p: [p.x as f32, p.y as f32, p.z as f32],
+                rho: point.rho as f32,
+                px: q.px as f32,
+                py: q.py as f32,
+                job_offset: offset,
+                jobs: n,
+                x0: window.x0,
+                y0: window.y0,
+                x1: window.x1,
+                y1: window.y1,
+                tiles_x,
+                ..Default::default()
+            });
+            prepared.push(PreparedPoint { p, blind });
+            offset += n;
+        }
+        offset
+    }
+
+    /// `Query::finish`: statuses, the unmonitored boundary planes, eq. (11)'s mean, in the world
+    /// frame (f64 from here on).
+    pub fn finish(&self, point: &ControlPoint, prepared: &PreparedPoint, accum: &Accum, mode: Mode) -> PointResult {
+        if let Some(status) = prepared.blind {
+            return PointResult {
+                distance: 0.0,
+                direction: DVec3::ZERO,
+                count: 0,
+                nearest: Some(point.position),
+                status,
+            };
+        }
+        let best = if accum.count > 0 { accum.best as f64 } else { f64::INFINITY };
+        let nearest = DVec3::from(accum.nearest.map(f64::from));
+        let sum = DVec3::from(accum.sum.map(f64::from));
+        self.volume.finish(&self.world_from_principal, prepared.p, point.rho, best, nearest, sum, accum.count, mode)
+    }
+}

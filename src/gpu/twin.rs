@@ -1,0 +1,116 @@
+//! [`CpuTwin`]: the GPU path run on the CPU, pass by pass through the twins in [`super::cpu`],
+//! with the same host steps ([`Plan`]) as [`super::GpuQuery`]. Its results are what the GPU's
+//! must equal exactly; the core CPU query ([`crate::query::Query`]) is the f64 reference.
+
+use crate::frame::{Frame, RobotShadow};
+use crate::map::DepthGridMap;
+use crate::query::{ControlPoint, PointResult, QueryOptions};
+
+use super::cpu;
+use super::error::GpuError;
+use super::layout::{Accum, PointJob, UNITS_METRES, UNITS_U16};
+use super::plan::{Plan, PreparedPoint};
+
+#[derive(Clone, Debug)]
+pub struct CpuTwin {
+    pub plan: Plan,
+    pub rays: Vec<[f32; 4]>,
+    pub visible: Vec<[f32; 2]>,
+    pub evidence_depth: Vec<f32>,
+    pub observed: Vec<u32>,
+    frame_ready: bool,
+    jobs: Vec<PointJob>,
+    prepared: Vec<PreparedPoint>,
+    partials: Vec<Accum>,
+    accums: Vec<Accum>,
+}
+
+impl CpuTwin {
+    /// Builds the map with the `map_build` twins.
+    pub fn new(map: &DepthGridMap) -> Result<Self, GpuError> {
+        let plan = Plan::new(map)?;
+        let s = plan.secondaries.len();
+        let mut rays = vec![[0.0; 4]; s * plan.corners as usize];
+        let mut visible = vec![[0.0; 2]; s * plan.pixels() as usize];
+        for params in &plan.map_params {
+            cpu::corner_rays(params, &mut rays);
+            cpu::visible_intervals(params, &rays, &mut visible);
+        }
+        let evidence_depth = vec![0.0; plan.total_pixels as usize];
+        let observed = vec![0; plan.pixels() as usize];
+        Ok(CpuTwin {
+            plan,
+            rays,
+            visible,
+            evidence_depth,
+            observed,
+            frame_ready: false,
+            jobs: Vec::new(),
+            prepared: Vec::new(),
+            partials: Vec::new(),
+            accums: Vec::new(),
+        })
+    }
+
+    pub fn upload_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<(), GpuError> {
+        let (mut depth, mut robot, mut has_robot) = (Vec::new(), Vec::new(), Vec::new());
+        self.plan.pack_frame(frame, &mut depth, &mut robot, &mut has_robot)?;
+        let params = self.plan.evidence_params(shadow, UNITS_METRES, &has_robot);
+        cpu::frame_evidence(&params, &depth, &robot, &mut self.evidence_depth, &mut self.observed);
+        self.frame_ready = true;
+        Ok(())
+    }
+
+    pub fn upload_frame_u16(
+        &mut self,
+        depth: &[&[u16]],
+        robot: Option<&[&[u16]]>,
+        shadow: RobotShadow,
+    ) -> Result<(), GpuError> {
+        let (mut d, mut r, mut has_robot) = (Vec::new(), Vec::new(), Vec::new());
+        self.plan.pack_frame_u16(depth, robot, &mut d, &mut r, &mut has_robot)?;
+        let params = self.plan.evidence_params(shadow, UNITS_U16, &has_robot);
+        cpu::frame_evidence(&params, &d, &r, &mut self.evidence_depth, &mut self.observed);
+        self.frame_ready = true;
+        Ok(())
+    }
+
+    /// The per-point accumulators, as `query_reduce` leaves them.
+    pub fn evaluate_accums(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<&[Accum], GpuError> {
+        for (n, p) in points.iter().enumerate() {
+            p.validate(std::path::Path::new("<control points>"), n + 1)?;
+        }
+        if !self.frame_ready {
+            return Err(GpuError::NoFrame);
+        }
+        let job_count = self.plan.prepare_points(points, options.mode, &mut self.jobs, &mut self.prepared);
+        let params = self.plan.query_params(options, job_count, points.len() as u32);
+        self.partials.clear();
+        self.partials.resize(job_count as usize, Accum::POISON);
+        self.accums.clear();
+        self.accums.resize(points.len(), Accum::POISON);
+        let bindings = cpu::QueryBindings {
+            params: &params,
+            boundaries: &self.plan.boundaries,
+            secondaries: &self.plan.secondaries,
+            rays: &self.rays,
+            visible: &self.visible,
+            evidence_depth: &self.evidence_depth,
+            observed: &self.observed,
+            points: &self.jobs,
+        };
+        cpu::query(&bindings, &mut self.partials);
+        cpu::query_reduce(&params, &self.jobs, &self.partials, &mut self.accums);
+        Ok(&self.accums)
+    }
+
+    pub fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, GpuError> {
+        self.evaluate_accums(points, options)?;
+        Ok(points
+            .iter()
+            .zip(&self.prepared)
+            .zip(&self.accums)
+            .map(|((point, prepared), accum)| self.plan.finish(point, prepared, accum, options.mode))
+            .collect())
+    }
+}

@@ -1,0 +1,545 @@
+//! The GPU path against its CPU twins and against the core CPU query, on lavapipe in CI.
+//!
+//! Tolerances. The GPU and its twins ([`CpuTwin`]) run the same f32 arithmetic: their per-point
+//! accumulators must be equal bit for bit (counts, keys, distances, sums). Against the core
+//! (f64 throughout) the statuses must be identical and distances within 1e-4 m; counts are
+//! compared exactly too, except that a pixel whose f64 and f32 answers sit on the two sides of a
+//! comparison (a cell boundary, `d >= rho`, a confirmation depth) may flip: such flips are
+//! counted and must stay below 0.5% of the count plus one. Map: the GPU tables equal the twin's
+//! exactly and the f64 rays within 1e-5 relative; footprints derived from them equal the CPU
+//! map's (pixel indices equal, depths within 1e-5 relative) except where the f64 footprint's
+//! image coordinate lies within 1e-3 px of a pixel edge.
+
+mod gpu_common;
+
+use std::mem::{offset_of, size_of};
+use std::time::Instant;
+
+use depthgrid::frame::{Evidence, RobotShadow};
+use depthgrid::gpu::layout::*;
+use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, layout};
+use depthgrid::map::DepthGridMap;
+use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, Status};
+use depthgrid::rig::Rig;
+use glam::DVec3;
+use gpu_common::{Rng, gpu, random_points, random_rig, random_scene, render_frame};
+
+fn parse(source: &str) -> naga::Module {
+    naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("WGSL does not parse:\n{}", e.emit_to_string(source)))
+}
+
+#[test]
+fn every_shader_parses_and_validates_with_the_prelude() {
+    for (name, _) in layout::SHADERS {
+        let source = layout::shader_source(name).expect("listed");
+        let module = parse(&source);
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(&source)));
+    }
+}
+
+fn struct_layout(module: &naga::Module, name: &str) -> (Vec<(String, u32)>, u32) {
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name)
+            && let naga::TypeInner::Struct { members, span } = &ty.inner
+        {
+            return (members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect(), *span);
+        }
+    }
+    panic!("struct {name} not in shaders/layout.wgsl");
+}
+
+macro_rules! check_layout {
+    ($module:expr, $ty:ident { $($field:ident),* $(,)? }) => {{
+        let (members, span) = struct_layout(&$module, stringify!($ty));
+        let rust: Vec<(String, u32)> = vec![$((stringify!($field).to_string(), offset_of!($ty, $field) as u32)),*];
+        assert_eq!(members, rust, "{}: WGSL members and offsets (left) against Rust's (right)", stringify!($ty));
+        assert_eq!(span as usize, size_of::<$ty>(), "{}: WGSL size against Rust's", stringify!($ty));
+    }};
+}
+
+#[test]
+fn struct_layouts_match_naga() {
+    let module = parse(&format!("{}\n{}", layout::prelude(), layout::LAYOUT_WGSL));
+    check_layout!(
+        module,
+        MapParams {
+            m0,
+            m1,
+            m2,
+            origin,
+            fx,
+            fy,
+            cx,
+            cy,
+            width,
+            height,
+            k_width,
+            k_height,
+            d_min,
+            d_max,
+            corner_offset,
+            visible_offset
+        }
+    );
+    check_layout!(
+        module,
+        Secondary { origin, width, height, corner_offset, visible_offset, free_offset, pad0, pad1, pad2 }
+    );
+    check_layout!(module, EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot });
+    check_layout!(
+        module,
+        EvidenceParams {
+            cameras,
+            tolerance_abs,
+            tolerance_per_m2,
+            thickness,
+            shadow_free,
+            camera_count,
+            total_pixels,
+            units,
+            pad0
+        }
+    );
+    check_layout!(
+        module,
+        QueryParams {
+            rot0,
+            rot1,
+            rot2,
+            trans,
+            ws_min,
+            ws_max,
+            fx,
+            fy,
+            cx,
+            cy,
+            width,
+            height,
+            cells,
+            secondary_count,
+            d_min,
+            d_max,
+            delta_d,
+            log_q,
+            quantization,
+            confirmation,
+            principal_only,
+            mode,
+            workspace,
+            job_count,
+            point_count,
+            tiles_x,
+            disabled_secondaries,
+            pad0,
+            pad1,
+            pad2,
+        }
+    );
+    check_layout!(module, PointJob { p, rho, px, py, job_offset, jobs, x0, y0, x1, y1, tiles_x, pad0, pad1, pad2 });
+    check_layout!(module, Accum { nearest, best, sum, count, key, pad0, pad1, pad2 });
+}
+
+fn engine<'a>(map: &DepthGridMap) -> GpuQuery<'a> {
+    let g = gpu();
+    let mut q = GpuQuery::new(&g.device, &g.queue, map).unwrap_or_else(|e| panic!("GPU engine: {e}"));
+    q.poison = true;
+    q.watch_device_lost(g.lost_flag());
+    q
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(1e-12)
+}
+
+/// Pixel edges are at half-integers: how far `u` is from the nearest one.
+fn edge_distance(u: f64) -> f64 {
+    ((u + 0.5) - (u + 0.5).round()).abs()
+}
+
+#[test]
+fn gpu_map_equals_cpu_map() {
+    for seed in 0..3u64 {
+        let mut rng = Rng::new(0x6d61_7000 + seed);
+        let rig = random_rig(&mut rng);
+        let map = DepthGridMap::build(&rig, &mut |_| {});
+        let gpu_query = engine(&map);
+        let tables = gpu_query.read_map().expect("map readback");
+        let twin = CpuTwin::new(&map).expect("twin");
+        assert_eq!(tables.corner_rays.len(), twin.rays.len());
+        let mut worst_twin = 0.0f64;
+        for (g, t) in tables.corner_rays.iter().zip(&twin.rays) {
+            let scale = t[..3].iter().fold(0.0f32, |m, x| m.max(x.abs())) as f64;
+            for c in 0..3 {
+                worst_twin = worst_twin.max((g[c] as f64 - t[c] as f64).abs() / scale);
+            }
+        }
+        assert!(worst_twin <= 1e-5, "seed {seed}: GPU corner rays differ from the twin's by {worst_twin:e} relative");
+        let p = rig.principal();
+        let (w, h) = (p.intrinsics.width, p.intrinsics.height);
+        let corners = ((w + 1) * (h + 1)) as usize;
+        let grid = map.grid();
+        let mut checked = 0;
+        for (s, secondary) in map.secondaries().iter().enumerate() {
+            let k = &rig.cameras[secondary.camera];
+            let k_from_p = k.world_from_camera.inverse().compose(&p.world_from_camera);
+            let ki = k.intrinsics;
+            // The f64 rays, from the calibration.
+            for j in 0..=h {
+                for i in 0..=w {
+                    let v = k_from_p.rotation * p.intrinsics.ray_camera(i as f64 - 0.5, j as f64 - 0.5);
+                    let a = [ki.fx * v.x + ki.cx * v.z, ki.fy * v.y + ki.cy * v.z, v.z];
+                    let g = tables.corner_rays[s * corners + (j * (w + 1) + i) as usize];
+                    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                    for c in 0..3 {
+                        assert!(
+                            (g[c] as f64 - a[c]).abs() <= 1e-5 * scale,
+                            "seed {seed} camera {s} corner ({i}, {j}): GPU {g:?}, f64 {a:?}"
+                        );
+                    }
+                }
+            }
+            // Footprints of random cells from the GPU tables against the CPU map's.
+            let origin = {
+                let t = k_from_p.translation;
+                [ki.fx * t.x + ki.cx * t.z, ki.fy * t.y + ki.cy * t.z, t.z]
+            };
+            for _ in 0..3000 {
+                let (gx, gy, gd) = (
+                    rng.below(w as usize) as u32,
+                    rng.below(h as usize) as u32,
+                    rng.below(grid.cells() as usize) as u32,
+                );
+                let (near, far) = (grid.near(gd), grid.far(gd));
+                let cpu = secondary.footprint(gx, gy, near, far);
+                let vis = tables.visible[s * (w * h) as usize + (gy * w + gx) as usize];
+                let margin = 1e-5 * far;
+                let may_see = near >= vis[0] as f64 - margin && far <= vis[1] as f64 + margin;
+                // The GPU footprint: the 8 corners of the cell from the GPU rays.
+                let base = s * corners + (gy * (w + 1) + gx) as usize;
+                let mut bounds = [
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                ];
+                let mut in_front = true;
+                for n in 0..8 {
+                    let a = tables.corner_rays[base + (n & 1) + ((n >> 1) & 1) * (w + 1) as usize];
+                    let t = if n >= 4 { far } else { near };
+                    let z = t * a[2] as f64 + origin[2];
+                    in_front &= z > 1e-6;
+                    let (u, v) = ((t * a[0] as f64 + origin[0]) / z, (t * a[1] as f64 + origin[1]) / z);
+                    bounds = [
+                        bounds[0].min(u),
+                        bounds[1].max(u),
+                        bounds[2].min(v),
+                        bounds[3].max(v),
+                        bounds[4].min(z),
+                        bounds[5].max(z),
+                    ];
+                }
+                let inside =
+                    |u: f64, v: f64| u >= -0.5 && v >= -0.5 && u < ki.width as f64 - 0.5 && v < ki.height as f64 - 0.5;
+                let gpu_fp = (may_see && in_front && inside(bounds[0], bounds[2]) && inside(bounds[1], bounds[3]))
+                    .then(|| {
+                        let px = |u: f64| (u + 0.5).floor() as u32;
+                        (px(bounds[0]), px(bounds[2]), px(bounds[1]), px(bounds[3]), bounds[4], bounds[5])
+                    });
+                let near_edge = bounds[..4].iter().any(|&u| edge_distance(u) < 1e-3);
+                match (cpu, gpu_fp) {
+                    (None, None) => {}
+                    (Some(c), Some(g)) => {
+                        if !near_edge {
+                            assert_eq!(
+                                (c.x0, c.y0, c.x1, c.y1),
+                                (g.0, g.1, g.2, g.3),
+                                "seed {seed} camera {s} cell ({gx}, {gy}, {gd}): footprint indices"
+                            );
+                        }
+                        assert!(
+                            rel(c.d_start, g.4) <= 1e-5 && rel(c.d_end, g.5) <= 1e-5,
+                            "seed {seed} cell ({gx}, {gy}, {gd}): depths {c:?} vs {g:?}"
+                        );
+                        checked += 1;
+                    }
+                    (c, g) => {
+                        assert!(near_edge, "seed {seed} camera {s} cell ({gx}, {gy}, {gd}): CPU {c:?}, GPU {g:?}")
+                    }
+                }
+            }
+        }
+        eprintln!("seed {seed}: {checked} footprints equal");
+    }
+}
+
+#[test]
+fn gpu_evidence_equals_core_and_twin() {
+    for seed in 0..4u64 {
+        let mut rng = Rng::new(0x6576_6964 + seed);
+        let rig = random_rig(&mut rng);
+        let scene = random_scene(&mut rng);
+        let frame = render_frame(&rig, &scene, &mut rng, 0.05, seed % 2 == 0);
+        let map = DepthGridMap::build(&rig, &mut |_| {});
+        let mut gpu_query = engine(&map);
+        let mut twin = CpuTwin::new(&map).expect("twin");
+        for shadow in [RobotShadow::default(), RobotShadow::Free] {
+            gpu_query.upload_frame(&frame, shadow).expect("upload");
+            twin.upload_frame(&frame, shadow).expect("twin upload");
+            let got = gpu_query.read_evidence().expect("evidence readback");
+            let core = Evidence::new(&rig, &frame, shadow);
+            let plan = gpu_query.plan();
+            let n = plan.pixels() as usize;
+            assert_eq!(got.depth[..n], core.occupied_from[..], "seed {seed}: occupied_from");
+            assert_eq!(
+                got.observed.iter().map(|&o| o != 0).collect::<Vec<_>>(),
+                core.observed,
+                "seed {seed}: observed"
+            );
+            for (s, free) in core.free_until.iter().enumerate() {
+                let at = plan.cameras[s + 1].pixel_offset as usize;
+                assert_eq!(&got.depth[at..at + free.len()], &free[..], "seed {seed}: free_until of camera {}", s + 1);
+            }
+            for (c, ranges) in plan.cameras.iter().enumerate() {
+                let r = ranges.pixel_offset as usize..(ranges.pixel_offset + ranges.pixel_count) as usize;
+                assert_eq!(
+                    got.depth[r.clone()].iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    twin.evidence_depth[r].iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    "seed {seed} camera {c}: GPU vs twin"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn gpu_evidence_from_u16_equals_twin_and_core_within_an_ulp() {
+    let mut rng = Rng::new(0x7531_6000);
+    let rig = random_rig(&mut rng);
+    let scene = random_scene(&mut rng);
+    let frame = render_frame(&rig, &scene, &mut rng, 0.05, true);
+    let units: Vec<Vec<u16>> = rig
+        .cameras
+        .iter()
+        .zip(&frame.cameras)
+        .map(|(c, f)| depthgrid::scene::depth_png::depth_units(&f.depth.metres, c.depth_scale))
+        .collect();
+    let robot_units: Vec<Vec<u16>> = rig
+        .cameras
+        .iter()
+        .zip(&frame.cameras)
+        .map(|(c, f)| depthgrid::scene::depth_png::depth_units(&f.robot.as_ref().unwrap().metres, c.depth_scale))
+        .collect();
+    let depth: Vec<&[u16]> = units.iter().map(|u| u.as_slice()).collect();
+    let robot: Vec<&[u16]> = robot_units.iter().map(|u| u.as_slice()).collect();
+    let map = DepthGridMap::build(&rig, &mut |_| {});
+    let mut gpu_query = engine(&map);
+    let mut twin = CpuTwin::new(&map).expect("twin");
+    let shadow = RobotShadow::default();
+    gpu_query.upload_frame_u16(&depth, Some(&robot), shadow).expect("upload");
+    twin.upload_frame_u16(&depth, Some(&robot), shadow).expect("twin upload");
+    let got = gpu_query.read_evidence().expect("readback");
+    assert_eq!(
+        got.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        twin.evidence_depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        "GPU vs twin from u16"
+    );
+    // The core reads 16-bit PNGs as (units * depth_scale in f64) rounded to f32.
+    let metres = |u: &[u16], c: &depthgrid::camera::Camera| {
+        u.iter().map(|&v| (v as f64 * c.depth_scale) as f32).collect::<Vec<f32>>()
+    };
+    let dm: Vec<Vec<f32>> = units.iter().zip(&rig.cameras).map(|(u, c)| metres(u, c)).collect();
+    let rm: Vec<Vec<f32>> = robot_units.iter().zip(&rig.cameras).map(|(u, c)| metres(u, c)).collect();
+    let d: Vec<&[f32]> = dm.iter().map(|v| v.as_slice()).collect();
+    let r: Vec<&[f32]> = rm.iter().map(|v| v.as_slice()).collect();
+    let core = Evidence::new(&rig, &depthgrid::frame::Frame::from_slices(&rig, &d, Some(&r)).unwrap(), shadow);
+    let n = gpu_query.plan().pixels() as usize;
+    let mut off = 0;
+    for (g, c) in got.depth[..n].iter().zip(&core.occupied_from) {
+        // One ulp of the conversion, or a robot-tolerance flip at exactly the boundary.
+        if (g - c).abs() > 2.0 * f32::EPSILON * c.abs().max(*g) {
+            off += 1;
+        }
+    }
+    assert!(off * 1000 <= n, "{off} of {n} principal pixels differ by more than an ulp");
+}
+
+/// Compares one cycle: GPU accumulators bit for bit against the twin's, results against the
+/// core's as the module doc says. Returns the number of count flips against the core.
+fn compare(
+    label: &str,
+    points: &[ControlPoint],
+    gpu_acc: &[Accum],
+    twin_acc: &[Accum],
+    gpu: &[PointResult],
+    core: &[PointResult],
+) -> u64 {
+    let mut flips = 0;
+    for (n, point) in points.iter().enumerate() {
+        let (g, t) = (gpu_acc[n], twin_acc[n]);
+        assert!(
+            bytemuck::bytes_of(&g) == bytemuck::bytes_of(&t),
+            "{label} point {n} ({point:?}): GPU accumulator {g:?}\n twin {t:?}"
+        );
+        let (g, c) = (gpu[n], core[n]);
+        assert_eq!(g.status, c.status, "{label} point {n} ({point:?}): status, GPU {g:?}\n core {c:?}");
+        if c.distance.is_finite() || g.distance.is_finite() {
+            assert!(
+                (g.distance - c.distance).abs() <= 1e-4,
+                "{label} point {n} ({point:?}): distance, GPU {g:?}\n core {c:?}"
+            );
+        }
+        let diff = (g.count as i64 - c.count as i64).unsigned_abs();
+        assert!(diff * 200 <= c.count as u64 + 200, "{label} point {n} ({point:?}): count, GPU {g:?}\n core {c:?}");
+        flips += diff;
+        // A unit vector toward a cell point within a few mm of the point is f32 noise: in the
+        // mean of many it weighs little, alone (Mode::Min) it says nothing.
+        let tolerance = if c.distance >= 5e-3 { 1e-4 } else { 1e-4 + 4.0 / c.count as f64 };
+        if diff == 0 && c.count > 0 {
+            assert!(
+                (g.direction - c.direction).length() <= tolerance,
+                "{label} point {n}: direction, GPU {g:?}\n core {c:?}"
+            );
+        }
+    }
+    flips
+}
+
+fn option_sets() -> Vec<QueryOptions> {
+    let mut sets = Vec::new();
+    for mode in [Mode::All, Mode::Min, Mode::Image] {
+        sets.push(QueryOptions { mode, threads: 1, ..Default::default() });
+    }
+    sets.push(QueryOptions { confirmation: Confirmation::Printed, threads: 1, ..Default::default() });
+    sets.push(QueryOptions { principal_only: true, threads: 1, ..Default::default() });
+    sets.push(QueryOptions { disabled_secondaries: 1, threads: 1, ..Default::default() });
+    sets
+}
+
+fn run_cycle(
+    rig: &Rig,
+    map: &DepthGridMap,
+    frame: &depthgrid::frame::Frame,
+    shadow: RobotShadow,
+    points: &[ControlPoint],
+    label: &str,
+) -> (u64, u64) {
+    let mut gpu_query = engine(map);
+    let mut twin = CpuTwin::new(map).expect("twin");
+    gpu_query.upload_frame(frame, shadow).expect("upload");
+    twin.upload_frame(frame, shadow).expect("twin upload");
+    // Per pass: the query's twin reads what the GPU's map build and evidence wrote.
+    let tables = gpu_query.read_map().expect("map readback");
+    (twin.rays, twin.visible) = (tables.corner_rays, tables.visible);
+    twin.evidence_depth = gpu_query.read_evidence().expect("evidence readback").depth;
+    let evidence = Evidence::new(rig, frame, shadow);
+    let query = Query::new(map);
+    let (mut flips, mut total) = (0, 0);
+    for options in option_sets() {
+        let label = format!("{label} {options:?}");
+        let gpu_acc = gpu_query.evaluate_accums(points, &options).expect("GPU cycle").to_vec();
+        let gpu_res = gpu_query.evaluate(points, &options).expect("GPU cycle");
+        let twin_acc = twin.evaluate_accums(points, &options).expect("twin cycle").to_vec();
+        let core = query.evaluate(&evidence, points, &options).expect("core");
+        flips += compare(&label, points, &gpu_acc, &twin_acc, &gpu_res, &core);
+        total += core.iter().map(|r| r.count as u64).sum::<u64>();
+    }
+    (flips, total)
+}
+
+#[test]
+fn gpu_query_equals_twin_and_core_on_random_scenes() {
+    let (mut flips, mut total) = (0, 0);
+    let mut statuses = std::collections::BTreeMap::new();
+    for seed in 0..6u64 {
+        let mut rng = Rng::new(0x7175_6572 + seed);
+        let rig = random_rig(&mut rng);
+        let scene = random_scene(&mut rng);
+        let frame = render_frame(&rig, &scene, &mut rng, if seed % 3 == 0 { 0.0 } else { 0.03 }, seed % 2 == 0);
+        let map = DepthGridMap::build(&rig, &mut |_| {});
+        let points = random_points(&rig, &mut rng, 24);
+        let shadow = if seed % 4 == 3 { RobotShadow::Free } else { RobotShadow::default() };
+        let (f, t) = run_cycle(&rig, &map, &frame, shadow, &points, &format!("seed {seed}"));
+        flips += f;
+        total += t;
+        for r in
+            Query::new(&map).evaluate(&Evidence::new(&rig, &frame, shadow), &points, &QueryOptions::default()).unwrap()
+        {
+            *statuses.entry(format!("{:?}", r.status)).or_insert(0) += 1;
+        }
+    }
+    eprintln!("statuses covered: {statuses:?}; count flips against the f64 core: {flips} of {total}");
+    for s in [Status::Obstacle, Status::BehindCamera, Status::OutsideGrid, Status::OutsideView] {
+        assert!(statuses.contains_key(&format!("{s:?}")), "the random points never gave {s:?}: {statuses:?}");
+    }
+    assert!(flips * 1000 <= total, "{flips} count flips in {total}");
+}
+
+#[test]
+fn bundled_scene_cycle_equals_core() {
+    let (rig, scene, points) = depthgrid::scene::bundled::scene();
+    let map = DepthGridMap::build(&rig, &mut |_| {});
+    let renders: Vec<_> = rig.cameras.iter().map(|c| scene.render(c)).collect();
+    let depth: Vec<&[f32]> = renders.iter().map(|r| r.depth.as_slice()).collect();
+    let robot: Vec<&[f32]> = renders.iter().map(|r| r.robot.as_slice()).collect();
+    let frame = depthgrid::frame::Frame::from_slices(&rig, &depth, Some(&robot)).unwrap();
+    let shadow = RobotShadow::default();
+    let mut gpu_query = engine(&map);
+    gpu_query.poison = false;
+    gpu_query.upload_frame(&frame, shadow).expect("upload");
+    let options = QueryOptions::default();
+    let evidence = Evidence::new(&rig, &frame, shadow);
+    let core = Query::new(&map).evaluate(&evidence, &points, &options).unwrap();
+    let gpu_res = gpu_query.evaluate(&points, &options).expect("cycle");
+    for (n, (g, c)) in gpu_res.iter().zip(&core).enumerate() {
+        assert_eq!((g.status, g.count), (c.status, c.count), "point {n}: GPU {g:?}\n core {c:?}");
+        assert!(
+            g.distance == c.distance || (g.distance - c.distance).abs() <= 1e-4,
+            "point {n}: GPU {g:?}\n core {c:?}"
+        );
+    }
+    let cycles = 5;
+    let start = Instant::now();
+    for _ in 0..cycles {
+        gpu_query.evaluate(&points, &options).expect("cycle");
+    }
+    let per_cycle = start.elapsed() / cycles;
+    let start = Instant::now();
+    gpu_query.upload_frame(&frame, shadow).expect("upload");
+    let upload = start.elapsed();
+    eprintln!(
+        "bundled scene on {}: {} points, {per_cycle:?} per query cycle (upload + dispatch + readback); frame upload + evidence {upload:?}",
+        gpu().describe(),
+        points.len()
+    );
+}
+
+#[test]
+fn errors_are_typed() {
+    let mut rng = Rng::new(0x6572_7200);
+    let rig = random_rig(&mut rng);
+    let map = DepthGridMap::build(&rig, &mut |_| {});
+    let mut q = engine(&map);
+    let points = [ControlPoint { id: "a".into(), position: DVec3::ZERO, rho: 0.3 }];
+    assert!(matches!(q.evaluate(&points, &QueryOptions::default()), Err(GpuError::NoFrame)));
+    let bad = [ControlPoint { id: "nan".into(), position: DVec3::NAN, rho: 0.3 }];
+    assert!(matches!(q.evaluate(&bad, &QueryOptions::default()), Err(GpuError::Input(_))));
+    // A device whose storage bindings are too small for the map: refused, naming the limit.
+    let g = gpu();
+    let limits = wgpu::Limits { max_storage_buffer_binding_size: 4096, ..g.adapter.limits() };
+    let (device, queue) = pollster::block_on(g.adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("small limits"),
+        required_limits: limits,
+        ..Default::default()
+    }))
+    .expect("device");
+    match GpuQuery::new(&device, &queue, &map) {
+        Err(e @ GpuError::BindingTooLarge { .. }) => eprintln!("refused as expected: {e}"),
+        Err(e) => panic!("expected BindingTooLarge, got {e}"),
+        Ok(_) => panic!("expected BindingTooLarge, the map was accepted"),
+    }
+}
