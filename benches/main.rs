@@ -5,7 +5,9 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use depthgrid::bench::inputs::sampled_points;
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
+use depthgrid::gpu::{AdapterPreference, GpuContext, GpuQuery};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{Mode, Query, QueryOptions, load_points_csv};
 use depthgrid::rig::Rig;
@@ -48,5 +50,57 @@ fn bundled(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bundled);
+/// CPU and GPU side by side: one cycle (points up, dispatch, results back for the GPU) for 1 to
+/// 10,000 control points sampled near the arm, and the map build. On a software adapter
+/// (lavapipe) the GPU rows stop at 1,000 points: a 10,000-point cycle takes minutes there.
+fn cpu_and_gpu(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
+    let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
+    let map = DepthGridMap::build(&rig, &mut |_| {});
+    let query = Query::new(&map);
+    let shadow = RobotShadow::default();
+    let evidence = Evidence::new(&rig, &frame, shadow);
+    let context = match GpuContext::headless(AdapterPreference::PreferHardware) {
+        Ok(context) => {
+            eprintln!("bench: GPU rows on {}", context.describe());
+            Some(context)
+        }
+        Err(e) => {
+            eprintln!("bench: no GPU rows: {e}");
+            None
+        }
+    };
+    let mut gpu = context.as_ref().map(|ctx| {
+        let mut q = GpuQuery::new(&ctx.device, &ctx.queue, &map).expect("GPU map");
+        q.upload_frame(&frame, shadow).expect("GPU frame");
+        (q, ctx.info.device_type == wgpu::DeviceType::Cpu)
+    });
+    let options = QueryOptions::default();
+    let mut group = c.benchmark_group("cycle_by_points");
+    group.sample_size(10);
+    for n in [1usize, 9, 100, 1_000, 10_000] {
+        let points = sampled_points(n, 0.4, 0x5eed);
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_function(format!("cpu/{n}"), |b| {
+            b.iter(|| black_box(query.evaluate(&evidence, &points, &options).unwrap()))
+        });
+        if let Some((q, software)) = gpu.as_mut()
+            && !(*software && n > 1_000)
+        {
+            group.bench_function(format!("gpu/{n}"), |b| b.iter(|| black_box(q.evaluate(&points, &options).unwrap())));
+        }
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("map_build");
+    group.sample_size(10);
+    group.bench_function("cpu", |b| b.iter(|| black_box(DepthGridMap::build(&rig, &mut |_| {}))));
+    if let Some(ctx) = context.as_ref() {
+        group.bench_function("gpu", |b| b.iter(|| black_box(GpuQuery::new(&ctx.device, &ctx.queue, &map).unwrap())));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bundled, cpu_and_gpu);
 criterion_main!(benches);

@@ -56,6 +56,9 @@ enum Command {
         /// Folder for bench.md, bench.json and scaling.png.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Adds GPU rows: auto when there is a hardware GPU, gpu for any adapter (lavapipe too).
+        #[arg(long, default_value = "auto")]
+        backend: Backend,
     },
 }
 
@@ -138,7 +141,7 @@ fn main() -> ExitCode {
         Command::Scene { command: SceneCommand::Write { dir } } => {
             depthgrid::scene::bundled::write_assets(&dir).map_err(|e| format!("{}: {e}", dir.display()))
         }
-        Command::Bench { quick, json, out } => depthgrid::bench::run(quick, json, out.as_deref()),
+        Command::Bench { quick, json, out, backend } => depthgrid::bench::run(quick, json, out.as_deref(), backend),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -364,7 +364,10 @@ impl RigFile {
                     return Err(field_err("rotation", "give either `rotation` or `quaternion`, not both"));
                 }
                 (None, None) => {
-                    return Err(field_err("rotation", "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])"));
+                    return Err(field_err(
+                        "rotation",
+                        "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])",
+                    ));
                 }
             };
             cameras.push(Camera {

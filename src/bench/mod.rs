@@ -13,7 +13,7 @@ pub mod report;
 pub mod run;
 pub mod timing;
 
-pub use backend::CycleBackend;
+pub use backend::{CycleBackend, GpuCycle};
 pub use config::BenchConfig;
 pub use report::Report;
 pub use run::{run, run_config};

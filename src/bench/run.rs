@@ -20,9 +20,13 @@ use super::timing::measure;
 /// `depthgrid bench [--quick] [--json] [--out DIR]`: runs the full (or quick) bench, prints the
 /// markdown tables (or the JSON), and with `out` writes `bench.md`, `bench.json` and
 /// `scaling.png` there.
-pub fn run(quick: bool, json: bool, out: Option<&Path>) -> Result<(), String> {
+pub fn run(quick: bool, json: bool, out: Option<&Path>, backend: crate::gpu::Backend) -> Result<(), String> {
     let config = if quick { BenchConfig::quick() } else { BenchConfig::full() };
-    let report = run_config(&config, &mut [])?;
+    let chosen = crate::gpu::choose_backend(backend).map_err(|e| e.to_string())?;
+    let report = match &chosen {
+        crate::gpu::Chosen::Cpu => run_config(&config, &mut [])?,
+        crate::gpu::Chosen::Gpu(context) => run_config(&config, &mut [&mut super::backend::GpuCycle::new(context)])?,
+    };
     let (markdown, json_text) = (report.markdown(), report.to_json());
     println!("{}", if json { &json_text } else { &markdown });
     if let Some(dir) = out {
