@@ -52,7 +52,7 @@ fn bundled(c: &mut Criterion) {
 
 /// CPU and GPU side by side: one cycle (points up, dispatch, results back for the GPU) for 1 to
 /// 10,000 control points sampled near the arm, and the map build. On a software adapter
-/// (lavapipe) the GPU rows stop at 1,000 points: a 10,000-point cycle takes minutes there.
+/// (lavapipe) the GPU rows stop at 100 points: a 1,000-point cycle takes over 10 s there.
 fn cpu_and_gpu(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
     let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
@@ -73,6 +73,7 @@ fn cpu_and_gpu(c: &mut Criterion) {
     };
     let mut gpu = context.as_ref().map(|ctx| {
         let mut q = GpuQuery::new(&ctx.device, &ctx.queue, &map).expect("GPU map");
+        q.timeout = std::time::Duration::from_secs(120);
         q.upload_frame(&frame, shadow).expect("GPU frame");
         (q, ctx.info.device_type == wgpu::DeviceType::Cpu)
     });
@@ -86,7 +87,7 @@ fn cpu_and_gpu(c: &mut Criterion) {
             b.iter(|| black_box(query.evaluate(&evidence, &points, &options).unwrap()))
         });
         if let Some((q, software)) = gpu.as_mut()
-            && !(*software && n > 1_000)
+            && !(*software && n > 100)
         {
             group.bench_function(format!("gpu/{n}"), |b| b.iter(|| black_box(q.evaluate(&points, &options).unwrap())));
         }
