@@ -218,9 +218,10 @@ fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<
 }
 
 /// The query on the backend the user picked.
+#[expect(clippy::large_enum_variant, reason = "one engine per run, never moved in a loop")]
 enum Engine<'a> {
     Cpu { rig: &'a Rig, query: Query<'a>, evidence: Option<Evidence> },
-    Gpu(Box<GpuQuery<'a>>),
+    Gpu(Box<GpuQuery>),
 }
 
 impl<'a> Engine<'a> {

@@ -142,7 +142,7 @@ fn struct_layouts_match_naga() {
     check_layout!(module, Accum { nearest, best, sum, count, key, pad0, pad1, pad2 });
 }
 
-fn engine<'a>(map: &DepthGridMap) -> GpuQuery<'a> {
+fn engine(map: &DepthGridMap) -> GpuQuery {
     let g = gpu();
     let mut q = GpuQuery::new(&g.device, &g.queue, map).unwrap_or_else(|e| panic!("GPU engine: {e}"));
     q.poison = true;

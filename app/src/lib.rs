@@ -20,4 +20,4 @@ pub mod ui;
 
 pub use app::InspectorApp;
 pub use inputs::{InputPaths, Inputs};
-pub use state::{Inspector, View};
+pub use state::{GpuDevice, Inspector, View};

@@ -11,6 +11,7 @@ use crate::analysis::{Analysis, Settings, Slice, SliceAxis, SliceKey};
 use crate::inputs::{InputPaths, Inputs};
 use crate::live::{Clock, Live, LiveRequest, SystemClock};
 use crate::textures::Textures;
+use depthgrid::gpu::GpuQuery;
 
 /// The views, as `--view` names them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -58,6 +59,59 @@ pub struct Data {
     pub points: Vec<ControlPoint>,
     pub source: String,
     pub analysis: Analysis,
+    /// The library's GPU path on the window's device, when it has one ([`Inspector::use_gpu`]).
+    pub gpu: Option<GpuEngine>,
+}
+
+/// A device to run the query on: eframe's, so that the window and the query share one GPU.
+#[derive(Clone, Debug)]
+pub struct GpuDevice {
+    pub device: eframe::wgpu::Device,
+    pub queue: eframe::wgpu::Queue,
+    pub adapter: String,
+}
+
+/// The GPU query for the loaded map, and which frame it holds.
+pub struct GpuEngine {
+    query: GpuQuery,
+    generation: Option<u64>,
+}
+
+impl Data {
+    /// Evaluates the control points on the GPU if there is one, otherwise (or if it fails) on
+    /// the CPU; the CPU results stay in the analysis from [`Analysis::new`] or
+    /// [`Analysis::evaluate`] until then.
+    fn evaluate(&mut self, settings: Settings, clock: &dyn Clock) -> Option<String> {
+        let Some(engine) = &mut self.gpu else {
+            self.analysis.evaluate(&self.map, &self.points, settings, clock);
+            return None;
+        };
+        let a = &mut self.analysis;
+        let points: Vec<ControlPoint> =
+            self.points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
+        let start = clock.now();
+        let result = (|| {
+            if engine.generation != Some(a.generation) {
+                engine.query.upload_frame(&a.frame, depthgrid::frame::RobotShadow::default())?;
+                engine.generation = Some(a.generation);
+            }
+            engine.query.evaluate(&points, &settings.query_options())
+        })();
+        match result {
+            Ok(results) => {
+                a.query_time = clock.now().saturating_sub(start);
+                a.points = points;
+                a.results = results;
+                a.settings = settings;
+                None
+            }
+            Err(e) => {
+                self.gpu = None;
+                self.analysis.evaluate(&self.map, &self.points, settings, clock);
+                Some(format!("GPU query failed, back on the CPU: {e}"))
+            }
+        }
+    }
 }
 
 /// A cell under the pointer and what the library says of it.
@@ -104,6 +158,8 @@ pub struct Inspector {
     /// The widest an image is drawn (points); smaller for small snapshots.
     pub max_image_width: f32,
     pub textures: Textures,
+    /// Where the query runs: `None` on the CPU.
+    pub gpu_device: Option<GpuDevice>,
     next_generation: u64,
 }
 
@@ -122,6 +178,7 @@ impl Inspector {
             hovered: None,
             max_image_width: 640.0,
             textures: Textures::default(),
+            gpu_device: None,
             next_generation: 0,
         };
         inspector.set_inputs(inputs);
@@ -165,12 +222,41 @@ impl Inspector {
                     generation,
                     &*self.clock,
                 );
-                self.data = Some(Data { map, points: inputs.points, source: inputs.source, analysis });
+                self.data = Some(Data { map, points: inputs.points, source: inputs.source, analysis, gpu: None });
+                self.attach_gpu();
             }
             Err(message) => {
                 self.error = Some(message);
                 self.data = None;
             }
+        }
+    }
+
+    /// Runs the query on `device` from now on (the CPU path stays for slices and hovering, which
+    /// ask about single cells).
+    pub fn use_gpu(&mut self, device: GpuDevice) {
+        self.gpu_device = Some(device);
+        self.attach_gpu();
+    }
+
+    /// The query's backend, for display.
+    pub fn backend(&self) -> String {
+        match (&self.gpu_device, self.data.as_ref().is_some_and(|d| d.gpu.is_some())) {
+            (Some(d), true) => format!("gpu on {}", d.adapter),
+            _ => "cpu".into(),
+        }
+    }
+
+    fn attach_gpu(&mut self) {
+        let (Some(device), Some(data)) = (&self.gpu_device, &mut self.data) else { return };
+        match GpuQuery::new(&device.device, &device.queue, &data.map) {
+            Ok(query) => {
+                data.gpu = Some(GpuEngine { query, generation: None });
+                if let Some(e) = data.evaluate(self.settings, &*self.clock) {
+                    self.error = Some(e);
+                }
+            }
+            Err(e) => self.error = Some(format!("GPU query unavailable, the CPU runs it: {e}")),
         }
     }
 
@@ -226,8 +312,10 @@ impl Inspector {
             }
             return;
         }
-        if data.analysis.settings != self.settings {
-            data.analysis.evaluate(&data.map, &data.points, self.settings, &*self.clock);
+        if data.analysis.settings != self.settings
+            && let Some(e) = data.evaluate(self.settings, &*self.clock)
+        {
+            self.error = Some(e);
         }
         for key in wanted(self.view, self.settings) {
             data.analysis.ensure_slice(&data.map, key);

@@ -11,7 +11,7 @@ use depthgrid::map::DepthGridMap;
 use depthgrid::query::{PrincipalView, Query, QueryOptions};
 use depthgrid_inspector::analysis::{SliceAxis, SliceKey};
 use depthgrid_inspector::live::MockClock;
-use depthgrid_inspector::{InputPaths, Inputs, Inspector, InspectorApp, View};
+use depthgrid_inspector::{GpuDevice, InputPaths, Inputs, Inspector, InspectorApp, View};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use glam::{DMat3, DVec3};
@@ -222,4 +222,27 @@ fn live_mode_shows_the_measured_query_rate_with_a_mocked_clock() {
     harness.get_by_label_contains("t = 5.00 s; frame");
     assert_eq!(frame.analysis.results.len(), 9);
     harness.snapshot("live_principal");
+}
+
+/// The query on a GPU (lavapipe here) through the inspector gives the CPU's answers.
+#[test]
+fn gpu_backend_answers_like_the_cpu() {
+    let context = depthgrid::gpu::GpuContext::headless(depthgrid::gpu::AdapterPreference::PreferSoftware)
+        .expect("no GPU adapter: install mesa-vulkan-drivers (scripts/test does)");
+    let mut inspector = Inspector::from_paths(&Default::default());
+    let cpu = inspector.data.as_ref().expect("the bundled scene loads").analysis.results.clone();
+    inspector.use_gpu(GpuDevice {
+        device: context.device.clone(),
+        queue: context.queue.clone(),
+        adapter: context.describe(),
+    });
+    assert!(inspector.backend().starts_with("gpu"), "{}", inspector.backend());
+    assert_eq!(inspector.error, None);
+    let gpu = &inspector.data.as_ref().unwrap().analysis.results;
+    assert_eq!(gpu.len(), cpu.len());
+    for (g, c) in gpu.iter().zip(&cpu) {
+        assert_eq!(g.status, c.status);
+        assert_eq!(g.count, c.count);
+        assert!((g.distance - c.distance).abs() < 1e-4, "{} vs {}", g.distance, c.distance);
+    }
 }

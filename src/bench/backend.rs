@@ -21,7 +21,7 @@ pub trait CycleBackend {
 /// The GPU path ([`crate::gpu::GpuQuery`]) on a device of `context`.
 pub struct GpuCycle<'d> {
     context: &'d crate::gpu::GpuContext,
-    query: Option<crate::gpu::GpuQuery<'d>>,
+    query: Option<crate::gpu::GpuQuery>,
     name: String,
 }
 
@@ -30,7 +30,7 @@ impl<'d> GpuCycle<'d> {
         GpuCycle { context, query: None, name: format!("gpu ({})", context.info.name) }
     }
 
-    fn query(&mut self) -> Result<&mut crate::gpu::GpuQuery<'d>, String> {
+    fn query(&mut self) -> Result<&mut crate::gpu::GpuQuery, String> {
         self.query.as_mut().ok_or_else(|| "the GPU backend was given no map".to_string())
     }
 }

@@ -52,10 +52,12 @@ struct QueryBuffers {
     reduce: wgpu::BindGroup,
 }
 
-/// The GPU query engine for one map, on a borrowed device.
-pub struct GpuQuery<'d> {
-    device: &'d wgpu::Device,
-    queue: &'d wgpu::Queue,
+/// The GPU query engine for one map, on the caller's device: it keeps handles to the
+/// `wgpu::Device` and `Queue` it is given (they are shared, like `Arc`s), so a host application,
+/// the inspector, hands it its own.
+pub struct GpuQuery {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
     plan: Plan,
     pipelines: Pipelines,
     limits: wgpu::Limits,
@@ -97,9 +99,9 @@ fn dispatch_grid(workgroups: u32, limits: &wgpu::Limits) -> Result<(u32, u32), G
     Ok((x, y))
 }
 
-impl<'d> GpuQuery<'d> {
+impl GpuQuery {
     /// Builds the map of `map`'s rig on the GPU (`map_build.wgsl`) and the pipelines.
-    pub fn new(device: &'d wgpu::Device, queue: &'d wgpu::Queue, map: &DepthGridMap) -> Result<Self, GpuError> {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, map: &DepthGridMap) -> Result<Self, GpuError> {
         let plan = Plan::new(map)?;
         let limits = device.limits();
         if limits.max_storage_buffers_per_shader_stage < 8 {
@@ -181,8 +183,8 @@ impl<'d> GpuQuery<'d> {
                 .bind(device, &[&evidence_uniform, &depth_in, &robot_in, &evidence_depth, &observed]);
             let query_uniform = buffer("query params", size_of::<QueryParams>() as u64, UNIFORM);
             Ok(GpuQuery {
-                device,
-                queue,
+                device: device.clone(),
+                queue: queue.clone(),
                 plan: plan.clone(),
                 pipelines,
                 limits: limits.clone(),
@@ -275,7 +277,7 @@ impl<'d> GpuQuery<'d> {
         self.frame_ready = false;
         let params = self.plan.evidence_params(shadow, units, has_robot);
         let groups = dispatch_grid(self.plan.total_pixels.div_ceil(WG_LINEAR), &self.limits)?;
-        scoped(self.device, "uploading a frame", || {
+        scoped(&self.device, "uploading a frame", || {
             self.queue.write_buffer(&self.evidence_uniform, 0, bytemuck::bytes_of(&params));
             self.queue.write_buffer(&self.depth_in, 0, bytemuck::cast_slice(depth));
             if has_robot.iter().any(|&r| r) {
@@ -318,7 +320,7 @@ impl<'d> GpuQuery<'d> {
             });
         }
         let job_capacity = job_capacity.min(max_jobs);
-        let device = self.device;
+        let device = &self.device;
         let buffers = scoped(device, "sizing the query buffers", || {
             let buffer = |label: &'static str, size: u64, usage| {
                 device.create_buffer(&wgpu::BufferDescriptor {
@@ -411,7 +413,7 @@ impl<'d> GpuQuery<'d> {
         let reduce_groups = dispatch_grid(n.div_ceil(WG_LINEAR), &self.limits)?;
         let b = self.buffers.as_ref().expect("sized above");
         let accum_bytes = n as u64 * size_of::<Accum>() as u64;
-        let submission = scoped(self.device, "a query cycle", || {
+        let submission = scoped(&self.device, "a query cycle", || {
             self.queue.write_buffer(&self.query_uniform, 0, bytemuck::bytes_of(&params));
             self.queue.write_buffer(&b.points, 0, bytemuck::cast_slice(&self.jobs));
             if self.poison {
@@ -446,7 +448,7 @@ impl<'d> GpuQuery<'d> {
             self.queue.submit([encoder.finish()])
         })?;
         let result = read_back(
-            self.device,
+            &self.device,
             &b.staging,
             submission,
             &mut self.accums,
@@ -486,7 +488,7 @@ impl<'d> GpuQuery<'d> {
         if bytes == 0 {
             return Ok(());
         }
-        let (staging, submission) = scoped(self.device, "reading a buffer back", || {
+        let (staging, submission) = scoped(&self.device, "reading a buffer back", || {
             let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
                 size: bytes,
@@ -499,6 +501,6 @@ impl<'d> GpuQuery<'d> {
             let submission = self.queue.submit([encoder.finish()]);
             (staging, submission)
         })?;
-        read_back(self.device, &staging, submission, out, self.timeout, "reading a buffer back")
+        read_back(&self.device, &staging, submission, out, self.timeout, "reading a buffer back")
     }
 }

@@ -100,9 +100,10 @@ fn table(ui: &mut egui::Ui, inspector: &Inspector) {
         }
     });
     ui.label(format!(
-        "{} points, rho {:.2} m, query {:.2} ms",
+        "{} points, rho {:.2} m, query {:.2} ms on {}",
         analysis.points.len(),
         analysis.settings.rho,
-        analysis.query_time.as_secs_f64() * 1e3
+        analysis.query_time.as_secs_f64() * 1e3,
+        inspector.backend()
     ));
 }
