@@ -16,7 +16,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::camera::{Intrinsics, pixel_index};
+use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 use crate::grid::DepthGrid;
 use crate::rig::Rig;
@@ -312,11 +312,14 @@ impl SecondaryMap {
         if !(i.contains(s.umin, s.vmin) && i.contains(s.umax, s.vmax)) {
             return None;
         }
+        // Inside the image `u + 0.5 >= 0`, where truncation is `pixel_index`'s floor, without
+        // its libm call (this runs for every gray cell a query confirms).
+        let pixel = |u: f64| (u + 0.5) as u32;
         Some(Footprint {
-            x0: pixel_index(s.umin) as u32,
-            y0: pixel_index(s.vmin) as u32,
-            x1: pixel_index(s.umax) as u32,
-            y1: pixel_index(s.vmax) as u32,
+            x0: pixel(s.umin),
+            y0: pixel(s.vmin),
+            x1: pixel(s.umax),
+            y1: pixel(s.vmax),
             d_start: s.zmin,
             d_end: s.zmax,
         })
