@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
+use depthgrid::bench::timing::{Repeat, measure};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::gpu::{Backend, Chosen, GpuQuery, choose_backend};
 use depthgrid::map::DepthGridMap;
@@ -177,19 +178,6 @@ fn map_build(rig_path: &Path, output: &Path) -> Result<(), String> {
         output.display()
     );
     Ok(())
-}
-
-/// Median duration of `f` over `runs` runs.
-fn median_time(runs: usize, mut f: impl FnMut()) -> Duration {
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed()
-        })
-        .collect();
-    times.sort();
-    times[runs / 2]
 }
 
 struct Loaded {
@@ -436,7 +424,8 @@ fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
     let first = engine.evaluate(&l.points, &all)?;
     let first_ms = ms(t.elapsed());
     let mut same = true;
-    let cycle = median_time(201, || same &= engine.evaluate(&l.points, &all).is_ok_and(|r| r == first));
+    let repeat = Repeat { min_runs: 21, max_runs: 201, budget: Duration::from_secs(1) };
+    let cycle = measure(repeat, || same &= engine.evaluate(&l.points, &all).is_ok_and(|r| r == first));
     if !same {
         return Err("the query gave different answers on the same frame".into());
     }
@@ -444,8 +433,8 @@ fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
         "\nquery cycle ({} points, all cameras, {}): median {:.3} ms = {:.0} cycles/s; a new frame and its first cycle: {:.1} ms",
         l.points.len(),
         Engine::describe(&chosen),
-        ms(cycle),
-        1.0 / cycle.as_secs_f64(),
+        cycle.median_ms,
+        1e3 / cycle.median_ms,
         first_ms
     );
     Ok(())

@@ -10,6 +10,7 @@
 //! map's (pixel indices equal, depths within 1e-5 relative) except where the f64 footprint's
 //! image coordinate lies within 1e-3 px of a pixel edge.
 
+mod common;
 mod gpu_common;
 
 use std::mem::{offset_of, size_of};

@@ -51,6 +51,11 @@ impl SplitMix64 {
     }
 
     /// A uniformly distributed unit vector.
+    /// Uniform in the cube `[lo, hi)³`.
+    pub fn vec(&mut self, lo: f64, hi: f64) -> DVec3 {
+        DVec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
+    }
+
     pub fn unit_vector(&mut self) -> DVec3 {
         loop {
             let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
