@@ -11,6 +11,8 @@
 //! is `occupied_from` beyond the range, case iii searches both ways from `t*` but never in front
 //! of the observed surface (errata item 2), case iv starts behind the robot (item 5).
 
+use std::ops::Range;
+
 use glam::DVec3;
 
 use crate::camera::Pose;
@@ -138,6 +140,51 @@ impl SliceCache {
 
     fn reset(&mut self) {
         self.entries.iter_mut().for_each(|e| e.0 = u32::MAX);
+    }
+}
+
+/// A control point made ready for the scan: its principal-frame position (metres), projection
+/// (pixels), window and `rho` (metres).
+struct Prepared {
+    p: DVec3,
+    px: f64,
+    py: f64,
+    window: PixelWindow,
+    rho: f64,
+}
+
+impl Prepared {
+    /// The window's tile rows in bands of [`BAND_TILES`].
+    fn bands(&self) -> impl Iterator<Item = Range<usize>> + use<> {
+        let (first, last) = (self.window.y0 as usize / TILE, self.window.y1 as usize / TILE);
+        (first..=last).step_by(BAND_TILES).map(move |b| b..(b + BAND_TILES).min(last + 1))
+    }
+}
+
+/// Tile rows per band of work.
+const BAND_TILES: usize = 4;
+
+/// Eq. (11)'s accumulators over some pixels (principal frame): the nearest obstacle's distance
+/// (metres) and point, the sum of unit vectors toward each pixel's nearest obstacle and their count.
+#[derive(Clone, Copy, Debug)]
+struct Scan {
+    best: f64,
+    nearest: DVec3,
+    sum: DVec3,
+    count: u32,
+}
+
+impl Scan {
+    const EMPTY: Scan = Scan { best: f64::INFINITY, nearest: DVec3::ZERO, sum: DVec3::ZERO, count: 0 };
+
+    /// Adds the pixels of `later`, scanned after these: on a tie the earlier point stays.
+    fn merge(&mut self, later: &Scan) {
+        if later.best < self.best {
+            self.best = later.best;
+            self.nearest = later.nearest;
+        }
+        self.sum += later.sum;
+        self.count += later.count;
     }
 }
 
@@ -271,34 +318,62 @@ impl<'m> Query<'m> {
             p.validate(std::path::Path::new("<control points>"), n + 1)?;
         }
         self.check_evidence(evidence)?;
+        let prepared: Vec<_> = points.iter().map(|p| self.prepare(p, options)).collect();
+        // Work in bands of tile rows, merged in order: the same answer whatever the thread count,
+        // and the two cores share out points whose windows cost ten times one another.
+        let tasks: Vec<(usize, Range<usize>)> = prepared
+            .iter()
+            .enumerate()
+            .filter_map(|(n, prep)| prep.as_ref().ok().map(|prep| (n, prep)))
+            .flat_map(|(n, prep)| prep.bands().map(move |band| (n, band)))
+            .collect();
         let threads = match options.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
         }
-        .min(points.len());
-        if threads <= 1 {
-            return Ok(points.iter().map(|p| self.evaluate_point(evidence, p, options)).collect());
-        }
-        // Interleaved so that expensive neighbours (points on one link) are shared out.
-        let mut results = vec![None; points.len()];
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads)
-                .map(|t| {
-                    scope.spawn(move || {
-                        (t..points.len())
-                            .step_by(threads)
-                            .map(|n| (n, self.evaluate_point(evidence, &points[n], options)))
-                            .collect::<Vec<_>>()
+        .min(tasks.len());
+        let scan = |&(n, ref band): &(usize, Range<usize>)| {
+            let prep = prepared[n].as_ref().expect("tasks are made of prepared points");
+            self.scan(evidence, prep, band.clone(), options)
+        };
+        let scans: Vec<Scan> = if threads <= 1 {
+            tasks.iter().map(scan).collect()
+        } else {
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            let mut scans = vec![Scan::EMPTY; tasks.len()];
+            std::thread::scope(|scope| {
+                let workers: Vec<_> = (0..threads)
+                    .map(|_| {
+                        scope.spawn(|| {
+                            let mut done = Vec::new();
+                            loop {
+                                let t = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                let Some(task) = tasks.get(t) else { break done };
+                                done.push((t, scan(task)));
+                            }
+                        })
                     })
-                })
-                .collect();
-            for worker in workers {
-                for (n, r) in worker.join().expect("a query worker panicked") {
-                    results[n] = Some(r);
+                    .collect();
+                for worker in workers {
+                    for (t, s) in worker.join().expect("a query worker panicked") {
+                        scans[t] = s;
+                    }
                 }
-            }
-        });
-        Ok(results.into_iter().map(|r| r.expect("every point is evaluated")).collect())
+            });
+            scans
+        };
+        let mut merged = vec![Scan::EMPTY; points.len()];
+        for ((n, _), s) in tasks.iter().zip(&scans) {
+            merged[*n].merge(s);
+        }
+        Ok(prepared
+            .into_iter()
+            .zip(merged)
+            .map(|(prep, scan)| match prep {
+                Ok(prep) => self.finish(&prep, &scan, options.mode),
+                Err(blind) => blind,
+            })
+            .collect())
     }
 
     /// Checks that `evidence` comes from a frame of this map's rig.
@@ -320,6 +395,21 @@ impl<'m> Query<'m> {
 
     /// Evaluates one control point. The point must be valid (finite position, `rho > 0`).
     pub fn evaluate_point(&self, evidence: &Evidence, point: &ControlPoint, options: &QueryOptions) -> PointResult {
+        match self.prepare(point, options) {
+            Ok(prep) => {
+                let mut scan = Scan::EMPTY;
+                for band in prep.bands() {
+                    scan.merge(&self.scan(evidence, &prep, band, options));
+                }
+                self.finish(&prep, &scan, options.mode)
+            }
+            Err(blind) => blind,
+        }
+    }
+
+    /// The point in the principal frame and its window, or the answer for a point the grid
+    /// cannot see.
+    fn prepare(&self, point: &ControlPoint, options: &QueryOptions) -> std::result::Result<Prepared, PointResult> {
         let i = self.map.rig().principal().intrinsics;
         let grid = self.map.grid();
         let p = self.principal_from_world.transform_point(point.position);
@@ -331,29 +421,40 @@ impl<'m> Query<'m> {
             status,
         };
         if !(p.z > 0.0) {
-            return blind(Status::BehindCamera);
+            return Err(blind(Status::BehindCamera));
         }
         let q = i.depth_point_from_camera(p);
         if !i.contains(q.px, q.py) {
-            return blind(Status::OutsideView);
+            return Err(blind(Status::OutsideView));
         }
         if !(p.z >= grid.d_min() && p.z < grid.d_max()) {
-            return blind(Status::OutsideGrid);
+            return Err(blind(Status::OutsideGrid));
         }
-        let rho = point.rho;
         let window = match options.mode {
             Mode::Image => PixelWindow::whole(&i),
-            Mode::All | Mode::Min => surveillance_window(&i, p, rho).unwrap_or(PixelWindow::whole(&i)),
+            Mode::All | Mode::Min => surveillance_window(&i, p, point.rho).unwrap_or(PixelWindow::whole(&i)),
         };
-        let mut limit = rho;
-        let (mut best, mut nearest) = (f64::INFINITY, DVec3::ZERO);
-        let (mut sum, mut count) = (DVec3::ZERO, 0u32);
+        Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho })
+    }
+
+    fn finish(&self, prep: &Prepared, scan: &Scan, mode: Mode) -> PointResult {
+        let world = &self.map.rig().principal().world_from_camera;
+        self.volume.finish(world, prep.p, prep.rho, scan.best, scan.nearest, scan.sum, scan.count, mode)
+    }
+
+    /// Scans the window's pixels in the tile rows `tile_rows` (eq. (11)'s accumulators).
+    fn scan(&self, evidence: &Evidence, prep: &Prepared, tile_rows: Range<usize>, options: &QueryOptions) -> Scan {
+        let i = self.map.rig().principal().intrinsics;
+        let (p, window) = (prep.p, prep.window);
+        let (qx, qy) = (prep.px, prep.py);
+        let mut limit = prep.rho;
+        let mut acc = Scan::EMPTY;
         let width = i.width as usize;
         let p2 = p.length_squared();
         let mut slices = SliceCache::new(self.map.secondaries().len());
         // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
-        for ty in window.y0 as usize / TILE..=window.y1 as usize / TILE {
+        for ty in tile_rows {
             for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
                 if evidence.tile_min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
                     continue;
@@ -361,7 +462,7 @@ impl<'m> Query<'m> {
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
                 let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
                 for gy in y0..=y1 {
-                    let uy = (q.py.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
+                    let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
                     for gx in x0..=x1 {
                         let pixel = gy as usize * width + gx as usize;
                         let start = evidence.occupied_from[pixel] as f64;
@@ -369,7 +470,7 @@ impl<'m> Query<'m> {
                             continue;
                         }
                         // The lateral test of `ColumnRay` without its divisions: h² < limit².
-                        let ux = (q.px.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx;
+                        let ux = (qx.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx;
                         let (uu, pu) = (ux * ux + uy * uy + 1.0, p.x * ux + p.y * uy + p.z);
                         if p2 * uu - pu * pu >= limit * limit * uu {
                             continue;
@@ -394,11 +495,11 @@ impl<'m> Query<'m> {
                             continue;
                         }
                         let o = ray.u * t;
-                        count += 1;
-                        sum += direction(p, o);
-                        if d < best {
-                            best = d;
-                            nearest = o;
+                        acc.count += 1;
+                        acc.sum += direction(p, o);
+                        if d < acc.best {
+                            acc.best = d;
+                            acc.nearest = o;
                         }
                         if options.mode == Mode::Min {
                             limit = d;
@@ -407,8 +508,7 @@ impl<'m> Query<'m> {
                 }
             }
         }
-        let world = &self.map.rig().principal().world_from_camera;
-        self.volume.finish(world, p, rho, best, nearest, sum, count, options.mode)
+        acc
     }
 
     /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any.
