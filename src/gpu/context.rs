@@ -35,9 +35,13 @@ fn is_software(info: &wgpu::AdapterInfo) -> bool {
 
 impl GpuContext {
     /// Opens a device on the adapter `preference` picks among those of the backends `WGPU_BACKEND`
-    /// names (all by default), with the adapter's own limits.
+    /// names (Vulkan, Metal and DX12 by default), with the adapter's own limits.
     pub fn headless(preference: AdapterPreference) -> Result<Self, GpuError> {
-        let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        // Compute needs no GL, whose probe prints errors on a headless machine.
+        if std::env::var_os("WGPU_BACKEND").is_none() {
+            desc.backends = wgpu::Backends::PRIMARY;
+        }
         let backends = desc.backends;
         let instance = wgpu::Instance::new(desc);
         let adapters = pollster::block_on(instance.enumerate_adapters(backends));
