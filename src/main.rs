@@ -213,7 +213,7 @@ enum Engine<'a> {
 }
 
 impl<'a> Engine<'a> {
-    /// `context` holds the GPU device when `chosen` is a GPU; it must outlive the engine.
+    /// The query on `chosen`'s backend; a GPU engine keeps handles to `chosen`'s device.
     fn new(map: &'a DepthGridMap, chosen: &'a Chosen) -> Result<Self, String> {
         Ok(match chosen {
             Chosen::Cpu => Engine::Cpu { rig: map.rig(), query: Query::new(map), evidence: None },
@@ -280,10 +280,8 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
     let t = Instant::now();
     engine.new_frame(&l.frame, shadow)?;
     let evidence_ms = ms(t.elapsed());
+    // The points were checked when their file was read.
     let t = Instant::now();
-    for (n, p) in l.points.iter().enumerate() {
-        p.validate(&args.points, n + 2).map_err(|e| e.to_string())?;
-    }
     let results = engine.evaluate(&l.points, &options)?;
     let query_ms = ms(t.elapsed());
     if args.json {

@@ -53,10 +53,12 @@ const INTRINSICS: Intrinsics = Intrinsics { fx: 525.0, fy: 525.0, cx: 319.5, cy:
 const NOISE_SEEDS: [(&str, u64); 2] = [("right", 0x5249_4748_5400_0001), ("left", 0x4c45_4654_0000_0002)];
 
 /// The world pose of a camera at `eye` whose optical axis (`z`) points at `target`, with image
-/// `x` horizontal (to the right of the view) and image `y` toward the floor (OpenCV frame).
+/// `x` horizontal (to the right of the view) and image `y` toward the floor (OpenCV frame); a
+/// camera looking straight up or down takes world `+y` as its up instead.
 pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
     let z = (target - eye).normalize();
-    let x = z.cross(DVec3::Z).normalize();
+    let up = if z.cross(DVec3::Z).length() < 1e-6 { DVec3::Y } else { DVec3::Z };
+    let x = z.cross(up).normalize();
     let y = z.cross(x);
     Pose { rotation: DMat3::from_cols(x, y, z), translation: eye }
 }

@@ -89,15 +89,8 @@ pub fn intrinsics(width: u32, height: u32, f: f64) -> Intrinsics {
     Intrinsics { fx: f, fy: f, cx: (width as f64 - 1.0) / 2.0, cy: (height as f64 - 1.0) / 2.0, width, height }
 }
 
-/// The world pose of a camera at `eye` looking at `target` (OpenCV frame: `z` forward, `x`
-/// right, `y` toward `-up`), `up` the world's up (`+Z`, or `+Y` when looking straight down).
-pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
-    let z = (target - eye).normalize();
-    let up = if z.cross(DVec3::Z).length() < 1e-6 { DVec3::Y } else { DVec3::Z };
-    let x = z.cross(up).normalize();
-    let y = z.cross(x);
-    Pose { rotation: DMat3::from_cols(x, y, z), translation: eye }
-}
+#[allow(unused_imports, reason = "not every test file aims cameras")]
+pub use depthgrid::scene::bundled::look_at;
 
 pub fn camera(name: &str, intrinsics: Intrinsics, world_from_camera: Pose) -> Camera {
     Camera { name: name.into(), intrinsics, depth_scale: 0.001, world_from_camera }

@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use depthgrid::camera::{Camera, Intrinsics, Pose};
+use depthgrid::camera::{Camera, Intrinsics};
 use depthgrid::frame::Frame;
 use depthgrid::gpu::{AdapterPreference, GpuContext};
 use depthgrid::grid::{GridParams, Quantization};
@@ -15,7 +15,7 @@ use depthgrid::query::ControlPoint;
 use depthgrid::rig::{Aabb, Rig, RobotTolerance};
 use depthgrid::scene::primitive::{Capsule, Cuboid, Plane, Sphere};
 use depthgrid::scene::{Primitive, Scene};
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 /// The device every GPU test shares, opened once; the adapter is printed.
 pub fn gpu() -> &'static GpuContext {
@@ -32,14 +32,7 @@ pub fn gpu() -> &'static GpuContext {
 /// The seeded generator the other test files use.
 pub use super::common::SplitMix64 as Rng;
 
-/// The pose of a camera at `eye` looking at `target`, image `y` toward world `-z`.
-pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
-    let z = (target - eye).normalize();
-    let up = if z.cross(DVec3::Z).length() < 1e-6 { DVec3::Y } else { DVec3::Z };
-    let x = z.cross(up).normalize();
-    let y = z.cross(x);
-    Pose { rotation: DMat3::from_cols(x, y, z), translation: eye }
-}
+pub use depthgrid::scene::bundled::look_at;
 
 /// A random rig: a principal and one or two secondaries around the origin, small images.
 pub fn random_rig(rng: &mut Rng) -> Rig {
