@@ -3,20 +3,27 @@
 
 use std::hint::black_box;
 use std::path::Path;
+use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
+use depthgrid::engine::{Backend, Target};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
-use depthgrid::gpu::{AdapterPreference, GpuContext, GpuQuery};
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{Mode, Query, QueryOptions, load_points_csv};
+use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
 use depthgrid::rig::Rig;
 
-fn bundled(c: &mut Criterion) {
+/// The bundled scene's files, loaded.
+fn bundled_inputs() -> (Rig, Frame, Vec<ControlPoint>) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
     let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
     let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
     let points = load_points_csv(&dir.join("points.csv")).expect("bundled points");
+    (rig, frame, points)
+}
+
+fn bundled(c: &mut Criterion) {
+    let (rig, frame, points) = bundled_inputs();
     let map = DepthGridMap::build(&rig, &mut |_| {});
     let query = Query::new(&map);
     let shadow = RobotShadow::default();
@@ -54,51 +61,44 @@ fn bundled(c: &mut Criterion) {
 /// 10,000 control points sampled near the arm, and the map build. On a software adapter
 /// (lavapipe) the GPU rows stop at 100 points: a 1,000-point cycle takes over 10 s there.
 fn cpu_and_gpu(c: &mut Criterion) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
-    let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
-    let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
-    let map = DepthGridMap::build(&rig, &mut |_| {});
-    let query = Query::new(&map);
+    let (rig, frame, _) = bundled_inputs();
+    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
     let shadow = RobotShadow::default();
-    let evidence = Evidence::new(&rig, &frame, shadow);
-    let context = match GpuContext::headless(AdapterPreference::PreferHardware) {
-        Ok(context) => {
-            eprintln!("bench: GPU rows on {}", context.describe());
-            Some(context)
+    let mut engines = vec![Target::Cpu.engine(map.clone()).expect("the CPU engine")];
+    // `gpu` takes a software adapter too: on lavapipe the GPU rows show the path's overhead.
+    match Target::choose(Backend::Gpu) {
+        Ok(choice) => {
+            eprintln!("bench: GPU rows: {}", choice.reason);
+            engines.push(choice.target.engine(map.clone()).expect("the GPU engine"));
         }
-        Err(e) => {
-            eprintln!("bench: no GPU rows: {e}");
-            None
-        }
-    };
-    let mut gpu = context.as_ref().map(|ctx| {
-        let mut q = GpuQuery::new(&ctx.device, &ctx.queue, &map).expect("GPU map");
-        q.timeout = std::time::Duration::from_secs(120);
-        q.upload_frame(&frame, shadow).expect("GPU frame");
-        (q, ctx.info.device_type == wgpu::DeviceType::Cpu)
-    });
+        Err(e) => eprintln!("bench: no GPU rows: {e}"),
+    }
+    for engine in &mut engines {
+        engine.new_frame(&frame, shadow).expect("the bundled frame");
+    }
     let options = QueryOptions::default();
     let mut group = c.benchmark_group("cycle_by_points");
     group.sample_size(10);
     for n in [1usize, 9, 100, 1_000, 10_000] {
         let points = sampled_points(n, 0.4, 0x5eed);
         group.throughput(Throughput::Elements(n as u64));
-        group.bench_function(format!("cpu/{n}"), |b| {
-            b.iter(|| black_box(query.evaluate(&evidence, &points, &options).unwrap()))
-        });
-        if let Some((q, software)) = gpu.as_mut()
-            && !(*software && n > 100)
-        {
-            group.bench_function(format!("gpu/{n}"), |b| b.iter(|| black_box(q.evaluate(&points, &options).unwrap())));
+        for engine in &mut engines {
+            let software = matches!(engine.target(), Target::Gpu(d) if d.info.device_type == wgpu::DeviceType::Cpu);
+            if software && n > 100 {
+                continue;
+            }
+            let name = if let Target::Gpu(_) = engine.target() { "gpu" } else { "cpu" };
+            group.bench_function(format!("{name}/{n}"), |b| b.iter(|| black_box(engine.evaluate(&points, &options).unwrap())));
         }
     }
     group.finish();
 
     let mut group = c.benchmark_group("map_build");
     group.sample_size(10);
-    group.bench_function("cpu", |b| b.iter(|| black_box(DepthGridMap::build(&rig, &mut |_| {}))));
-    if let Some(ctx) = context.as_ref() {
-        group.bench_function("gpu", |b| b.iter(|| black_box(GpuQuery::new(&ctx.device, &ctx.queue, &map).unwrap())));
+    for engine in &engines {
+        let target = engine.target().clone();
+        let name = if let Target::Gpu(_) = target { "gpu" } else { "cpu" };
+        group.bench_function(name, |b| b.iter(|| black_box(target.engine(map.clone()).unwrap())));
     }
     group.finish();
 }

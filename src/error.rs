@@ -24,6 +24,23 @@ pub enum Error {
 
     #[error("{}: line {line}: {message}", path.display())]
     Points { path: PathBuf, line: usize, message: String },
+
+    /// The GPU path failed (boxed: a GPU error may carry an input error in turn).
+    #[error(transparent)]
+    Gpu(Box<crate::gpu::GpuError>),
+
+    #[error("no frame given yet: call Engine::new_frame before evaluate")]
+    NoFrame,
+
+    /// A command-line option out of range.
+    #[error("--{option}: {message}")]
+    Option { option: String, message: String },
+}
+
+impl From<crate::gpu::GpuError> for Error {
+    fn from(e: crate::gpu::GpuError) -> Self {
+        Error::Gpu(Box::new(e))
+    }
 }
 
 fn camera_prefix(camera: &Option<String>) -> String {

@@ -8,10 +8,8 @@
 
 #![allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(a < b)` is how a NaN is turned away")]
 
-pub mod baseline;
-pub mod bench;
-pub mod calibration;
 pub mod camera;
+pub mod engine;
 pub mod error;
 pub mod frame;
 pub mod gpu;
@@ -19,8 +17,17 @@ pub mod grid;
 pub mod map;
 pub mod query;
 pub mod rig;
+
+#[cfg(feature = "bench")]
+pub mod baseline;
+#[cfg(feature = "bench")]
+pub mod bench;
+#[cfg(feature = "calibration")]
+pub mod calibration;
+#[cfg(feature = "scene")]
 pub mod scene;
 
+pub use engine::{Backend, Engine};
 pub use error::{Error, Result};
 
 /// The README's examples, compiled and run as doc tests.

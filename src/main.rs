@@ -4,13 +4,16 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use std::sync::Arc;
+
 use clap::{Parser, Subcommand, ValueEnum};
 use depthgrid::bench::timing::{Repeat, measure};
-use depthgrid::frame::{Evidence, Frame, RobotShadow};
-use depthgrid::gpu::{Backend, Chosen, GpuQuery, choose_backend};
+use depthgrid::engine::{Backend, Engine, Target};
+use depthgrid::frame::{Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, load_points_csv};
+use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, QueryOptions, Status, load_points_csv};
 use depthgrid::rig::Rig;
+use depthgrid::{Error, Result};
 
 #[derive(Parser)]
 #[command(
@@ -140,14 +143,14 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval(&args),
         Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
         Command::Scene { command: SceneCommand::Write { dir } } => {
-            depthgrid::scene::bundled::write_assets(&dir).map_err(|e| format!("{}: {e}", dir.display()))
+            depthgrid::scene::bundled::write_assets(&dir).map_err(|source| Error::Io { path: dir.clone(), source })
         }
         Command::Bench { quick, json, out, backend } => depthgrid::bench::run(quick, json, out.as_deref(), backend),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("depthgrid: {message}");
+        Err(e) => {
+            eprintln!("depthgrid: {e}");
             ExitCode::FAILURE
         }
     }
@@ -157,18 +160,18 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-fn map_build(rig_path: &Path, output: &Path) -> Result<(), String> {
-    let rig = Rig::load(rig_path).map_err(|e| e.to_string())?;
+fn map_build(rig_path: &Path, output: &Path) -> Result<()> {
+    let rig = Rig::load(rig_path)?;
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}").map_err(|e| e.to_string())?,
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}").expect("a valid template"),
     );
     bar.set_message("building depth grid map");
     let start = Instant::now();
     let map = DepthGridMap::build(&rig, &mut |f| bar.set_position((f * 1000.0) as u64));
     bar.finish_and_clear();
     let built = start.elapsed();
-    map.save(output).map_err(|e| e.to_string())?;
+    map.save(output)?;
     println!(
         "built the depth grid map of {} ({} secondary cameras) in {:.1} ms, {:.1} MB in memory; saved to {}",
         rig_path.display(),
@@ -181,8 +184,7 @@ fn map_build(rig_path: &Path, output: &Path) -> Result<(), String> {
 }
 
 struct Loaded {
-    rig: Rig,
-    map: DepthGridMap,
+    map: Arc<DepthGridMap>,
     map_ms: f64,
     map_loaded: bool,
     frame: Frame,
@@ -190,74 +192,81 @@ struct Loaded {
     points: Vec<ControlPoint>,
 }
 
-fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<Loaded, String> {
-    let rig = Rig::load(rig).map_err(|e| e.to_string())?;
+impl Loaded {
+    fn rig(&self) -> &Rig {
+        self.map.rig()
+    }
+}
+
+fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<Loaded> {
+    let rig = Rig::load(rig)?;
     let t = Instant::now();
     let (map, map_loaded) = match map {
-        Some(path) => (DepthGridMap::load(path, &rig).map_err(|e| e.to_string())?, true),
+        Some(path) => (DepthGridMap::load(path, &rig)?, true),
         None => (DepthGridMap::build(&rig, &mut |_| {}), false),
     };
     let map_ms = ms(t.elapsed());
     let t = Instant::now();
-    let frame = Frame::load_dir(&rig, frames).map_err(|e| e.to_string())?;
+    let frame = Frame::load_dir(&rig, frames)?;
     let decode_ms = ms(t.elapsed());
-    let points = load_points_csv(points).map_err(|e| e.to_string())?;
-    Ok(Loaded { rig, map, map_ms, map_loaded, frame, decode_ms, points })
+    let points = load_points_csv(points)?;
+    Ok(Loaded { map: Arc::new(map), map_ms, map_loaded, frame, decode_ms, points })
 }
 
-/// The query on the backend the user picked.
-#[expect(clippy::large_enum_variant, reason = "one engine per run, never moved in a loop")]
-enum Engine<'a> {
-    Cpu { rig: &'a Rig, query: Query<'a>, evidence: Option<Evidence> },
-    Gpu(Box<GpuQuery>),
+/// An engine on the device `backend` picks, saying on stderr which and why.
+fn engine(map: &Arc<DepthGridMap>, backend: Backend) -> Result<Engine> {
+    let choice = Target::choose(backend)?;
+    eprintln!("depthgrid: {}", choice.reason);
+    choice.target.engine(map.clone())
 }
 
-impl<'a> Engine<'a> {
-    /// The query on `chosen`'s backend; a GPU engine keeps handles to `chosen`'s device.
-    fn new(map: &'a DepthGridMap, chosen: &'a Chosen) -> Result<Self, String> {
-        Ok(match chosen {
-            Chosen::Cpu => Engine::Cpu { rig: map.rig(), query: Query::new(map), evidence: None },
-            Chosen::Gpu(context) => {
-                Engine::Gpu(Box::new(GpuQuery::new(&context.device, &context.queue, map).map_err(|e| e.to_string())?))
-            }
-        })
-    }
-
-    fn describe(chosen: &Chosen) -> String {
-        match chosen {
-            Chosen::Cpu => "cpu".into(),
-            Chosen::Gpu(context) => format!("gpu on {}", context.describe()),
-        }
-    }
-
-    /// Takes a new frame: the pixels' evidence, once per frame.
-    fn new_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<(), String> {
-        match self {
-            Engine::Cpu { rig, evidence, .. } => *evidence = Some(Evidence::new(rig, frame, shadow)),
-            Engine::Gpu(gpu) => gpu.upload_frame(frame, shadow).map_err(|e| e.to_string())?,
-        }
-        Ok(())
-    }
-
-    /// One query cycle on the last frame.
-    fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, String> {
-        match self {
-            Engine::Cpu { query, evidence, .. } => {
-                let evidence = evidence.as_ref().ok_or("no frame given to the query yet")?;
-                query.evaluate(evidence, points, options).map_err(|e| e.to_string())
-            }
-            Engine::Gpu(gpu) => gpu.evaluate(points, options).map_err(|e| e.to_string()),
-        }
-    }
+#[derive(serde::Serialize)]
+struct EvalJson<'a> {
+    rig: &'a Path,
+    frames: &'a Path,
+    backend: String,
+    options: OptionsJson,
+    timing_ms: TimingJson,
+    points: Vec<PointJson<'a>>,
 }
 
-fn eval(args: &EvalArgs) -> Result<(), String> {
+#[derive(serde::Serialize)]
+struct OptionsJson {
+    mode: Mode,
+    confirmation: Confirmation,
+    principal_only: bool,
+    robot_shadow: RobotShadow,
+}
+
+#[derive(serde::Serialize)]
+struct TimingJson {
+    map: f64,
+    map_source: &'static str,
+    /// Reading and decoding the image files.
+    frame_decode: f64,
+    /// Classifying pixels, once per frame.
+    frame_evidence: f64,
+    /// Evaluating every control point.
+    query: f64,
+}
+
+#[derive(serde::Serialize)]
+struct PointJson<'a> {
+    id: &'a str,
+    #[serde(flatten)]
+    result: &'a PointResult,
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
     let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
     let shadow = match args.robot_shadow {
         ShadowArg::Free => RobotShadow::Free,
         ShadowArg::Thickness => {
             if !(args.thickness.is_finite() && args.thickness >= 0.0) {
-                return Err(format!("--thickness must be finite and >= 0 m, got {}", args.thickness));
+                return Err(Error::Option {
+                    option: "thickness".into(),
+                    message: format!("must be finite and >= 0 m, got {}", args.thickness),
+                });
             }
             RobotShadow::Thickness { metres: args.thickness }
         }
@@ -275,44 +284,41 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
         principal_only: args.principal_only,
         ..QueryOptions::default()
     };
-    let chosen = choose_backend(args.backend).map_err(|e| e.to_string())?;
-    let mut engine = Engine::new(&l.map, &chosen)?;
+    let mut engine = engine(&l.map, args.backend)?;
     let t = Instant::now();
     engine.new_frame(&l.frame, shadow)?;
     let evidence_ms = ms(t.elapsed());
-    // The points were checked when their file was read.
     let t = Instant::now();
     let results = engine.evaluate(&l.points, &options)?;
     let query_ms = ms(t.elapsed());
     if args.json {
-        let points: Vec<_> = l.points.iter().zip(&results).map(|(p, r)| point_json(p, r)).collect();
-        let out = serde_json::json!({
-            "rig": args.rig,
-            "frames": args.frames,
-            "backend": Engine::describe(&chosen),
-            "options": {
-                "mode": options.mode,
-                "confirmation": options.confirmation,
-                "principal_only": options.principal_only,
-                "robot_shadow": shadow,
+        let out = EvalJson {
+            rig: &args.rig,
+            frames: &args.frames,
+            backend: engine.target().describe(),
+            options: OptionsJson {
+                mode: options.mode,
+                confirmation: options.confirmation,
+                principal_only: options.principal_only,
+                robot_shadow: shadow,
             },
-            "timing_ms": {
-                "map": l.map_ms,
-                "map_source": if l.map_loaded { "loaded" } else { "built" },
-                "frame_decode": l.decode_ms,
-                "frame_evidence": evidence_ms,
-                "query": query_ms,
+            timing_ms: TimingJson {
+                map: l.map_ms,
+                map_source: if l.map_loaded { "loaded" } else { "built" },
+                frame_decode: l.decode_ms,
+                frame_evidence: evidence_ms,
+                query: query_ms,
             },
-            "points": points,
-        });
-        println!("{}", serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?);
+            points: l.points.iter().zip(&results).map(|(p, result)| PointJson { id: &p.id, result }).collect(),
+        };
+        println!("{}", serde_json::to_string_pretty(&out).expect("plain data serializes"));
     } else {
         println!("{:<8} {:<13} {:>10} {:>6}  direction", "id", "status", "distance", "count");
         for (p, r) in l.points.iter().zip(&results) {
             println!(
                 "{:<8} {:<13} {:>10} {:>6}  {}",
                 p.id,
-                status_name(r),
+                status_name(r.status),
                 distance_text(r),
                 r.count,
                 vec_text(r.direction)
@@ -330,19 +336,8 @@ fn eval(args: &EvalArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn point_json(p: &ControlPoint, r: &PointResult) -> serde_json::Value {
-    serde_json::json!({
-        "id": p.id,
-        "status": r.status,
-        "distance": r.distance.is_finite().then_some(r.distance),
-        "direction": r.direction.to_array(),
-        "count": r.count,
-        "nearest": r.nearest.map(|n| n.to_array()),
-    })
-}
-
-fn status_name(r: &PointResult) -> String {
-    serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
+fn status_name(status: Status) -> String {
+    serde_json::to_value(status).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
 }
 
 fn distance_text(r: &PointResult) -> String {
@@ -353,18 +348,18 @@ fn vec_text(v: glam::DVec3) -> String {
     format!("({:+.2}, {:+.2}, {:+.2})", v.x, v.y, v.z)
 }
 
-fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
+fn demo(scene: &Path, backend: Backend) -> Result<()> {
     let l = load(&scene.join("rig.toml"), &scene.join("frame"), &scene.join("points.csv"), None)?;
-    let chosen = choose_backend(backend).map_err(|e| e.to_string())?;
+    let mut engine = engine(&l.map, backend)?;
     println!(
         "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}), backend: {}",
         scene.display(),
-        l.rig.cameras.len(),
-        l.rig.principal().name,
-        l.rig.principal().intrinsics.width,
-        l.rig.principal().intrinsics.height,
-        l.rig.grid.cells,
-        Engine::describe(&chosen)
+        l.rig().cameras.len(),
+        l.rig().principal().name,
+        l.rig().principal().intrinsics.width,
+        l.rig().principal().intrinsics.height,
+        l.rig().grid.cells,
+        engine.target().describe()
     );
     println!(
         "map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms\n",
@@ -372,7 +367,6 @@ fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
         l.map.memory_bytes() as f64 / 1e6,
         l.decode_ms
     );
-    let mut engine = Engine::new(&l.map, &chosen)?;
     let all = QueryOptions::default();
     let principal = QueryOptions { principal_only: true, ..all };
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
@@ -399,7 +393,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
         format!("robot thickness {thickness} m"),
         "robot shadow free"
     );
-    let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r), r.count);
+    let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r.status), r.count);
     for (i, p) in l.points.iter().enumerate() {
         println!(
             "{:<6} {:>5.2} | {} | {} | {} | {}",
@@ -424,13 +418,11 @@ fn demo(scene: &Path, backend: Backend) -> Result<(), String> {
     let mut same = true;
     let repeat = Repeat { min_runs: 21, max_runs: 201, budget: Duration::from_secs(1) };
     let cycle = measure(repeat, || same &= engine.evaluate(&l.points, &all).is_ok_and(|r| r == first));
-    if !same {
-        return Err("the query gave different answers on the same frame".into());
-    }
+    assert!(same, "the query gave different answers on the same frame");
     println!(
         "\nquery cycle ({} points, all cameras, {}): median {:.3} ms = {:.0} cycles/s; a new frame and its first cycle: {:.1} ms",
         l.points.len(),
-        Engine::describe(&chosen),
+        engine.target().describe(),
         cycle.median_ms,
         1e3 / cycle.median_ms,
         first_ms

@@ -27,6 +27,10 @@ const MAGIC: &[u8; 8] = b"DGRIDMAP";
 /// Points closer than this to camera `k`'s plane (metres) are not seen by it.
 pub const MIN_DEPTH_K: f64 = 1e-6;
 
+/// [`SecondaryMap::may_see`]'s margin, relative to the far depth: the visible intervals are
+/// stored in f32, and the shortcut must never overrule the exact test.
+pub const VISIBLE_MARGIN: f64 = 1e-5;
+
 /// Where a cell falls in a secondary camera: pixel rectangle `x0..=x1`, `y0..=y1` (all inside
 /// the image) and depth span `[d_start, d_end]` (metres, camera `k`'s `z`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -278,7 +282,7 @@ impl SecondaryMap {
     /// and `far` (metres). A shortcut only: a margin keeps it from overruling the exact test.
     pub fn may_see(&self, gx: u32, gy: u32, near: f64, far: f64) -> bool {
         let [lo, hi] = self.visible[gy as usize * self.principal_width + gx as usize];
-        let margin = 1e-5 * far;
+        let margin = VISIBLE_MARGIN * far;
         near >= lo as f64 - margin && far <= hi as f64 + margin
     }
 

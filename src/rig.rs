@@ -56,6 +56,11 @@ impl RobotTolerance {
     }
 }
 
+/// Secondary cameras a rig may have: each is one bit of
+/// [`crate::query::QueryOptions::disabled_secondaries`]. The GPU path takes fewer
+/// ([`crate::gpu::layout::MAX_CAMERAS`]) and says so when it is built.
+pub const MAX_SECONDARIES: usize = 64;
+
 /// A validated rig.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rig {
@@ -164,6 +169,12 @@ impl Rig {
         }
         if g.cells > 65_535 {
             return Err(grid_err("grid.cells", format!("at most 65535 cells per ray, got {}", g.cells)));
+        }
+        if self.cameras.len() > MAX_SECONDARIES + 1 {
+            return Err(grid_err(
+                "camera",
+                format!("{} cameras, at most {} (a principal and {MAX_SECONDARIES} secondaries)", self.cameras.len(), MAX_SECONDARIES + 1),
+            ));
         }
         let far = crate::grid::DepthGrid::new(*g).d_max();
         if !far.is_finite() {

@@ -2,10 +2,11 @@
 //! in the markdown, the JSON and the plot. Speed is not asserted.
 
 use depthgrid::bench::report::Sweep;
-use depthgrid::bench::{BenchConfig, CycleBackend, Report, run_config};
-use depthgrid::frame::{Frame, RobotShadow};
+use depthgrid::bench::{BenchConfig, Report, run_config};
+use depthgrid::engine::Target;
+use depthgrid::frame::RobotShadow;
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{ControlPoint, PointResult, QueryOptions, Status};
+use depthgrid::query::QueryOptions;
 
 fn expected_cases(config: &BenchConfig) -> Vec<(Sweep, String)> {
     let (w, h) = config.resolutions[0];
@@ -82,61 +83,27 @@ fn check(report: &Report, config: &BenchConfig, backends: &[&str]) {
 
     let png = depthgrid::bench::plot::scaling_png(report);
     let decoder = png::Decoder::new(std::io::Cursor::new(png));
-    let reader = decoder.read_info().expect("the plot is a PNG");
-    assert_eq!((reader.info().width, reader.info().height), (1200, 860));
+    let mut reader = decoder.read_info().expect("the plot is a PNG");
+    assert_eq!((reader.info().width, reader.info().height), depthgrid::bench::plot::SIZE);
+    let mut pixels = vec![0; reader.output_buffer_size().expect("a small image")];
+    reader.next_frame(&mut pixels).expect("the plot decodes");
+    // Something is drawn: not a blank page.
+    let dark = pixels.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count();
+    assert!(dark > 1000, "only {dark} dark pixels in the plot");
 }
 
 #[test]
 fn smoke_bench_reports_every_row_with_positive_timings() {
     let config = BenchConfig::smoke();
-    let report = run_config(&config, &mut []).expect("the smoke bench runs");
+    let report = run_config(&config, &[Target::Cpu]).expect("the smoke bench runs");
     check(&report, &config, &["cpu"]);
     // The baselines see the bundled scene's obstacles near the robot too: a fair comparison.
     let base = report.cases.iter().find(|c| c.sweep == Sweep::Cameras && c.cameras == 2).unwrap();
     assert!(base.within_rho.values().all(|&n| n > 0), "{:?}", base.within_rho);
 }
 
-/// A stand-in for the GPU path: answers every point `Clear` and counts its calls.
-struct Counting {
-    prepared: usize,
-    frames: usize,
-    cycles: usize,
-}
-
-impl CycleBackend for Counting {
-    fn name(&self) -> &str {
-        "counting"
-    }
-
-    fn prepare(&mut self, _map: &DepthGridMap) -> Result<(), String> {
-        self.prepared += 1;
-        Ok(())
-    }
-
-    fn new_frame(&mut self, _frame: &Frame, _shadow: RobotShadow) -> Result<(), String> {
-        self.frames += 1;
-        Ok(())
-    }
-
-    fn cycle(&mut self, points: &[ControlPoint], _options: &QueryOptions) -> Result<Vec<PointResult>, String> {
-        self.cycles += 1;
-        // Enough work that a median is never zero.
-        std::thread::sleep(std::time::Duration::from_micros(20));
-        Ok(points
-            .iter()
-            .map(|_| PointResult {
-                distance: f64::INFINITY,
-                direction: glam::DVec3::ZERO,
-                count: 0,
-                nearest: None,
-                status: Status::Clear,
-            })
-            .collect())
-    }
-}
-
 #[test]
-fn an_extra_backend_gets_its_own_rows() {
+fn a_second_target_gets_its_own_rows_with_the_same_answers() {
     let config = BenchConfig {
         cameras: vec![2],
         points: vec![3],
@@ -144,12 +111,10 @@ fn an_extra_backend_gets_its_own_rows() {
         resolutions: vec![(64, 48)],
         ..BenchConfig::smoke()
     };
-    let mut counting = Counting { prepared: 0, frames: 0, cycles: 0 };
-    let report = run_config(&config, &mut [&mut counting]).expect("the bench runs");
-    check(&report, &config, &["cpu", "counting"]);
-    assert_eq!(counting.prepared, report.rigs.len());
-    assert!(counting.frames >= 1 && counting.cycles > counting.frames);
-    assert!(report.cases.iter().all(|c| c.within_rho["counting"] == 0));
+    let report = run_config(&config, &[Target::Cpu, Target::Twin]).expect("the bench runs");
+    check(&report, &config, &["cpu", "twin"]);
+    // The twin computes the CPU query's function: the same points have an obstacle within rho.
+    assert!(report.cases.iter().all(|c| c.within_rho["twin"] == c.within_rho["cpu"]), "{:?}", report.cases);
 }
 
 /// Not a check: the base case's work, for a profiler (`BENCHMARKS.md` gives the command). Runs

@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use depthgrid::frame::{Evidence, RobotShadow};
 use depthgrid::gpu::layout::*;
-use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, layout};
+use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, bindings, layout};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, Status};
 use depthgrid::rig::Rig;
@@ -32,13 +32,73 @@ fn parse(source: &str) -> naga::Module {
 
 #[test]
 fn every_shader_parses_and_validates_with_the_prelude() {
-    for (name, _) in layout::SHADERS {
+    for shader in bindings::SHADERS {
+        let name = shader.name;
         let source = layout::shader_source(name).expect("listed");
         let module = parse(&source);
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(&source)));
     }
+}
+
+/// Each shader's group-0 bindings as naga finds them: `(binding, name, kind)` in binding order.
+fn declared_bindings(module: &naga::Module) -> Vec<(u32, String, bindings::Kind)> {
+    let mut out: Vec<_> = module
+        .global_variables
+        .iter()
+        .filter_map(|(_, g)| {
+            let b = g.binding.as_ref()?;
+            assert_eq!(b.group, 0, "{:?}: every binding is in group 0", g.name);
+            let kind = match g.space {
+                naga::AddressSpace::Uniform => bindings::Kind::Uniform,
+                naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE) => {
+                    bindings::Kind::StorageRw
+                }
+                naga::AddressSpace::Storage { .. } => bindings::Kind::Storage,
+                other => panic!("{:?}: unexpected address space {other:?}", g.name),
+            };
+            Some((b.binding, g.name.clone().unwrap_or_default(), kind))
+        })
+        .collect();
+    out.sort_by_key(|b| b.0);
+    out
+}
+
+#[test]
+fn bindings_declared_in_rust_match_every_shader_and_entry_point() {
+    for shader in bindings::SHADERS {
+        let source = layout::shader_source(shader.name).expect("listed");
+        let module = parse(&source);
+        let wgsl = declared_bindings(&module);
+        let rust: Vec<_> =
+            shader.bindings.iter().enumerate().map(|(n, b)| (n as u32, b.name.to_string(), b.kind)).collect();
+        assert_eq!(wgsl, rust, "{}.wgsl: bindings in WGSL (left) against src/gpu/bindings.rs (right)", shader.name);
+        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+            .validate(&module)
+            .expect("validated above");
+        for (e, entry) in module.entry_points.iter().enumerate() {
+            let used: Vec<String> = module
+                .global_variables
+                .iter()
+                .filter(|(h, g)| g.binding.is_some() && !info.get_entry_point(e)[*h].is_empty())
+                .map(|(_, g)| g.name.clone().unwrap_or_default())
+                .collect();
+            let declared = bindings::ENTRIES
+                .iter()
+                .find(|d| d.name == entry.name && d.shader.name == shader.name)
+                .unwrap_or_else(|| panic!("entry point {} of {}.wgsl is not in bindings::ENTRIES", entry.name, shader.name));
+            let mut rust_uses: Vec<(u32, String)> = declared.bindings().map(|(n, b)| (n, b.name.to_string())).collect();
+            rust_uses.sort();
+            let mut wgsl_uses: Vec<(u32, String)> =
+                used.into_iter().map(|name| (wgsl.iter().find(|b| b.1 == name).unwrap().0, name)).collect();
+            wgsl_uses.sort();
+            assert_eq!(wgsl_uses, rust_uses, "{}: bindings the entry point uses (left) against its Entry (right)", entry.name);
+        }
+    }
+    let entries: usize = bindings::SHADERS.iter().map(|s| parse(&layout::shader_source(s.name).unwrap()).entry_points.len()).sum();
+    assert_eq!(entries, bindings::ENTRIES.len(), "every Entry names an entry point");
+    assert_eq!(bindings::storage_bindings_needed(), 8, "the query pass binds 8 storage buffers");
 }
 
 fn struct_layout(module: &naga::Module, name: &str) -> (Vec<(String, u32)>, u32) {
@@ -295,13 +355,13 @@ fn gpu_evidence_equals_core_and_twin() {
             let core = Evidence::new(&rig, &frame, shadow);
             let plan = gpu_query.plan();
             let n = plan.pixels() as usize;
-            assert_eq!(got.depth[..n], core.occupied_from[..], "seed {seed}: occupied_from");
+            assert_eq!(got.depth[..n], core.occupied_from()[..], "seed {seed}: occupied_from");
             assert_eq!(
                 got.observed.iter().map(|&o| o != 0).collect::<Vec<_>>(),
-                core.observed,
+                core.observed(),
                 "seed {seed}: observed"
             );
-            for (s, free) in core.free_until.iter().enumerate() {
+            for (s, free) in core.free_until().iter().enumerate() {
                 let at = plan.cameras[s + 1].pixel_offset as usize;
                 assert_eq!(&got.depth[at..at + free.len()], &free[..], "seed {seed}: free_until of camera {}", s + 1);
             }
@@ -360,7 +420,7 @@ fn gpu_evidence_from_u16_equals_twin_and_core_within_an_ulp() {
     let core = Evidence::new(&rig, &depthgrid::frame::Frame::from_slices(&rig, &d, Some(&r)).unwrap(), shadow);
     let n = gpu_query.plan().pixels() as usize;
     let mut off = 0;
-    for (g, c) in got.depth[..n].iter().zip(&core.occupied_from) {
+    for (g, c) in got.depth[..n].iter().zip(core.occupied_from()) {
         // One ulp of the conversion, or a robot-tolerance flip at exactly the boundary.
         if (g - c).abs() > 2.0 * f32::EPSILON * c.abs().max(*g) {
             off += 1;

@@ -6,11 +6,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use depthgrid::calibration::{CalibrationOptions, CalibrationReport, check_calibration};
+use depthgrid::Engine;
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{CellState, ControlPoint, PointResult, PrincipalView, Query, QueryOptions, SecondaryVerdict};
 
-use crate::live::Clock;
+use crate::clock::Clock;
 
 /// What the user chose that changes what the library computes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -164,18 +165,34 @@ pub struct Analysis {
     pub calibration: Option<Arc<CalibrationReport>>,
 }
 
+/// The library's engine and which analysis' frame it holds.
+pub struct Evaluator {
+    pub engine: Engine,
+    generation: Option<u64>,
+}
+
+impl Evaluator {
+    pub fn new(engine: Engine) -> Self {
+        Evaluator { engine, generation: None }
+    }
+
+    pub fn map(&self) -> &DepthGridMap {
+        self.engine.map()
+    }
+}
+
 impl Analysis {
     /// The evidence of `frame` and the query results with `settings`; slices and the calibration
     /// check are added on demand ([`Analysis::ensure_slice`], [`Analysis::ensure_calibration`]).
     pub fn new(
-        map: &DepthGridMap,
+        evaluator: &mut Evaluator,
         frame: Arc<Frame>,
         points: &[ControlPoint],
         settings: Settings,
         generation: u64,
         clock: &dyn Clock,
-    ) -> Self {
-        let evidence = Arc::new(Evidence::new(map.rig(), &frame, RobotShadow::default()));
+    ) -> depthgrid::Result<Self> {
+        let evidence = Arc::new(Evidence::new(evaluator.map().rig(), &frame, RobotShadow::default()));
         let mut analysis = Analysis {
             generation,
             frame,
@@ -187,20 +204,30 @@ impl Analysis {
             slices: Vec::new(),
             calibration: None,
         };
-        analysis.evaluate(map, points, settings, clock);
-        analysis
+        analysis.evaluate(evaluator, points, settings, clock)?;
+        Ok(analysis)
     }
 
-    /// Re-evaluates the control points with `settings` (rho, cameras switched off).
-    pub fn evaluate(&mut self, map: &DepthGridMap, points: &[ControlPoint], settings: Settings, clock: &dyn Clock) {
-        self.points = points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
-        let query = Query::new(map);
+    /// Evaluates the control points with `settings` (rho, cameras switched off) on the engine,
+    /// giving it this analysis' frame first if it holds another.
+    pub fn evaluate(
+        &mut self,
+        evaluator: &mut Evaluator,
+        points: &[ControlPoint],
+        settings: Settings,
+        clock: &dyn Clock,
+    ) -> depthgrid::Result<()> {
+        let points: Vec<ControlPoint> = points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
+        if evaluator.generation != Some(self.generation) {
+            evaluator.engine.new_frame(&self.frame, RobotShadow::default())?;
+            evaluator.generation = Some(self.generation);
+        }
         let start = clock.now();
-        self.results = query
-            .evaluate(&self.evidence, &self.points, &settings.query_options())
-            .expect("points are validated at load and rho comes from a slider bounded above zero");
+        self.results = evaluator.engine.evaluate(&points, &settings.query_options())?;
         self.query_time = clock.now().saturating_sub(start);
+        self.points = points;
         self.settings = settings;
+        Ok(())
     }
 
     pub fn slice(&self, key: SliceKey) -> Option<&Slice> {

@@ -1,6 +1,8 @@
 //! The inspector in an eframe window.
 
-use crate::state::{GpuDevice, Inspector};
+use depthgrid::engine::{GpuDevice, Target};
+
+use crate::state::Inspector;
 
 pub struct InspectorApp {
     pub state: Inspector,
@@ -29,16 +31,17 @@ pub fn run(state: Inspector) -> eframe::Result {
         options,
         Box::new(|cc| {
             let mut state = state;
-            // The query shares the window's GPU, unless that is a software one (lavapipe), on
-            // which the CPU path is faster.
+            // The query shares the window's GPU, by the library's auto rule.
             if let Some(render) = &cc.wgpu_render_state {
-                let info = render.adapter.get_info();
-                if info.device_type != eframe::wgpu::DeviceType::Cpu {
-                    state.use_gpu(GpuDevice {
-                        device: render.device.clone(),
-                        queue: render.queue.clone(),
-                        adapter: depthgrid::gpu::describe_adapter(&info),
-                    });
+                let device = GpuDevice {
+                    device: render.device.clone(),
+                    queue: render.queue.clone(),
+                    info: render.adapter.get_info(),
+                };
+                let choice = Target::auto_on(device);
+                eprintln!("depthgrid-inspector: {}", choice.reason);
+                if let Target::Gpu(device) = choice.target {
+                    state.use_gpu(device);
                 }
             }
             Ok(Box::new(InspectorApp::new(state)))

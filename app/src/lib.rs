@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod app;
 pub mod args;
+pub mod clock;
 pub mod colormap;
 pub mod inputs;
 pub mod live;
@@ -20,4 +21,5 @@ pub mod ui;
 
 pub use app::InspectorApp;
 pub use inputs::{InputPaths, Inputs};
-pub use state::{GpuDevice, Inspector, View};
+pub use depthgrid::engine::GpuDevice;
+pub use state::{Inspector, View};

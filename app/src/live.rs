@@ -1,68 +1,21 @@
 //! Live mode: the bundled scene animated by [`scene_at`], rendered and evaluated on a worker thread
 //! so that the window stays responsive; the UI sends a request and shows the latest answer.
 //!
-//! Every time reading goes through a [`Clock`], and only the worker reads it, so tests with a
-//! [`MockClock`] see the same animation time and the same measured query rate on every run.
+//! Every time reading goes through a [`Clock`], and only the worker reads it. The worker runs the
+//! query on its own CPU engine.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use depthgrid::Engine;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::ControlPoint;
 use depthgrid::scene::bundled::scene_at;
 
-use crate::analysis::{Analysis, Settings, SliceKey};
-
-/// A monotonic time source.
-pub trait Clock: Send + Sync {
-    /// Time since the clock's own origin.
-    fn now(&self) -> Duration;
-}
-
-/// The system's monotonic clock.
-#[derive(Debug)]
-pub struct SystemClock {
-    origin: Instant,
-}
-
-impl Default for SystemClock {
-    fn default() -> Self {
-        SystemClock { origin: Instant::now() }
-    }
-}
-
-impl Clock for SystemClock {
-    fn now(&self) -> Duration {
-        self.origin.elapsed()
-    }
-}
-
-/// A clock for tests: it reads `now` and then moves it on by `tick`, so that each measured
-/// interval is a whole number of ticks.
-#[derive(Debug)]
-pub struct MockClock {
-    nanos: AtomicU64,
-    tick_nanos: u64,
-}
-
-impl MockClock {
-    pub fn new(start: Duration, tick: Duration) -> Self {
-        MockClock { nanos: AtomicU64::new(start.as_nanos() as u64), tick_nanos: tick.as_nanos() as u64 }
-    }
-
-    pub fn set(&self, now: Duration) {
-        self.nanos.store(now.as_nanos() as u64, Ordering::SeqCst);
-    }
-}
-
-impl Clock for MockClock {
-    fn now(&self) -> Duration {
-        Duration::from_nanos(self.nanos.fetch_add(self.tick_nanos, Ordering::SeqCst))
-    }
-}
+use crate::analysis::{Analysis, Evaluator, Settings, SliceKey};
+use crate::clock::Clock;
 
 /// What the UI asks of the worker: one frame of the animation.
 #[derive(Clone, Debug)]
@@ -141,6 +94,7 @@ impl Live {
         let worker = std::thread::Builder::new()
             .name("depthgrid-live".into())
             .spawn(move || {
+                let mut evaluator = Evaluator::new(Engine::cpu(map.clone()));
                 let started = clock.now();
                 let mut generation = first_generation;
                 while let Ok(request) = inbox.recv() {
@@ -149,8 +103,17 @@ impl Live {
                     let (scene, points) = scene_at(t);
                     let frame = crate::inputs::render(map.rig(), &scene, true);
                     generation += 1;
-                    let mut analysis =
-                        Analysis::new(&map, Arc::new(frame), &points, request.settings, generation, clock.as_ref());
+                    let Ok(mut analysis) = Analysis::new(
+                        &mut evaluator,
+                        Arc::new(frame),
+                        &points,
+                        request.settings,
+                        generation,
+                        clock.as_ref(),
+                    ) else {
+                        // The scene renders the rig's own cameras and its points are valid.
+                        unreachable!("the CPU engine evaluates the bundled scene")
+                    };
                     for key in &request.slices {
                         analysis.ensure_slice(&map, *key);
                     }

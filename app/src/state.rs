@@ -4,14 +4,16 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use depthgrid::Engine;
+use depthgrid::engine::{GpuDevice, Target};
 use depthgrid::map::{DepthGridMap, Footprint};
 use depthgrid::query::{CellState, ControlPoint, Query};
 
-use crate::analysis::{Analysis, Settings, Slice, SliceAxis, SliceKey};
+use crate::analysis::{Analysis, Evaluator, Settings, Slice, SliceAxis, SliceKey};
+use crate::clock::{Clock, SystemClock};
 use crate::inputs::{InputPaths, Inputs};
-use crate::live::{Clock, Live, LiveRequest, SystemClock};
+use crate::live::{Live, LiveRequest};
 use crate::textures::Textures;
-use depthgrid::gpu::GpuQuery;
 
 /// The views, as `--view` names them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -59,57 +61,23 @@ pub struct Data {
     pub points: Vec<ControlPoint>,
     pub source: String,
     pub analysis: Analysis,
-    /// The library's GPU path on the window's device, when it has one ([`Inspector::use_gpu`]).
-    pub gpu: Option<GpuEngine>,
-}
-
-/// A device to run the query on: eframe's, so that the window and the query share one GPU.
-#[derive(Clone, Debug)]
-pub struct GpuDevice {
-    pub device: eframe::wgpu::Device,
-    pub queue: eframe::wgpu::Queue,
-    pub adapter: String,
-}
-
-/// The GPU query for the loaded map, and which frame it holds.
-pub struct GpuEngine {
-    query: GpuQuery,
-    generation: Option<u64>,
+    /// The engine the control points are evaluated on: the CPU, or the window's GPU
+    /// ([`Inspector::use_gpu`]).
+    pub evaluator: Evaluator,
 }
 
 impl Data {
-    /// Evaluates the control points on the GPU if there is one, otherwise (or if it fails) on
-    /// the CPU; the CPU results stay in the analysis from [`Analysis::new`] or
-    /// [`Analysis::evaluate`] until then.
+    /// Evaluates the control points with `settings`; when the GPU fails, the CPU takes over and
+    /// the message says so.
     fn evaluate(&mut self, settings: Settings, clock: &dyn Clock) -> Option<String> {
-        let Some(engine) = &mut self.gpu else {
-            self.analysis.evaluate(&self.map, &self.points, settings, clock);
-            return None;
-        };
-        let a = &mut self.analysis;
-        let points: Vec<ControlPoint> =
-            self.points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
-        let start = clock.now();
-        let result = (|| {
-            if engine.generation != Some(a.generation) {
-                engine.query.upload_frame(&a.frame, depthgrid::frame::RobotShadow::default())?;
-                engine.generation = Some(a.generation);
-            }
-            engine.query.evaluate(&points, &settings.query_options())
-        })();
-        match result {
-            Ok(results) => {
-                a.query_time = clock.now().saturating_sub(start);
-                a.points = points;
-                a.results = results;
-                a.settings = settings;
-                None
-            }
-            Err(e) => {
-                self.gpu = None;
-                self.analysis.evaluate(&self.map, &self.points, settings, clock);
-                Some(format!("GPU query failed, back on the CPU: {e}"))
-            }
+        let Err(e) = self.analysis.evaluate(&mut self.evaluator, &self.points, settings, clock) else { return None };
+        if matches!(self.evaluator.engine.target(), Target::Cpu) {
+            return Some(format!("query failed: {e}"));
+        }
+        self.evaluator = Evaluator::new(Engine::cpu(self.map.clone()));
+        match self.analysis.evaluate(&mut self.evaluator, &self.points, settings, clock) {
+            Ok(()) => Some(format!("GPU query failed, back on the CPU: {e}")),
+            Err(cpu) => Some(format!("GPU query failed ({e}), and the CPU's too: {cpu}")),
         }
     }
 }
@@ -214,16 +182,24 @@ impl Inspector {
                 self.settings.depth_gd = self.settings.depth_gd.min(map.grid().cells() - 1);
                 self.settings.disabled_secondaries = 0;
                 let generation = self.bump();
-                let analysis = Analysis::new(
-                    &map,
+                let mut evaluator = Evaluator::new(Engine::cpu(map.clone()));
+                match Analysis::new(
+                    &mut evaluator,
                     Arc::new(inputs.frame),
                     &inputs.points,
                     self.settings,
                     generation,
                     &*self.clock,
-                );
-                self.data = Some(Data { map, points: inputs.points, source: inputs.source, analysis, gpu: None });
-                self.attach_gpu();
+                ) {
+                    Ok(analysis) => {
+                        self.data = Some(Data { map, points: inputs.points, source: inputs.source, analysis, evaluator });
+                        self.attach_gpu();
+                    }
+                    Err(e) => {
+                        self.error = Some(e.to_string());
+                        self.data = None;
+                    }
+                }
             }
             Err(message) => {
                 self.error = Some(message);
@@ -241,17 +217,14 @@ impl Inspector {
 
     /// The query's backend, for display.
     pub fn backend(&self) -> String {
-        match (&self.gpu_device, self.data.as_ref().is_some_and(|d| d.gpu.is_some())) {
-            (Some(d), true) => format!("gpu on {}", d.adapter),
-            _ => "cpu".into(),
-        }
+        self.data.as_ref().map_or("cpu".into(), |d| d.evaluator.engine.target().describe())
     }
 
     fn attach_gpu(&mut self) {
         let (Some(device), Some(data)) = (&self.gpu_device, &mut self.data) else { return };
-        match GpuQuery::new(&device.device, &device.queue, &data.map) {
-            Ok(query) => {
-                data.gpu = Some(GpuEngine { query, generation: None });
+        match Target::Gpu(device.clone()).engine(data.map.clone()) {
+            Ok(engine) => {
+                data.evaluator = Evaluator::new(engine);
                 if let Some(e) = data.evaluate(self.settings, &*self.clock) {
                     self.error = Some(e);
                 }
@@ -276,14 +249,16 @@ impl Inspector {
     }
 
     pub fn secondary_enabled(&self, s: usize) -> bool {
-        self.settings.disabled_secondaries & (1 << s) == 0
+        !self.settings.query_options().is_disabled(s)
     }
 
+    /// Switches secondary camera `s` on or off (a rig has at most 64, one bit each).
     pub fn set_secondary_enabled(&mut self, s: usize, enabled: bool) {
+        let Some(bit) = 1u64.checked_shl(s as u32) else { return };
         if enabled {
-            self.settings.disabled_secondaries &= !(1 << s);
+            self.settings.disabled_secondaries &= !bit;
         } else {
-            self.settings.disabled_secondaries |= 1 << s;
+            self.settings.disabled_secondaries |= bit;
         }
     }
 

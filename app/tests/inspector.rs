@@ -10,7 +10,7 @@ use depthgrid::camera::Pose;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{PrincipalView, Query, QueryOptions};
 use depthgrid_inspector::analysis::{SliceAxis, SliceKey};
-use depthgrid_inspector::live::MockClock;
+use depthgrid_inspector::clock::MockClock;
 use depthgrid_inspector::{GpuDevice, InputPaths, Inputs, Inspector, InspectorApp, View};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
@@ -134,14 +134,34 @@ fn switching_a_secondary_off_adds_the_gray_cells_the_library_reports() {
 fn hovering_a_cell_shows_its_indices_span_and_verdicts() {
     let mut harness = harness(inspector(bundled(), View::Slices), 1100.0, 620.0);
     let image = harness.get_by_label_contains("row slice: ").rect();
-    // Just below the count label is the row slice image; hover a few cells into it.
-    harness.hover_at(image.left_bottom() + egui::vec2(200.0, 60.0));
+    // Just below the count label is the row slice image; hover a few cells into it, then 40 and
+    // 20 points further right and down.
+    let at = image.left_bottom() + egui::vec2(200.0, 60.0);
+    harness.hover_at(at);
     harness.run();
     let cell = harness.state().state.hovered.clone().expect("a cell is under the pointer");
-    let gy = harness.state().state.settings.row_gy;
-    assert_eq!(cell.gy, gy);
-    let expected = harness.state().state.inspect_cell(cell.gx, cell.gy, cell.gd).unwrap();
-    assert_eq!(cell, expected);
+    harness.hover_at(at + egui::vec2(40.0, 20.0));
+    harness.run();
+    let moved = harness.state().state.hovered.clone().expect("a cell is under the pointer");
+    // The slice is drawn 400 points wide (the test's max_image_width) for 640 columns: 0.625
+    // points per cell, so 40 points are 64 columns and 20 points 32 cells of depth, give or take
+    // one for where the pointer falls in a cell.
+    let (dx, dd) = (moved.gx as i64 - cell.gx as i64, moved.gd as i64 - cell.gd as i64);
+    assert!((dx - 64).abs() <= 1 && (dd - 32).abs() <= 1, "moved by ({dx}, {dd}) cells");
+    harness.hover_at(at);
+    harness.run();
+
+    // What is shown is the library's own answer for that cell, asked here without the inspector.
+    let state = &harness.state().state;
+    let data = state.data.as_ref().unwrap();
+    assert_eq!(cell.gy, state.settings.row_gy);
+    let (near, far) = (data.map.grid().near(cell.gd), data.map.grid().far(cell.gd));
+    assert_eq!((cell.near, cell.far), (near, far));
+    let options = QueryOptions { disabled_secondaries: state.settings.disabled_secondaries, ..QueryOptions::default() };
+    let library = Query::new(&data.map).cell_state(&data.analysis.evidence, cell.gx, cell.gy, cell.gd, &options);
+    assert_eq!(cell.state, library);
+    let footprints: Vec<_> = data.map.secondaries().iter().map(|s| s.footprint(cell.gx, cell.gy, near, far)).collect();
+    assert_eq!(cell.footprints, footprints);
     harness.get_by_label(&format!("cell (gx, gy, gd) = ({}, {}, {})", cell.gx, cell.gy, cell.gd));
     harness.get_by_label(&format!("depth {:.3}–{:.3} m in right", cell.near, cell.far));
     harness.get_by_label_contains("left: ");
@@ -231,11 +251,7 @@ fn gpu_backend_answers_like_the_cpu() {
         .expect("no GPU adapter: install mesa-vulkan-drivers (scripts/test does)");
     let mut inspector = Inspector::from_paths(&Default::default());
     let cpu = inspector.data.as_ref().expect("the bundled scene loads").analysis.results.clone();
-    inspector.use_gpu(GpuDevice {
-        device: context.device.clone(),
-        queue: context.queue.clone(),
-        adapter: context.describe(),
-    });
+    inspector.use_gpu(GpuDevice::from(&context));
     assert!(inspector.backend().starts_with("gpu"), "{}", inspector.backend());
     assert_eq!(inspector.error, None);
     let gpu = &inspector.data.as_ref().unwrap().analysis.results;

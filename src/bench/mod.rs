@@ -3,9 +3,7 @@
 //! image size, and the offline map build's time and memory. Inputs are generated from a fixed
 //! seed before any timing; every number is the median of several runs.
 
-pub mod backend;
 pub mod config;
-pub mod font;
 pub mod inputs;
 pub mod machine;
 pub mod plot;
@@ -13,7 +11,6 @@ pub mod report;
 pub mod run;
 pub mod timing;
 
-pub use backend::{CycleBackend, GpuCycle};
 pub use config::BenchConfig;
 pub use report::Report;
 pub use run::{run, run_config};

@@ -1,4 +1,4 @@
-//! A bench run's results: the markdown tables, the JSON, and the issue's targets checked.
+//! A bench run's results: the markdown tables, the JSON, and the performance goals checked.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -35,7 +35,7 @@ impl Sweep {
 /// One implementation of the on-line cycle on one case.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CycleTiming {
-    /// `cpu` for [`crate::query::Query`], else a [`super::CycleBackend`]'s name.
+    /// The engine's [`crate::engine::Target::name`]: `cpu`, `twin` or `gpu (<adapter>)`.
     pub backend: String,
     /// `Query::evaluate` on a frame already evaluated once (its verdicts memoized).
     pub warm: Timing,
@@ -124,7 +124,7 @@ impl RigResult {
     }
 }
 
-/// A target of issue 5: reported, never asserted.
+/// A performance goal (`BENCHMARKS.md`): reported, never asserted.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Target {
     pub name: String,
@@ -164,7 +164,7 @@ fn times(r: f64) -> String {
 }
 
 impl Report {
-    /// Checks the targets of issue 5 against the measured cases and rigs.
+    /// Checks the performance goals against the measured cases and rigs.
     pub fn with_targets(mut self) -> Self {
         let mut targets = Vec::new();
         let base = self.cases.iter().find(|c| c.is_base());
@@ -391,7 +391,7 @@ impl Report {
             }
             s.push('\n');
         }
-        let _ = writeln!(s, "\nTargets (issue 5):\n\n| target | wanted | measured | met |\n|---|---|---|---|");
+        let _ = writeln!(s, "\nPerformance goals:\n\n| target | wanted | measured | met |\n|---|---|---|---|");
         for t in &self.targets {
             let met = match t.met {
                 Some(true) => "yes",

@@ -4,12 +4,15 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
 
-use crate::baseline::{PointCloud, PointCloudTree, VoxelGrid};
-use crate::frame::{Evidence, RobotShadow};
-use crate::map::DepthGridMap;
-use crate::query::{ControlPoint, Query, QueryOptions, Status};
+use std::sync::Arc;
 
-use super::backend::CycleBackend;
+use crate::baseline::{PointCloud, PointCloudTree, VoxelGrid};
+use crate::engine::{Backend, Target};
+use crate::error::Error;
+use crate::frame::RobotShadow;
+use crate::map::DepthGridMap;
+use crate::query::{ControlPoint, PointResult, QueryOptions, Status};
+
 use super::config::BenchConfig;
 use super::inputs::{Frames, bundled_points, rig, sampled_points};
 use super::machine::Machine;
@@ -17,24 +20,26 @@ use super::plot::scaling_png;
 use super::report::{BaselineBuild, BaselineTiming, CaseResult, CycleTiming, Report, RigResult, Sweep};
 use super::timing::measure;
 
-/// `depthgrid bench [--quick] [--json] [--out DIR]`: runs the full (or quick) bench, prints the
-/// markdown tables (or the JSON), and with `out` writes `bench.md`, `bench.json` and
-/// `scaling.png` there.
-pub fn run(quick: bool, json: bool, out: Option<&Path>, backend: crate::gpu::Backend) -> Result<(), String> {
+/// `depthgrid bench [--quick] [--json] [--out DIR]`: runs the full (or quick) bench on the CPU
+/// and, when `backend` picks one, a GPU; prints the markdown tables (or the JSON), and with `out`
+/// writes `bench.md`, `bench.json` and `scaling.png` there.
+pub fn run(quick: bool, json: bool, out: Option<&Path>, backend: Backend) -> Result<(), Error> {
     let config = if quick { BenchConfig::quick() } else { BenchConfig::full() };
-    let chosen = crate::gpu::choose_backend(backend).map_err(|e| e.to_string())?;
-    let report = match &chosen {
-        crate::gpu::Chosen::Cpu => run_config(&config, &mut [])?,
-        crate::gpu::Chosen::Gpu(context) => run_config(&config, &mut [&mut super::backend::GpuCycle::new(context)])?,
-    };
+    let choice = Target::choose(backend)?;
+    eprintln!("depthgrid: {}", choice.reason);
+    let mut targets = vec![Target::Cpu];
+    if let Target::Gpu(_) = choice.target {
+        targets.push(choice.target);
+    }
+    let report = run_config(&config, &targets)?;
     let (markdown, json_text) = (report.markdown(), report.to_json());
     println!("{}", if json { &json_text } else { &markdown });
     if let Some(dir) = out {
         let write = |name: &str, bytes: &[u8]| {
             let path = dir.join(name);
-            std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))
+            std::fs::write(&path, bytes).map_err(|source| Error::Io { path, source })
         };
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| Error::Io { path: dir.into(), source })?;
         write("bench.md", markdown.as_bytes())?;
         write("bench.json", json_text.as_bytes())?;
         write("scaling.png", &scaling_png(&report))?;
@@ -79,12 +84,15 @@ fn voxel_name(side: f64) -> String {
     format!("voxel {} cm", side * 100.0)
 }
 
-/// Runs `config`: the CPU cycle, each of `backends`, and the baselines on every case. Every input
-/// (rigs, frames, points) is made before the first timing.
-pub fn run_config(config: &BenchConfig, backends: &mut [&mut dyn CycleBackend]) -> Result<Report, String> {
-    if config.resolutions.is_empty() {
-        return Err("bench config has no image size".into());
-    }
+/// Runs `config`: an engine on each of `targets` (rows named by [`Target::name`]) and the
+/// baselines on every case. Every input (rigs, frames, points) is made before the first timing.
+///
+/// # Panics
+/// If `config` has no image size or `targets` is empty (a bench configuration is the bench's
+/// own, never user input).
+pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Error> {
+    assert!(!config.resolutions.is_empty(), "bench config {} has no image size", config.name);
+    assert!(!targets.is_empty(), "the bench needs at least one target");
     let cases = cases(config);
     let mut rigs_wanted: Vec<(usize, (u32, u32))> = Vec::new();
     for c in &cases {
@@ -111,12 +119,9 @@ pub fn run_config(config: &BenchConfig, backends: &mut [&mut dyn CycleBackend]) 
         eprintln!("bench: {cameras} cameras at {width}x{height}: map build");
         let mut built = None;
         let map_build = measure(config.map, || built = Some(DepthGridMap::build(rig, &mut |_| {})));
-        let map = built.expect("measure runs at least once");
-        let query = Query::new(&map);
-        for b in backends.iter_mut() {
-            b.prepare(&map)?;
-        }
-        let workspace = rig.workspace.ok_or("the bench rig has a workspace")?;
+        let map = Arc::new(built.expect("measure runs at least once"));
+        let mut engines = targets.iter().map(|t| t.engine(map.clone())).collect::<Result<Vec<_>, _>>()?;
+        let workspace = rig.workspace.expect("the bench rigs have a workspace");
         let with_baselines = config.baselines_on_every_rig || (cameras, (width, height)) == (2, config.resolutions[0]);
         eprintln!("bench: {cameras} cameras at {width}x{height}: baselines");
         let mut grids = Vec::new();
@@ -163,37 +168,27 @@ pub fn run_config(config: &BenchConfig, backends: &mut [&mut dyn CycleBackend]) 
             }
             let points = &points[n];
             let mut within_rho = BTreeMap::new();
-            let warm_evidence = Evidence::new(rig, frame, shadow);
-            let first = query.evaluate(&warm_evidence, points, &options).map_err(|e| e.to_string())?;
-            let hits = |r: &[crate::query::PointResult]| r.iter().filter(|r| r.status != Status::Clear).count();
-            within_rho.insert("cpu".to_string(), hits(&first));
-            let warm = measure(config.cycle, || {
-                black_box(query.evaluate(&warm_evidence, points, &options).ok());
-            });
-            let new_frame = measure(config.cycle, || {
-                let evidence = Evidence::new(rig, frame, shadow);
-                black_box(query.evaluate(&evidence, points, &options).ok());
-            });
-            let mut cycles = vec![CycleTiming { backend: "cpu".into(), warm, new_frame }];
-            for b in backends.iter_mut() {
-                b.new_frame(frame, shadow)?;
-                let first = b.cycle(points, &options)?;
-                within_rho.insert(b.name().to_string(), hits(&first));
+            let hits = |r: &[PointResult]| r.iter().filter(|r| r.status != Status::Clear).count();
+            let mut cycles = Vec::new();
+            for engine in &mut engines {
+                let name = engine.target().name();
+                engine.new_frame(frame, shadow)?;
+                within_rho.insert(name.clone(), hits(&engine.evaluate(points, &options)?));
                 let mut failed = None;
                 let warm = measure(config.cycle, || {
-                    if let Err(e) = b.cycle(points, &options) {
+                    if let Err(e) = engine.evaluate(points, &options) {
                         failed = Some(e);
                     }
                 });
                 let new_frame = measure(config.cycle, || {
-                    if let Err(e) = b.new_frame(frame, shadow).and_then(|()| b.cycle(points, &options)) {
+                    if let Err(e) = engine.new_frame(frame, shadow).and_then(|()| engine.evaluate(points, &options)) {
                         failed = Some(e);
                     }
                 });
                 if let Some(e) = failed {
-                    return Err(format!("backend {}: {e}", b.name()));
+                    return Err(e);
                 }
-                cycles.push(CycleTiming { backend: b.name().to_string(), warm, new_frame });
+                cycles.push(CycleTiming { backend: name, warm, new_frame });
             }
             let mut baselines = Vec::new();
             for (grid, build) in grids.iter().zip(&builds) {
@@ -221,12 +216,13 @@ pub fn run_config(config: &BenchConfig, backends: &mut [&mut dyn CycleBackend]) 
                 });
             }
             eprintln!(
-                "bench: {:?} {cameras} cameras {width}x{height} {} points rho {}: cpu warm {:.3} ms, new frame {:.3} ms",
+                "bench: {:?} {cameras} cameras {width}x{height} {} points rho {}: {} warm {:.3} ms, new frame {:.3} ms",
                 case.sweep,
                 points.len(),
                 case.rho,
-                warm.median_ms,
-                new_frame.median_ms
+                cycles[0].backend,
+                cycles[0].warm.median_ms,
+                cycles[0].new_frame.median_ms
             );
             case_results[n] = Some(CaseResult {
                 sweep: case.sweep,

@@ -5,7 +5,6 @@
 //! A secondary camera: free of obstacles up to `free_until` (metres); a cell is cleared by it when
 //! the whole cell lies in front of that depth (errata item 3).
 
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
@@ -42,138 +41,31 @@ pub enum PixelKind {
     Robot = 2,
 }
 
-/// Per-camera pixel evidence for one frame, row-major like the images.
+/// Per-camera pixel evidence for one frame, row-major like the images. Immutable once made:
+/// what a query derives from it is the query's own (`crate::query`), keyed by [`Evidence::id`].
 #[derive(Clone, Debug)]
 pub struct Evidence {
-    /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
-    pub occupied_from: Vec<f32>,
-    /// Principal camera: whether `occupied_from` is an observed surface (`true`) or where gray
-    /// area starts (`false`).
-    pub observed: Vec<bool>,
-    /// Per secondary camera (rig order, principal excluded): depth up to which the pixel shows
-    /// no obstacle (metres); `0` for invalid pixels, `inf` under [`RobotShadow::Free`].
-    pub free_until: Vec<Vec<f32>>,
-    /// Per camera, every pixel's kind.
-    pub kinds: Vec<Vec<PixelKind>>,
-    /// Principal camera: the robot's depth at robot pixels (metres), `0` elsewhere.
-    pub principal_robot_depth: Vec<f32>,
-    /// Minimum of `occupied_from` over each `TILE × TILE` block of principal pixels, row-major
-    /// over `ceil(width / TILE) × ceil(height / TILE)` blocks: whole blocks of free space are
-    /// skipped with one comparison.
-    pub tile_min_occupied_from: Vec<f32>,
-    /// Verdicts of the secondary cameras on gray cells, filled as queries ask for them.
-    pub verdicts: CellVerdicts,
+    id: u64,
+    occupied_from: Vec<f32>,
+    observed: Vec<bool>,
+    free_until: Vec<Vec<f32>>,
+    kinds: Vec<Vec<PixelKind>>,
+    principal_robot_depth: Vec<f32>,
 }
 
 impl PartialEq for Evidence {
-    /// Equal evidence; the verdicts are a cache of it and do not take part.
+    /// Equal evidence, whichever frame it was made from.
     fn eq(&self, o: &Self) -> bool {
         self.occupied_from == o.occupied_from
             && self.observed == o.observed
             && self.free_until == o.free_until
             && self.kinds == o.kinds
+            && self.principal_robot_depth == o.principal_robot_depth
     }
 }
 
-/// A memo of whether each gray cell is confirmed (conservative test, all secondary cameras),
-/// computed at most once per frame however many control points and cycles ask. Lock-free: two
-/// bits per cell (known, confirmed) in atomics; rows of the image are allocated on first use.
-#[derive(Debug)]
-pub struct CellVerdicts {
-    width: usize,
-    words: usize,
-    rows: Vec<OnceLock<Box<[AtomicU64]>>>,
-}
-
-impl CellVerdicts {
-    pub fn new(width: usize, height: usize, cells: u32) -> Self {
-        CellVerdicts {
-            width,
-            words: (cells as usize).div_ceil(64),
-            rows: (0..height).map(|_| OnceLock::new()).collect(),
-        }
-    }
-
-    fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
-        let row = self.rows[y].get_or_init(|| (0..2 * self.words * self.width).map(|_| AtomicU64::new(0)).collect());
-        (&row[2 * self.words * x..][..2 * self.words], gd as usize / 64, 1u64 << (gd % 64))
-    }
-
-    /// The verdicts of column `(x, y)`.
-    pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'_> {
-        let (words, _, _) = self.slot(x, y, 0);
-        let (known, confirmed) = words.split_at(self.words);
-        ColumnVerdicts { known, confirmed }
-    }
-
-    /// The stored verdict of cell `(x, y, gd)`, if computed.
-    pub fn get(&self, x: usize, y: usize, gd: u32) -> Option<bool> {
-        let (words, w, bit) = self.slot(x, y, gd);
-        // `known` is published after `confirmed` (Release), so an Acquire that sees it sees both.
-        (words[w].load(Ordering::Acquire) & bit != 0).then(|| words[self.words + w].load(Ordering::Relaxed) & bit != 0)
-    }
-
-    pub fn set(&self, x: usize, y: usize, gd: u32, confirmed: bool) {
-        let (words, w, bit) = self.slot(x, y, gd);
-        if confirmed {
-            words[self.words + w].fetch_or(bit, Ordering::Relaxed);
-        }
-        words[w].fetch_or(bit, Ordering::Release);
-    }
-}
-
-/// One column's verdict bits: cell `gd` is bit `gd % 64` of word `gd / 64`.
-pub struct ColumnVerdicts<'a> {
-    known: &'a [AtomicU64],
-    confirmed: &'a [AtomicU64],
-}
-
-impl ColumnVerdicts<'_> {
-    /// Bits of word `w` whose cells may hold an obstacle: not yet judged, or confirmed.
-    fn open(&self, w: usize) -> u64 {
-        !self.known[w].load(Ordering::Acquire) | self.confirmed[w].load(Ordering::Relaxed)
-    }
-
-    /// The first cell in `from..=to` not known to be cleared.
-    pub fn next_open_up(&self, from: u32, to: u32) -> Option<u32> {
-        let (mut w, mut mask) = (from as usize / 64, u64::MAX << (from % 64));
-        while w <= to as usize / 64 {
-            let bits = self.open(w) & mask;
-            if bits != 0 {
-                let g = (w * 64) as u32 + bits.trailing_zeros();
-                return (g <= to).then_some(g);
-            }
-            (w, mask) = (w + 1, u64::MAX);
-        }
-        None
-    }
-
-    /// The last cell in `to..=from` not known to be cleared.
-    pub fn next_open_down(&self, from: u32, to: u32) -> Option<u32> {
-        let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
-        loop {
-            let bits = self.open(w) & mask;
-            if bits != 0 {
-                let g = (w * 64) as u32 + 63 - bits.leading_zeros();
-                return (g >= to).then_some(g);
-            }
-            if w == 0 || w - 1 < to as usize / 64 {
-                return None;
-            }
-            (w, mask) = (w - 1, u64::MAX);
-        }
-    }
-}
-
-impl Clone for CellVerdicts {
-    /// A fresh, empty memo: verdicts are recomputed on demand.
-    fn clone(&self) -> Self {
-        CellVerdicts::new(self.width, self.rows.len(), (self.words * 64) as u32)
-    }
-}
-
-/// Side of the blocks of [`Evidence::tile_min_occupied_from`] (pixels).
-pub const TILE: usize = 8;
+/// Evidence ids: unique within the process, so a cache keyed by one is never stale.
+static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
 pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
@@ -236,27 +128,44 @@ impl Evidence {
                     .collect()
             })
             .collect();
-        let i = rig.principal().intrinsics;
-        let tile_min_occupied_from = tile_minima(&occupied_from, i.width as usize, i.height as usize);
-        let verdicts = CellVerdicts::new(i.width as usize, i.height as usize, rig.grid.cells);
         let principal_robot_depth = kinds[0]
             .iter()
             .enumerate()
             .map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 })
             .collect();
-        Evidence { occupied_from, observed, free_until, kinds, principal_robot_depth, tile_min_occupied_from, verdicts }
+        let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
+        Evidence { id, occupied_from, observed, free_until, kinds, principal_robot_depth }
     }
-}
 
-fn tile_minima(values: &[f32], width: usize, height: usize) -> Vec<f32> {
-    let tiles_x = width.div_ceil(TILE);
-    let mut minima = vec![f32::INFINITY; tiles_x * height.div_ceil(TILE)];
-    for (y, row) in values.chunks_exact(width).enumerate() {
-        let tiles = &mut minima[(y / TILE) * tiles_x..][..tiles_x];
-        for (x, &v) in row.iter().enumerate() {
-            let m = &mut tiles[x / TILE];
-            *m = m.min(v);
-        }
+    /// Which evidence this is: ids are unique in the process, and a clone keeps its original's.
+    pub fn id(&self) -> u64 {
+        self.id
     }
-    minima
+
+    /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
+    pub fn occupied_from(&self) -> &[f32] {
+        &self.occupied_from
+    }
+
+    /// Principal camera: whether `occupied_from` is an observed surface (`true`) or where gray
+    /// area starts (`false`).
+    pub fn observed(&self) -> &[bool] {
+        &self.observed
+    }
+
+    /// Per secondary camera (rig order, principal excluded): depth up to which the pixel shows
+    /// no obstacle (metres); `0` for invalid pixels, `inf` under [`RobotShadow::Free`].
+    pub fn free_until(&self) -> &[Vec<f32>] {
+        &self.free_until
+    }
+
+    /// Per camera, every pixel's kind.
+    pub fn kinds(&self) -> &[Vec<PixelKind>] {
+        &self.kinds
+    }
+
+    /// Principal camera: the robot's depth at robot pixels (metres), `0` elsewhere.
+    pub fn principal_robot_depth(&self) -> &[f32] {
+        &self.principal_robot_depth
+    }
 }

@@ -59,6 +59,15 @@ impl Frame {
     /// Builds a frame from images in metres, checking their sizes against the rig.
     /// `source` names the frame in errors.
     pub fn new(rig: &Rig, cameras: Vec<CameraFrame>, source: &Path) -> Result<Self> {
+        let frame = Frame { cameras };
+        frame.check(rig, source)?;
+        Ok(frame)
+    }
+
+    /// Checks the image count and sizes against `rig` (a frame's fields are public, so one made
+    /// by hand is checked where it enters the engine). `source` names the frame in errors.
+    pub fn check(&self, rig: &Rig, source: &Path) -> Result<()> {
+        let cameras = &self.cameras;
         if cameras.len() != rig.cameras.len() {
             return Err(Error::Frame {
                 path: source.into(),
@@ -66,7 +75,7 @@ impl Frame {
                 message: format!("{} depth images given, the rig has {} cameras", cameras.len(), rig.cameras.len()),
             });
         }
-        for (c, f) in rig.cameras.iter().zip(&cameras) {
+        for (c, f) in rig.cameras.iter().zip(cameras) {
             let i = &c.intrinsics;
             for (what, img) in [("depth", Some(&f.depth)), ("robot depth", f.robot.as_ref())] {
                 if let Some(img) = img
@@ -83,7 +92,7 @@ impl Frame {
                 }
             }
         }
-        Ok(Frame { cameras })
+        Ok(())
     }
 
     /// Builds a frame from raw slices in metres (`depth[k]`, optional `robot[k]`, one per rig

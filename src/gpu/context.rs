@@ -1,5 +1,5 @@
-//! A headless device for hosts that bring none, the backend switch, and the two wgpu idioms the
-//! engine uses everywhere: an error scope around each step and a readback with a timeout.
+//! A headless device for hosts that bring none, and the two wgpu idioms the GPU path uses
+//! everywhere: an error scope around each step and a readback with a timeout.
 
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
@@ -58,11 +58,17 @@ impl GpuContext {
                 },
             }
         };
+        let skipped: Vec<String> = adapters
+            .iter()
+            .map(|a| a.get_info())
+            .filter(|info| preference == AdapterPreference::HardwareOnly && is_software(info))
+            .map(|info| describe_adapter(&info))
+            .collect();
         let adapter = adapters
             .into_iter()
             .filter(|a| preference != AdapterPreference::HardwareOnly || !is_software(&a.get_info()))
             .min_by_key(rank)
-            .ok_or_else(|| GpuError::NoAdapter { backends: format!("{backends:?}") })?;
+            .ok_or_else(|| GpuError::NoAdapter { backends: format!("{backends:?}"), skipped })?;
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("depthgrid"),
@@ -98,63 +104,6 @@ impl GpuContext {
 
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
     format!("{} ({:?}, {:?}, driver {} {})", info.name, info.device_type, info.backend, info.driver, info.driver_info)
-}
-
-/// Where the query runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Backend {
-    /// A hardware GPU when there is one, otherwise the CPU path.
-    #[default]
-    Auto,
-    /// A GPU adapter, software (lavapipe) if no hardware one: an error when there is none.
-    Gpu,
-    /// The CPU path.
-    Cpu,
-}
-
-impl std::str::FromStr for Backend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "auto" => Ok(Backend::Auto),
-            "gpu" => Ok(Backend::Gpu),
-            "cpu" => Ok(Backend::Cpu),
-            _ => Err(format!("unknown backend `{s}`: expected auto, gpu or cpu")),
-        }
-    }
-}
-
-/// What [`choose_backend`] picked.
-#[derive(Debug)]
-pub enum Chosen {
-    Gpu(Box<GpuContext>),
-    Cpu,
-}
-
-/// Picks the backend and says on stderr which and why. `Auto` takes a hardware adapter only:
-/// on a software one the CPU path is faster.
-pub fn choose_backend(backend: Backend) -> Result<Chosen, GpuError> {
-    match backend {
-        Backend::Cpu => {
-            eprintln!("depthgrid: backend cpu (asked for)");
-            Ok(Chosen::Cpu)
-        }
-        Backend::Gpu => {
-            let context = GpuContext::headless(AdapterPreference::PreferHardware)?;
-            eprintln!("depthgrid: backend gpu on {} (asked for)", context.describe());
-            Ok(Chosen::Gpu(Box::new(context)))
-        }
-        Backend::Auto => match GpuContext::headless(AdapterPreference::HardwareOnly) {
-            Ok(context) => {
-                eprintln!("depthgrid: backend auto: gpu on {}", context.describe());
-                Ok(Chosen::Gpu(Box::new(context)))
-            }
-            Err(e) => {
-                eprintln!("depthgrid: backend auto: cpu, no hardware GPU adapter ({e})");
-                Ok(Chosen::Cpu)
-            }
-        },
-    }
 }
 
 /// Runs `f` inside validation, out-of-memory and internal error scopes; the first error caught

@@ -5,10 +5,10 @@ use std::time::Duration;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GpuError {
-    #[error(
-        "no GPU adapter found ({backends}): install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` for lavapipe"
-    )]
-    NoAdapter { backends: String },
+    /// No adapter that the preference takes; `skipped` lists the software adapters passed over
+    /// when only hardware was wanted.
+    #[error("{}", no_adapter_message(backends, skipped))]
+    NoAdapter { backends: String, skipped: Vec<String> },
 
     #[error("adapter `{adapter}`: cannot open a device: {message}")]
     RequestDevice { adapter: String, message: String },
@@ -51,6 +51,19 @@ pub enum GpuError {
 
     #[error(transparent)]
     Input(#[from] crate::Error),
+}
+
+fn no_adapter_message(backends: &str, skipped: &[String]) -> String {
+    if skipped.is_empty() {
+        format!(
+            "no GPU adapter found ({backends}): install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` for lavapipe"
+        )
+    } else {
+        format!(
+            "no hardware GPU adapter ({backends}); found {}: software, slower than the CPU path on the same cores",
+            skipped.join(", ")
+        )
+    }
 }
 
 impl GpuError {

@@ -1,18 +1,20 @@
 //! The GPU path (wgpu, WGSL): the depth grid map in storage buffers, every control point
 //! evaluated in parallel. Each pass in `shaders/` has a CPU twin in [`cpu`]; [`CpuTwin`] runs them
-//! all; [`GpuQuery`] is the engine.
+//! all; [`GpuQuery`] runs them on a device;
+//! [`crate::Engine`] chooses between them and the CPU query.
 
+pub mod bindings;
 pub mod context;
 pub mod cpu;
-pub mod engine;
 pub mod error;
+pub mod gpu_query;
 pub mod layout;
-pub mod pipelines;
+pub mod pass;
 pub mod plan;
 pub mod twin;
 
-pub use context::{AdapterPreference, Backend, Chosen, GpuContext, choose_backend, describe_adapter};
-pub use engine::{GpuEvidence, GpuMapTables, GpuQuery};
+pub use context::{AdapterPreference, GpuContext, describe_adapter};
+pub use gpu_query::{GpuEvidence, GpuMapTables, GpuQuery};
 pub use error::GpuError;
 pub use plan::{Plan, PreparedPoint};
 pub use twin::CpuTwin;

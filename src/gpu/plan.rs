@@ -10,9 +10,9 @@ use crate::camera::Pose;
 use crate::frame::{Frame, RobotShadow};
 use crate::grid::{DepthGrid, Quantization};
 use crate::map::DepthGridMap;
-use crate::query::Confirmation;
-use crate::query::evaluate::MonitoredVolume;
-use crate::query::{ControlPoint, Mode, PixelWindow, PointResult, QueryOptions, Status, surveillance_window};
+use crate::query::{
+    Confirmation, ControlPoint, Mode, MonitoredVolume, PointResult, QueryOptions, Status, point_window, unmonitored_point,
+};
 
 use super::error::GpuError;
 use super::layout::*;
@@ -37,6 +37,41 @@ pub struct Plan {
     pub query: QueryParams,
     volume: MonitoredVolume,
     tolerance: (f32, f32),
+}
+
+/// A frame packed for the evidence pass (`frame_evidence.wgsl`'s inputs); the vectors are reused
+/// frame after frame.
+#[derive(Clone, Debug, Default)]
+pub struct FrameWords {
+    pub depth: Vec<u32>,
+    pub robot: Vec<u32>,
+    pub has_robot: Vec<bool>,
+    /// [`UNITS_METRES`] or [`UNITS_U16`].
+    pub units: u32,
+}
+
+impl FrameWords {
+    /// A frame in metres.
+    pub fn pack(&mut self, plan: &Plan, frame: &Frame) -> Result<(), GpuError> {
+        self.units = UNITS_METRES;
+        plan.pack_frame(frame, &mut self.depth, &mut self.robot, &mut self.has_robot)
+    }
+
+    /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
+    /// rig order.
+    pub fn pack_u16(&mut self, plan: &Plan, depth: &[&[u16]], robot: Option<&[&[u16]]>) -> Result<(), GpuError> {
+        self.units = UNITS_U16;
+        plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
+    }
+
+    pub fn params(&self, plan: &Plan, shadow: RobotShadow) -> EvidenceParams {
+        plan.evidence_params(shadow, self.units, &self.has_robot)
+    }
+
+    /// The robot words, when some camera has a robot image.
+    pub fn robot(&self) -> Option<&[u32]> {
+        self.has_robot.iter().any(|&r| r).then_some(self.robot.as_slice())
+    }
 }
 
 /// Where each point of a cycle stands before the GPU sees it.
@@ -317,19 +352,8 @@ impl Plan {
         for point in points {
             let p = self.principal_from_world.transform_point(point.position);
             let q = i.depth_point_from_camera(p);
-            let blind = if !(p.z > 0.0) {
-                Some(Status::BehindCamera)
-            } else if !i.contains(q.px, q.py) {
-                Some(Status::OutsideView)
-            } else if !(p.z >= self.grid.d_min() && p.z < self.grid.d_max()) {
-                Some(Status::OutsideGrid)
-            } else {
-                None
-            };
-            let window = match mode {
-                Mode::Image => PixelWindow::whole(&i),
-                Mode::All | Mode::Min => surveillance_window(&i, p, point.rho).unwrap_or(PixelWindow::whole(&i)),
-            };
+            let blind = unmonitored_point(&i, &self.grid, p);
+            let window = point_window(&i, p, point.rho, mode);
             let tiles_x = (window.x1 - window.x0 + 1).div_ceil(WIN);
             let tiles_y = (window.y1 - window.y0 + 1).div_ceil(WIN);
             let n = if blind.is_some() { 0 } else { tiles_x * tiles_y };
@@ -351,6 +375,19 @@ impl Plan {
             offset += n;
         }
         offset
+    }
+
+    /// [`Plan::finish`] for every point of a cycle, into `out` (cleared first).
+    pub fn finish_all(
+        &self,
+        points: &[ControlPoint],
+        prepared: &[PreparedPoint],
+        accums: &[Accum],
+        mode: Mode,
+        out: &mut Vec<PointResult>,
+    ) {
+        out.clear();
+        out.extend(points.iter().zip(prepared).zip(accums).map(|((p, prep), a)| self.finish(p, prep, a, mode)));
     }
 
     /// `Query::finish`: statuses, the unmonitored boundary planes, eq. (11)'s mean, in the world

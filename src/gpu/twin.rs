@@ -8,8 +8,8 @@ use crate::query::{ControlPoint, PointResult, QueryOptions};
 
 use super::cpu;
 use super::error::GpuError;
-use super::layout::{Accum, PointJob, UNITS_METRES, UNITS_U16};
-use super::plan::{Plan, PreparedPoint};
+use super::layout::{Accum, PointJob};
+use super::plan::{FrameWords, Plan, PreparedPoint};
 
 #[derive(Clone, Debug)]
 pub struct CpuTwin {
@@ -19,6 +19,7 @@ pub struct CpuTwin {
     pub evidence_depth: Vec<f32>,
     pub observed: Vec<u32>,
     frame_ready: bool,
+    words: FrameWords,
     jobs: Vec<PointJob>,
     prepared: Vec<PreparedPoint>,
     partials: Vec<Accum>,
@@ -45,6 +46,7 @@ impl CpuTwin {
             evidence_depth,
             observed,
             frame_ready: false,
+            words: FrameWords::default(),
             jobs: Vec::new(),
             prepared: Vec::new(),
             partials: Vec::new(),
@@ -53,33 +55,28 @@ impl CpuTwin {
     }
 
     pub fn upload_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<(), GpuError> {
-        let (mut depth, mut robot, mut has_robot) = (Vec::new(), Vec::new(), Vec::new());
-        self.plan.pack_frame(frame, &mut depth, &mut robot, &mut has_robot)?;
-        let params = self.plan.evidence_params(shadow, UNITS_METRES, &has_robot);
-        cpu::frame_evidence(&params, &depth, &robot, &mut self.evidence_depth, &mut self.observed);
-        self.frame_ready = true;
+        self.frame_ready = false;
+        self.words.pack(&self.plan, frame)?;
+        self.run_evidence(shadow);
         Ok(())
     }
 
-    pub fn upload_frame_u16(
-        &mut self,
-        depth: &[&[u16]],
-        robot: Option<&[&[u16]]>,
-        shadow: RobotShadow,
-    ) -> Result<(), GpuError> {
-        let (mut d, mut r, mut has_robot) = (Vec::new(), Vec::new(), Vec::new());
-        self.plan.pack_frame_u16(depth, robot, &mut d, &mut r, &mut has_robot)?;
-        let params = self.plan.evidence_params(shadow, UNITS_U16, &has_robot);
-        cpu::frame_evidence(&params, &d, &r, &mut self.evidence_depth, &mut self.observed);
-        self.frame_ready = true;
+    pub fn upload_frame_u16(&mut self, depth: &[&[u16]], robot: Option<&[&[u16]]>, shadow: RobotShadow) -> Result<(), GpuError> {
+        self.frame_ready = false;
+        self.words.pack_u16(&self.plan, depth, robot)?;
+        self.run_evidence(shadow);
         Ok(())
+    }
+
+    fn run_evidence(&mut self, shadow: RobotShadow) {
+        let params = self.words.params(&self.plan, shadow);
+        cpu::frame_evidence(&params, &self.words.depth, &self.words.robot, &mut self.evidence_depth, &mut self.observed);
+        self.frame_ready = true;
     }
 
     /// The per-point accumulators, as `query_reduce` leaves them.
     pub fn evaluate_accums(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<&[Accum], GpuError> {
-        for (n, p) in points.iter().enumerate() {
-            p.validate(std::path::Path::new("<control points>"), n + 1)?;
-        }
+        crate::query::validate_points(points)?;
         if !self.frame_ready {
             return Err(GpuError::NoFrame);
         }
@@ -106,11 +103,8 @@ impl CpuTwin {
 
     pub fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, GpuError> {
         self.evaluate_accums(points, options)?;
-        Ok(points
-            .iter()
-            .zip(&self.prepared)
-            .zip(&self.accums)
-            .map(|((point, prepared), accum)| self.plan.finish(point, prepared, accum, options.mode))
-            .collect())
+        let mut out = Vec::with_capacity(points.len());
+        self.plan.finish_all(points, &self.prepared, &self.accums, options.mode, &mut out);
+        Ok(out)
     }
 }

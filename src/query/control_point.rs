@@ -28,6 +28,12 @@ impl ControlPoint {
     }
 }
 
+/// Checks points handed over through the API (a CSV's points were checked as they were read);
+/// errors name the point's position in `points`, from 1.
+pub fn validate_points(points: &[ControlPoint]) -> Result<()> {
+    points.iter().enumerate().try_for_each(|(n, p)| p.validate(Path::new("<control points>"), n + 1))
+}
+
 /// Reads a points CSV with the header `id,x,y,z,rho` (metres).
 pub fn load_points_csv(path: &Path) -> Result<Vec<ControlPoint>> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;

@@ -12,17 +12,19 @@
 //! of the observed surface (errata item 2), case iv starts behind the robot (item 5).
 
 use std::ops::Range;
+use std::sync::{Arc, Mutex};
 
 use glam::DVec3;
 
 use crate::camera::Pose;
 use crate::error::Result;
 use crate::frame::Evidence;
-use crate::frame::evidence::TILE;
 use crate::map::{DepthGridMap, SliceBounds};
+use crate::query::frame_cache::{FrameCache, TILE, memoized};
+use crate::query::monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 use crate::query::point_cell_distance::{ColumnRay, direction};
-use crate::query::result::{PointResult, Status};
-use crate::query::window::{PixelWindow, surveillance_window};
+use crate::query::result::PointResult;
+use crate::query::window::PixelWindow;
 
 use crate::query::control_point::ControlPoint;
 
@@ -69,9 +71,10 @@ pub struct QueryOptions {
 }
 
 impl QueryOptions {
-    /// Whether the per-frame verdict memo (conservative test, every secondary camera) applies.
-    fn memoized(&self) -> bool {
-        !self.principal_only && self.confirmation == Confirmation::Conservative && self.disabled_secondaries == 0
+    /// Whether secondary camera `s` (principal excluded) is switched off. A rig has at most
+    /// [`crate::rig::MAX_SECONDARIES`] of them, one bit each.
+    pub fn is_disabled(&self, s: usize) -> bool {
+        s < 64 && self.disabled_secondaries >> s & 1 == 1
     }
 }
 
@@ -110,23 +113,6 @@ pub struct CellState {
     pub obstacle: bool,
 }
 
-/// A plane of the principal camera's monitored volume: inside where `normal · p >= offset`
-/// (principal frame, metres; `normal` unit length).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct BoundaryPlane {
-    pub(crate) normal: DVec3,
-    pub(crate) offset: f64,
-}
-
-/// Where the grid's answers stop: the boundaries of the principal camera's monitored volume
-/// beyond which the workspace goes on, and the workspace in the world frame grown by the largest
-/// cell's diameter (metres), so that a cell is dropped only when all of it is outside.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct MonitoredVolume {
-    pub(crate) boundary: Vec<BoundaryPlane>,
-    pub(crate) workspace_grown: Option<(DVec3, DVec3)>,
-}
-
 /// Per secondary camera, the projections of the last two cell boundaries of the column being
 /// searched (keyed by boundary index parity: a walk along the column alternates them).
 struct SliceCache {
@@ -161,6 +147,14 @@ impl Prepared {
     }
 }
 
+/// A principal pixel: its column `(gx, gy)` and row-major index.
+#[derive(Clone, Copy)]
+struct Column {
+    gx: u32,
+    gy: u32,
+    pixel: usize,
+}
+
 /// Tile rows per band of work.
 const BAND_TILES: usize = 4;
 
@@ -188,123 +182,89 @@ impl Scan {
     }
 }
 
-/// The on-line evaluator for one map. Cheap to build; holds what every query shares.
-#[derive(Clone, Debug)]
+/// The on-line evaluator for one map. Cheap to build; holds what every query shares, and its
+/// per-frame state ([`FrameCache`]) for the last evidence it was given.
+#[derive(Debug)]
 pub struct Query<'m> {
-    map: &'m DepthGridMap,
+    map: MapRef<'m>,
     principal_from_world: Pose,
     volume: MonitoredVolume,
     inv_fx: f64,
     inv_fy: f64,
+    frame: Mutex<Option<Arc<FrameCache>>>,
 }
 
-impl MonitoredVolume {
-    pub(crate) fn new(map: &DepthGridMap) -> Self {
-        let rig = map.rig();
-        let principal = rig.principal();
-        let principal_from_world = principal.world_from_camera.inverse();
-        let i = principal.intrinsics;
-        let grid = map.grid();
-        let (w, h) = (i.width as f64 - 0.5, i.height as f64 - 0.5);
-        let planes = [
-            (DVec3::new(i.fx, 0.0, i.cx + 0.5), 0.0),
-            (DVec3::new(-i.fx, 0.0, w - i.cx), 0.0),
-            (DVec3::new(0.0, i.fy, i.cy + 0.5), 0.0),
-            (DVec3::new(0.0, -i.fy, h - i.cy), 0.0),
-            (DVec3::Z, grid.d_min()),
-            (DVec3::NEG_Z, -grid.d_max()),
-        ];
-        let workspace_corners = rig.workspace.map(|ws| ws.corners().map(|c| principal_from_world.transform_point(c)));
-        let boundary = planes
-            .into_iter()
-            .map(|(n, offset)| {
-                let len = n.length();
-                BoundaryPlane { normal: n / len, offset: offset / len }
-            })
-            .filter(|plane| match &workspace_corners {
-                None => true,
-                Some(corners) => corners.iter().any(|c| plane.normal.dot(*c) < plane.offset),
-            })
-            .collect();
-        let workspace_grown = rig.workspace.map(|ws| {
-            let d = grid.d_max();
-            let corner_ray = [(-0.5, -0.5), (w, -0.5), (-0.5, h), (w, h)]
-                .map(|(x, y)| i.ray_camera(x, y).length())
-                .into_iter()
-                .fold(0.0, f64::max);
-            let last = grid.far(grid.cells() - 1) - grid.near(grid.cells() - 1);
-            let diameter = ((d / i.fx).powi(2) + (d / i.fy).powi(2) + (last * corner_ray).powi(2)).sqrt();
-            (ws.min - DVec3::splat(diameter), ws.max + DVec3::splat(diameter))
-        });
-        MonitoredVolume { boundary, workspace_grown }
-    }
+/// A map borrowed, or shared by an owner that outlives any borrow ([`crate::Engine`]).
+#[derive(Clone, Debug)]
+enum MapRef<'m> {
+    Borrowed(&'m DepthGridMap),
+    Shared(Arc<DepthGridMap>),
+}
 
-    /// Eq. (11)'s answer from the scan's accumulators (principal frame: the point `p`, the nearest
-    /// obstacle distance `best` and point `nearest`, the sum of unit vectors `sum` over `count`
-    /// pixels), with the unmonitored space and the statuses, in the world frame.
-    #[expect(clippy::too_many_arguments, reason = "the accumulators of eq. (11)")]
-    pub(crate) fn finish(
-        &self,
-        world: &Pose,
-        p: DVec3,
-        rho: f64,
-        best: f64,
-        nearest: DVec3,
-        sum: DVec3,
-        count: u32,
-        mode: Mode,
-    ) -> PointResult {
-        let (mut bound, mut bound_normal) = (f64::INFINITY, DVec3::ZERO);
-        for plane in &self.boundary {
-            let s = plane.normal.dot(p) - plane.offset;
-            if s < bound {
-                bound = s;
-                bound_normal = plane.normal;
-            }
+impl std::ops::Deref for MapRef<'_> {
+    type Target = DepthGridMap;
+    fn deref(&self) -> &DepthGridMap {
+        match self {
+            MapRef::Borrowed(m) => m,
+            MapRef::Shared(m) => m,
         }
-        let cells_direction = match mode {
-            Mode::Min => direction(p, nearest),
-            Mode::All | Mode::Image => sum / count.max(1) as f64,
-        };
-        let count = if mode == Mode::Min { u32::from(count > 0) } else { count };
-        if bound < rho && bound <= best {
-            let dir = if count > 0 { cells_direction } else { -bound_normal };
-            return PointResult {
-                distance: bound.max(0.0),
-                direction: world.rotation * dir,
-                count,
-                nearest: Some(world.transform_point(p - bound_normal * bound)),
-                status: Status::Unmonitored,
-            };
+    }
+}
+
+impl Clone for Query<'_> {
+    /// The same query, with its own per-frame state (made again on its first cycle).
+    fn clone(&self) -> Self {
+        Query {
+            map: self.map.clone(),
+            principal_from_world: self.principal_from_world,
+            volume: self.volume.clone(),
+            inv_fx: self.inv_fx,
+            inv_fy: self.inv_fy,
+            frame: Mutex::new(None),
         }
-        if count > 0 {
-            return PointResult {
-                distance: best,
-                direction: world.rotation * cells_direction,
-                count,
-                nearest: Some(world.transform_point(nearest)),
-                status: Status::Obstacle,
-            };
-        }
-        PointResult { distance: f64::INFINITY, direction: DVec3::ZERO, count: 0, nearest: None, status: Status::Clear }
     }
 }
 
 impl<'m> Query<'m> {
     pub fn new(map: &'m DepthGridMap) -> Self {
+        Query::with(MapRef::Borrowed(map))
+    }
+
+    /// A query that keeps a share of `map`.
+    pub fn shared(map: Arc<DepthGridMap>) -> Query<'static> {
+        Query::with(MapRef::Shared(map))
+    }
+
+    fn with(map: MapRef<'m>) -> Self {
         let principal = map.rig().principal();
         let i = principal.intrinsics;
         Query {
-            map,
             principal_from_world: principal.world_from_camera.inverse(),
-            volume: MonitoredVolume::new(map),
+            volume: MonitoredVolume::new(&map),
             inv_fx: 1.0 / i.fx,
             inv_fy: 1.0 / i.fy,
+            frame: Mutex::new(None),
+            map,
         }
     }
 
-    pub fn map(&self) -> &'m DepthGridMap {
-        self.map
+    pub fn map(&self) -> &DepthGridMap {
+        &self.map
+    }
+
+    /// The per-frame state for `evidence`: the last one if it was made from the same evidence,
+    /// else a new one (the lock is held only to swap the handle, never during a scan).
+    fn frame_cache(&self, evidence: &Evidence) -> Arc<FrameCache> {
+        let mut slot = self.frame.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        match &*slot {
+            Some(cache) if cache.evidence == evidence.id() => cache.clone(),
+            _ => {
+                let i = self.map.rig().principal().intrinsics;
+                let cache = Arc::new(FrameCache::new(evidence, i.width as usize, i.height as usize, self.map.grid().cells()));
+                *slot = Some(cache.clone());
+                cache
+            }
+        }
     }
 
     /// Evaluates every control point (validated first).
@@ -314,10 +274,9 @@ impl<'m> Query<'m> {
         points: &[ControlPoint],
         options: &QueryOptions,
     ) -> Result<Vec<PointResult>> {
-        for (n, p) in points.iter().enumerate() {
-            p.validate(std::path::Path::new("<control points>"), n + 1)?;
-        }
+        crate::query::validate_points(points)?;
         self.check_evidence(evidence)?;
+        let cache = self.frame_cache(evidence);
         let prepared: Vec<_> = points.iter().map(|p| self.prepare(p, options)).collect();
         // Work in bands of tile rows, merged in order: the same answer whatever the thread count,
         // and the two cores share out points whose windows cost ten times one another.
@@ -334,7 +293,7 @@ impl<'m> Query<'m> {
         .min(tasks.len());
         let scan = |&(n, ref band): &(usize, Range<usize>)| {
             let prep = prepared[n].as_ref().expect("tasks are made of prepared points");
-            self.scan(evidence, prep, band.clone(), options)
+            self.scan(evidence, &cache, prep, band.clone(), options)
         };
         let scans: Vec<Scan> = if threads <= 1 {
             tasks.iter().map(scan).collect()
@@ -379,9 +338,9 @@ impl<'m> Query<'m> {
     /// Checks that `evidence` comes from a frame of this map's rig.
     pub fn check_evidence(&self, evidence: &Evidence) -> Result<()> {
         let rig = self.map.rig();
-        let sizes_match = evidence.occupied_from.len() == rig.principal().intrinsics.pixel_count()
-            && evidence.free_until.len() == rig.secondaries().len()
-            && evidence.free_until.iter().zip(rig.secondaries()).all(|(f, c)| f.len() == c.intrinsics.pixel_count());
+        let sizes_match = evidence.occupied_from().len() == rig.principal().intrinsics.pixel_count()
+            && evidence.free_until().len() == rig.secondaries().len()
+            && evidence.free_until().iter().zip(rig.secondaries()).all(|(f, c)| f.len() == c.intrinsics.pixel_count());
         if sizes_match {
             Ok(())
         } else {
@@ -397,9 +356,10 @@ impl<'m> Query<'m> {
     pub fn evaluate_point(&self, evidence: &Evidence, point: &ControlPoint, options: &QueryOptions) -> PointResult {
         match self.prepare(point, options) {
             Ok(prep) => {
+                let cache = self.frame_cache(evidence);
                 let mut scan = Scan::EMPTY;
                 for band in prep.bands() {
-                    scan.merge(&self.scan(evidence, &prep, band, options));
+                    scan.merge(&self.scan(evidence, &cache, &prep, band, options));
                 }
                 self.finish(&prep, &scan, options.mode)
             }
@@ -420,20 +380,11 @@ impl<'m> Query<'m> {
             nearest: Some(point.position),
             status,
         };
-        if !(p.z > 0.0) {
-            return Err(blind(Status::BehindCamera));
+        if let Some(status) = unmonitored_point(&i, grid, p) {
+            return Err(blind(status));
         }
         let q = i.depth_point_from_camera(p);
-        if !i.contains(q.px, q.py) {
-            return Err(blind(Status::OutsideView));
-        }
-        if !(p.z >= grid.d_min() && p.z < grid.d_max()) {
-            return Err(blind(Status::OutsideGrid));
-        }
-        let window = match options.mode {
-            Mode::Image => PixelWindow::whole(&i),
-            Mode::All | Mode::Min => surveillance_window(&i, p, point.rho).unwrap_or(PixelWindow::whole(&i)),
-        };
+        let window = point_window(&i, p, point.rho, options.mode);
         Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho })
     }
 
@@ -443,7 +394,14 @@ impl<'m> Query<'m> {
     }
 
     /// Scans the window's pixels in the tile rows `tile_rows` (eq. (11)'s accumulators).
-    fn scan(&self, evidence: &Evidence, prep: &Prepared, tile_rows: Range<usize>, options: &QueryOptions) -> Scan {
+    fn scan(
+        &self,
+        evidence: &Evidence,
+        cache: &FrameCache,
+        prep: &Prepared,
+        tile_rows: Range<usize>,
+        options: &QueryOptions,
+    ) -> Scan {
         let i = self.map.rig().principal().intrinsics;
         let (p, window) = (prep.p, prep.window);
         let (qx, qy) = (prep.px, prep.py);
@@ -456,7 +414,7 @@ impl<'m> Query<'m> {
         let tiles_x = width.div_ceil(TILE);
         for ty in tile_rows {
             for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
-                if evidence.tile_min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
+                if cache.tile_min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
                     continue;
                 }
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
@@ -465,7 +423,7 @@ impl<'m> Query<'m> {
                     let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
                     for gx in x0..=x1 {
                         let pixel = gy as usize * width + gx as usize;
-                        let start = evidence.occupied_from[pixel] as f64;
+                        let start = evidence.occupied_from()[pixel] as f64;
                         if start >= p.z + limit {
                             continue;
                         }
@@ -485,8 +443,9 @@ impl<'m> Query<'m> {
                         if start >= hi {
                             continue;
                         }
+                        let column = Column { gx, gy, pixel };
                         let Some(t) =
-                            self.nearest_obstacle_depth(evidence, gx, gy, pixel, &ray, lo, hi, options, &mut slices)
+                            self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut slices)
                         else {
                             continue;
                         };
@@ -516,9 +475,8 @@ impl<'m> Query<'m> {
     fn nearest_obstacle_depth(
         &self,
         evidence: &Evidence,
-        gx: u32,
-        gy: u32,
-        pixel: usize,
+        cache: &FrameCache,
+        Column { gx, gy, pixel }: Column,
         ray: &ColumnRay,
         lo: f64,
         hi: f64,
@@ -526,7 +484,7 @@ impl<'m> Query<'m> {
         slices: &mut SliceCache,
     ) -> Option<f64> {
         let grid = self.map.grid();
-        let start = evidence.occupied_from[pixel] as f64;
+        let start = evidence.occupied_from()[pixel] as f64;
         let a = lo.max(start).max(grid.d_min());
         let b = hi.min(grid.d_max());
         if !(a < b) {
@@ -534,18 +492,18 @@ impl<'m> Query<'m> {
         }
         // The observed surface's cell is an obstacle without confirmation (case ii); a surface in
         // front of the grid leaves the whole column gray.
-        let surface = (evidence.observed[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
+        let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
         let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
         let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
         slices.reset();
         let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
-            let obstacle = (surface == Some(g) || self.is_confirmed_cached(evidence, gx, gy, g, options, slices))
+            let obstacle = (surface == Some(g) || self.is_confirmed_cached(evidence, cache, gx, gy, g, options, slices))
                 && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
         // Cells already judged free this frame are skipped a word of bits at a time.
-        let memo = options.memoized().then(|| evidence.verdicts.column(gx as usize, gy as usize));
+        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
         let mut up = None;
         let mut g = g_c;
         while g <= g_hi {
@@ -599,14 +557,16 @@ impl<'m> Query<'m> {
     /// sees all of it (errata items 3, 4). A cell no secondary camera sees stays an obstacle.
     pub fn is_confirmed(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> bool {
         let mut slices = SliceCache::new(self.map.secondaries().len());
-        self.is_confirmed_cached(evidence, gx, gy, gd, options, &mut slices)
+        self.is_confirmed_cached(evidence, &self.frame_cache(evidence), gx, gy, gd, options, &mut slices)
     }
 
     /// [`Query::is_confirmed`] with the column's projected cell boundaries kept in `slices`, which
     /// must have been reset for this column.
+    #[expect(clippy::too_many_arguments, reason = "a cell, the frame's state and the scan's cache")]
     fn is_confirmed_cached(
         &self,
         evidence: &Evidence,
+        cache: &FrameCache,
         gx: u32,
         gy: u32,
         gd: u32,
@@ -616,13 +576,13 @@ impl<'m> Query<'m> {
         if options.principal_only {
             return true;
         }
-        let memo = options.memoized();
-        if memo && let Some(verdict) = evidence.verdicts.get(gx as usize, gy as usize, gd) {
+        let memo = memoized(options);
+        if memo && let Some(verdict) = cache.verdicts.get(gx as usize, gy as usize, gd) {
             return verdict;
         }
         let confirmed = self.confirm(evidence, gx, gy, gd, options, slices);
         if memo {
-            evidence.verdicts.set(gx as usize, gy as usize, gd, confirmed);
+            cache.verdicts.set(gx as usize, gy as usize, gd, confirmed);
         }
         confirmed
     }
@@ -637,7 +597,7 @@ impl<'m> Query<'m> {
         slices: &mut SliceCache,
     ) -> bool {
         for s in 0..self.map.secondaries().len() {
-            if options.disabled_secondaries & (1 << s) == 0
+            if !options.is_disabled(s)
                 && self.verdict(evidence, s, gx, gy, gd, options.confirmation, slices) == SecondaryVerdict::Clears
             {
                 return false;
@@ -673,7 +633,7 @@ impl<'m> Query<'m> {
         };
         let (Some(a), Some(b)) = (slice(gd, near), slice(gd + 1, far)) else { return SecondaryVerdict::NotSeen };
         let Some(fp) = secondary.footprint_of(a, b) else { return SecondaryVerdict::NotSeen };
-        let free_until = &evidence.free_until[s];
+        let free_until = &evidence.free_until()[s];
         let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
         let clears = (fp.y0..=fp.y1).all(|y| {
             let row = &free_until[y as usize * width..][fp.x0 as usize..=fp.x1 as usize];
@@ -690,12 +650,12 @@ impl<'m> Query<'m> {
         let grid = self.map.grid();
         let width = self.map.rig().principal().intrinsics.width as usize;
         let pixel = gy as usize * width + gx as usize;
-        let start = evidence.occupied_from[pixel] as f64;
+        let start = evidence.occupied_from()[pixel] as f64;
         let (near, far) = (grid.near(gd), grid.far(gd));
-        let robot = evidence.principal_robot_depth[pixel] as f64;
+        let robot = evidence.principal_robot_depth()[pixel] as f64;
         let principal = if far <= start {
             if robot > 0.0 && far > robot { PrincipalView::Robot } else { PrincipalView::Free }
-        } else if evidence.observed[pixel] && near <= start {
+        } else if evidence.observed()[pixel] && near <= start {
             PrincipalView::Surface
         } else {
             PrincipalView::Gray
@@ -706,7 +666,7 @@ impl<'m> Query<'m> {
             .map(|s| {
                 (principal == PrincipalView::Gray
                     && !options.principal_only
-                    && options.disabled_secondaries & (1 << s) == 0)
+                    && !options.is_disabled(s))
                     .then(|| self.verdict(evidence, s, gx, gy, gd, options.confirmation, &mut slices))
             })
             .collect();

@@ -2,11 +2,14 @@
 
 pub mod control_point;
 pub mod evaluate;
+pub mod frame_cache;
+pub mod monitored_volume;
 pub mod point_cell_distance;
 pub mod result;
 pub mod window;
 
-pub use control_point::{ControlPoint, load_points_csv, parse_points_csv};
+pub use control_point::{ControlPoint, load_points_csv, parse_points_csv, validate_points};
+pub use monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 pub use evaluate::{CellState, Confirmation, Mode, PrincipalView, Query, QueryOptions, SecondaryVerdict};
 pub use result::{PointResult, Status};
 pub use window::{PixelWindow, surveillance_window, surveillance_window_printed};

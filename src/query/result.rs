@@ -30,10 +30,12 @@ impl Status {
     }
 }
 
-/// The answer for one control point (world frame, metres).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The answer for one control point (world frame, metres). In JSON, vectors are `[x, y, z]` and
+/// the infinite distance of a clear point is `null`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PointResult {
     /// `D_min` of eq. (11) (metres); `inf` when [`Status::Clear`].
+    #[serde(serialize_with = "finite_or_null")]
     pub distance: f64,
     /// `V_mean` of eq. (11): the mean of the unit vectors (eq. 10) toward each obstacle cell within
     /// `rho`, world frame; not normalized; zero when none. With [`crate::query::Mode::Min`], the
@@ -45,4 +47,8 @@ pub struct PointResult {
     /// World position of the nearest obstacle cell point, or of the nearest unmonitored space.
     pub nearest: Option<DVec3>,
     pub status: Status,
+}
+
+fn finite_or_null<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() { s.serialize_f64(*v) } else { s.serialize_none() }
 }
