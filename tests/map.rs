@@ -10,34 +10,7 @@ use depthgrid::map::{DepthGridMap, Footprint};
 use depthgrid::rig::{Rig, RobotTolerance};
 use glam::{DMat3, DVec3};
 
-/// SplitMix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn unit_vector(&mut self) -> DVec3 {
-        loop {
-            let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            let l = v.length();
-            if l > 0.1 && l <= 1.0 {
-                return v / l;
-            }
-        }
-    }
-}
+use depthgrid::scene::rng::SplitMix64 as Rng;
 
 /// `world_from_camera` for a camera at `eye` looking at `target` (OpenCV frame: z forward), rolled
 /// by `roll` radians about its optical axis.
@@ -141,7 +114,7 @@ fn dense_footprint(p: &Camera, k: &Camera, gx: u32, gy: u32, near: f64, far: f64
 /// The rig: a principal 24x18 camera with a non-trivial pose, and secondary cameras that see all
 /// of the grid, part of it, nothing (behind), and one among the cells.
 fn test_rig(quantization: Quantization, cells: u32, seed: u64) -> (Rig, Vec<&'static str>) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let p_pose = look_at(DVec3::new(0.3, -0.2, 2.5), DVec3::new(0.1, 0.2, 0.0), DVec3::Z, 0.2);
     let principal = camera("principal", 24, 18, 22.0, p_pose);
     let grid = GridParams {
@@ -360,7 +333,7 @@ fn memory_at_the_papers_size() {
     // The map is usable at this size: spot checks against the dense build.
     let s = &map.secondaries()[0];
     let g = map.grid();
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     let mut seen = 0;
     for _ in 0..2000 {
         let gx = (rng.next_u64() % 640) as u32;

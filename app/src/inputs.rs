@@ -31,7 +31,7 @@ impl Inputs {
     /// same images as `assets/bundled/frame/`.
     pub fn bundled() -> Self {
         let (rig, scene, points) = bundled::scene();
-        Inputs { frame: render(&rig, &scene, true), rig, points, source: "bundled scene (static)".into() }
+        Inputs { frame: bundled::frame(&rig, &scene), rig, points, source: "bundled scene (static)".into() }
     }
 
     /// Loads what `paths` names, or the bundled scene when it names nothing. Errors are the
@@ -58,23 +58,4 @@ impl Inputs {
 fn describe(rig: &Path, frames: &Path, points: Option<&Path>) -> String {
     let points = points.map_or("no control points".to_string(), |p| p.display().to_string());
     format!("{}, {}, {}", rig.display(), frames.display(), points)
-}
-
-/// Renders `scene` from every camera of `rig`, with the bundled noise when `noisy`.
-pub fn render(rig: &Rig, scene: &depthgrid::scene::Scene, noisy: bool) -> Frame {
-    let noise = bundled::bundled_noise();
-    let renders: Vec<_> = rig
-        .cameras
-        .iter()
-        .map(|c| {
-            let mut r = scene.render(c);
-            if noisy {
-                noise.apply(&mut r.depth, r.width, r.height, bundled::noise_seed(&c.name));
-            }
-            r
-        })
-        .collect();
-    let depth: Vec<&[f32]> = renders.iter().map(|r| r.depth.as_slice()).collect();
-    let robot: Vec<&[f32]> = renders.iter().map(|r| r.robot.as_slice()).collect();
-    Frame::from_slices(rig, &depth, Some(&robot)).expect("renders of the rig's own cameras fit it")
 }

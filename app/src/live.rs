@@ -101,7 +101,7 @@ impl Live {
                     let begin = clock.now();
                     let t = t_offset + begin.saturating_sub(started).as_secs_f64();
                     let (scene, points) = scene_at(t);
-                    let frame = crate::inputs::render(map.rig(), &scene, true);
+                    let frame = depthgrid::scene::bundled::frame(map.rig(), &scene);
                     generation += 1;
                     let Ok(mut analysis) = Analysis::new(
                         &mut evaluator,

@@ -8,12 +8,12 @@ use std::path::Path;
 use glam::DVec3;
 
 use crate::camera::{Camera, Intrinsics};
-use crate::frame::{CameraFrame, DepthImage, Frame};
+use crate::frame::{CameraFrame, Frame};
 use crate::query::ControlPoint;
 use crate::rig::Rig;
 use crate::scene::Scene;
 use crate::scene::bundled::{self, LOOK_AT, STATIC_JOINTS, look_at};
-use crate::scene::noise::SplitMix64;
+use crate::scene::rng::SplitMix64;
 
 /// Camera centres (world, metres): the bundled "right" (principal) and "left" at azimuths -60 and
 /// +60 degrees, then "back" (180) and "front" (0), all 2.3 m from the base and 1.5 m up, looking
@@ -81,19 +81,8 @@ impl Frames {
     fn camera(&mut self, camera: &Camera) -> CameraFrame {
         let i = camera.intrinsics;
         let key = (camera.name.clone(), i.width, i.height);
-        if let Some(f) = self.rendered.get(&key) {
-            return f.clone();
-        }
-        let mut render = self.scene.render(camera);
-        let seed = match bundled::noise_seed(&camera.name) {
-            0 => 0x4245_4e43_4800_0000 ^ camera.name.len() as u64,
-            s => s,
-        };
-        bundled::bundled_noise().apply(&mut render.depth, render.width, render.height, seed);
-        let image = |m: Vec<f32>| DepthImage::from_metres(i.width, i.height, m).expect("render has the camera's size");
-        let frame = CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)) };
-        self.rendered.insert(key, frame.clone());
-        frame
+        let scene = &self.scene;
+        self.rendered.entry(key).or_insert_with(|| scene.camera_frame(camera, |r| bundled::measure(camera, r))).clone()
     }
 }
 

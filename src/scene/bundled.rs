@@ -12,6 +12,7 @@ use std::path::Path;
 use glam::{DMat3, DVec3};
 
 use crate::camera::{Camera, Intrinsics, Pose};
+use crate::frame::Frame;
 use crate::grid::{GridParams, Quantization};
 use crate::query::ControlPoint;
 use crate::rig::{Aabb, Rig, RobotTolerance};
@@ -19,6 +20,7 @@ use crate::rig::{Aabb, Rig, RobotTolerance};
 use super::depth_png::write_depth_png;
 use super::noise::NoiseModel;
 use super::primitive::{Capsule, Cuboid, Plane, Shape, Sphere};
+use super::render::DepthRender;
 use super::world::{Primitive, Scene};
 
 /// Surveillance radius of every bundled control point (metres).
@@ -258,9 +260,22 @@ pub fn points_csv(points: &[ControlPoint]) -> String {
     s
 }
 
-/// The noise seed of a bundled camera's frame.
+/// The noise seed of a camera's frame: the bundled cameras' own, else one made from the name
+/// (FNV-1a), so that every camera of a rig gets its own noise.
 pub fn noise_seed(camera: &str) -> u64 {
-    NOISE_SEEDS.iter().find(|(name, _)| *name == camera).map_or(0, |&(_, seed)| seed)
+    let fnv = || camera.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3));
+    NOISE_SEEDS.iter().find(|(name, _)| *name == camera).map_or_else(fnv, |&(_, seed)| seed)
+}
+
+/// The bundled sensor: [`bundled_noise`] with the camera's [`noise_seed`], for
+/// [`Scene::frame`] and [`Scene::camera_frame`].
+pub fn measure(camera: &Camera, render: &mut DepthRender) {
+    bundled_noise().apply(&mut render.depth, render.width, render.height, noise_seed(&camera.name));
+}
+
+/// `scene` as the bundled cameras measure it, from every camera of `rig`.
+pub fn frame(rig: &Rig, scene: &Scene) -> Frame {
+    scene.frame(rig, measure)
 }
 
 /// The bundled frames' noise: Kinect depth noise and millimetre quantization, without the dropouts
@@ -279,13 +294,11 @@ pub fn write_assets(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("frame"))?;
     std::fs::write(dir.join("rig.toml"), rig.to_toml())?;
     std::fs::write(dir.join("points.csv"), points_csv(&points))?;
-    let noise = bundled_noise();
-    for camera in &rig.cameras {
-        let mut render = scene.render(camera);
-        noise.apply(&mut render.depth, render.width, render.height, noise_seed(&camera.name));
-        let (w, h, scale) = (render.width, render.height, camera.depth_scale);
-        write_depth_png(&dir.join("frame").join(format!("{}.png", camera.name)), &render.depth, w, h, scale)?;
-        write_depth_png(&dir.join("frame").join(format!("{}.robot.png", camera.name)), &render.robot, w, h, scale)?;
+    for (camera, f) in rig.cameras.iter().zip(frame(&rig, &scene).cameras) {
+        let (w, h, scale) = (f.depth.width as usize, f.depth.height as usize, camera.depth_scale);
+        let robot = f.robot.expect("rendered frames have the robot's depth");
+        write_depth_png(&dir.join("frame").join(format!("{}.png", camera.name)), &f.depth.metres, w, h, scale)?;
+        write_depth_png(&dir.join("frame").join(format!("{}.robot.png", camera.name)), &robot.metres, w, h, scale)?;
     }
     Ok(())
 }

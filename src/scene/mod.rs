@@ -6,6 +6,7 @@ pub mod depth_png;
 pub mod noise;
 pub mod primitive;
 pub mod render;
+pub mod rng;
 pub mod world;
 
 pub use noise::NoiseModel;

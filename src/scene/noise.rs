@@ -1,8 +1,10 @@
 //! Kinect-like measurement noise on a depth image, reproducible bit for bit from a `u64` seed.
 //!
-//! The generator (SplitMix64), the gaussian draw (Box-Muller) and the `ln`, `sin`, `cos` it needs
+//! The generator (SplitMix64, [`super::rng`]), the gaussian draw (Box-Muller) and the `ln`, `sin`, `cos` it needs
 //! are written here with IEEE-exact `+ - * / sqrt` only, so the noisy images, and the committed
 //! assets made from them, do not change with the platform's libm or a dependency's version.
+
+use super::rng::SplitMix64;
 
 /// A structured-light sensor's errors, applied to measured depth (never to the robot image).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,51 +67,10 @@ impl NoiseModel {
     }
 }
 
-/// SplitMix64 (Steele, Lea, Flood 2014): a 64-bit state advanced by a constant and hashed.
-#[derive(Clone, Debug)]
-pub struct SplitMix64 {
-    state: u64,
-    /// The second Box-Muller value, kept for the next call.
-    spare: Option<f64>,
-}
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        SplitMix64 { state: seed, spare: None }
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)` with 53 random bits.
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Standard normal by Box-Muller: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)` with
-    /// `u1 in (0, 1]`, `u2 in [0, 1)`.
-    pub fn normal(&mut self) -> f64 {
-        if let Some(v) = self.spare.take() {
-            return v;
-        }
-        let u1 = 1.0 - self.uniform();
-        let u2 = self.uniform();
-        let radius = (-2.0 * ln(u1)).sqrt();
-        let (s, c) = sin_cos_turns(u2);
-        self.spare = Some(radius * s);
-        radius * c
-    }
-}
-
 /// Natural logarithm of a positive normal `x`: `x = m 2^e` with `m in [sqrt(1/2), sqrt(2))`, and
 /// `ln m = 2 atanh(s) = 2 (s + s^3/3 + s^5/5 + ...)` with `s = (m - 1) / (m + 1)`, `|s| < 0.172`,
 /// so 12 terms reach `s^25 / 25 < 1e-20`.
-fn ln(x: f64) -> f64 {
+pub(crate) fn ln(x: f64) -> f64 {
     debug_assert!(x > 0.0 && x.is_normal());
     let bits = x.to_bits();
     let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
@@ -131,7 +92,7 @@ fn ln(x: f64) -> f64 {
 
 /// `(sin 2 pi u, cos 2 pi u)` for `u in [0, 1)`: the quadrant `floor(4 u)` by symmetry, and Taylor
 /// series on `theta in [0, pi/2)`, where 14 terms bring the remainder below `1e-20`.
-fn sin_cos_turns(u: f64) -> (f64, f64) {
+pub(crate) fn sin_cos_turns(u: f64) -> (f64, f64) {
     let quarter = (u * 4.0).floor();
     let theta = (u * 4.0 - quarter) * std::f64::consts::FRAC_PI_2;
     let t2 = theta * theta;

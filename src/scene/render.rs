@@ -1,6 +1,10 @@
 //! Exact depth images of a scene: one ray through each pixel centre.
 
+use std::path::Path;
+
 use crate::camera::Camera;
+use crate::frame::{CameraFrame, DepthImage, Frame};
+use crate::rig::Rig;
 
 use super::world::Scene;
 
@@ -59,5 +63,23 @@ impl Scene {
             }
         });
         DepthRender { width, height, depth, robot }
+    }
+}
+
+impl Scene {
+    /// One camera's frame: the rendered depth as `measure` changes it (a sensor model: noise,
+    /// dropouts; nothing for an ideal sensor), and the exact robot depth.
+    pub fn camera_frame(&self, camera: &Camera, measure: impl FnOnce(&mut DepthRender)) -> CameraFrame {
+        let mut render = self.render(camera);
+        measure(&mut render);
+        let i = camera.intrinsics;
+        let image = |m: Vec<f32>| DepthImage::from_metres(i.width, i.height, m).expect("a render has its camera's size");
+        CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)) }
+    }
+
+    /// Every camera of `rig`, each measured by `measure` (see [`Scene::camera_frame`]).
+    pub fn frame(&self, rig: &Rig, mut measure: impl FnMut(&Camera, &mut DepthRender)) -> Frame {
+        let cameras = rig.cameras.iter().map(|c| self.camera_frame(c, |r| measure(c, r))).collect();
+        Frame::new(rig, cameras, Path::new("<rendered>")).expect("renders of the rig's own cameras fit it")
     }
 }

@@ -18,71 +18,7 @@ use depthgrid::rig::{Rig, RobotTolerance};
 use depthgrid::scene::Scene;
 use glam::{DMat3, DVec3};
 
-/// SplitMix64 (Steele, Lea, Flood 2014): small, seedable, good enough for test inputs.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        SplitMix64(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform in `[lo, hi)`.
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    /// Uniform integer in `0..n`.
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-
-    /// A uniformly distributed unit vector.
-    /// Uniform in the cube `[lo, hi)³`.
-    pub fn vec(&mut self, lo: f64, hi: f64) -> DVec3 {
-        DVec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
-    }
-
-    pub fn unit_vector(&mut self) -> DVec3 {
-        loop {
-            let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            let l = v.length();
-            if l > 0.1 && l <= 1.0 {
-                return v / l;
-            }
-        }
-    }
-
-    /// A uniformly distributed rotation (from a random unit quaternion).
-    pub fn rotation(&mut self) -> DMat3 {
-        let q = loop {
-            let q = glam::DQuat::from_xyzw(
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-            );
-            let l = q.length();
-            if l > 0.1 && l <= 1.0 {
-                break q / l;
-            }
-        };
-        DMat3::from_quat(q)
-    }
-}
+pub use depthgrid::scene::rng::SplitMix64;
 
 /// Intrinsics with the principal point at the image centre (pixel-centre convention).
 pub fn intrinsics(width: u32, height: u32, f: f64) -> Intrinsics {

@@ -100,7 +100,7 @@ pub fn render_frame(rig: &Rig, scene: &Scene, rng: &mut Rng, invalid: f64, with_
         let mut d = r.depth;
         let bad = [0.0, f32::NAN, f32::INFINITY, -1.0];
         for (n, v) in d.iter_mut().enumerate() {
-            if rng.unit() < invalid {
+            if rng.uniform() < invalid {
                 *v = bad[n % bad.len()];
             }
         }

@@ -30,7 +30,7 @@ pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
     ui.horizontal_top(|ui| {
         for (k, camera) in rig.cameras.iter().enumerate() {
             let depth = &analysis.frame.cameras[k].depth;
-            let kinds = &analysis.evidence.kinds[k];
+            let kinds = &analysis.evidence.kinds()[k];
             let robot: Vec<bool> = kinds.iter().map(|k| *k == PixelKind::Robot).collect();
             let texture = inspector.textures.get(
                 ui.ctx(),

@@ -24,7 +24,7 @@ pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
         TextureOptions::LINEAR,
         || {
             let robot: Vec<bool> =
-                analysis.evidence.kinds[0].iter().map(|k| *k == depthgrid::frame::PixelKind::Robot).collect();
+                analysis.evidence.kinds()[0].iter().map(|k| *k == depthgrid::frame::PixelKind::Robot).collect();
             colormap::depth_image(depth.width, depth.height, &depth.metres, Some(&robot), NEAR_M, FAR_M)
         },
     );
