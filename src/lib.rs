@@ -12,6 +12,7 @@ pub mod baseline;
 pub mod bench;
 pub mod calibration;
 pub mod camera;
+pub mod distortion;
 pub mod error;
 pub mod frame;
 pub mod gpu;
