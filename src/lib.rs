@@ -19,6 +19,7 @@ pub mod gpu;
 pub mod grid;
 pub mod map;
 pub mod query;
+pub mod remap;
 pub mod rig;
 pub mod scene;
 

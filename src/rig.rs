@@ -10,6 +10,7 @@ use serde::Deserialize;
 use crate::camera::{Camera, Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::grid::{GridParams, Quantization};
+use crate::remap::{DepthKind, RawCamera};
 
 /// An axis-aligned box in the world frame (metres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +64,9 @@ pub struct Rig {
     pub grid: GridParams,
     pub workspace: Option<Aabb>,
     pub robot_tolerance: RobotTolerance,
+    /// The cameras whose images are remapped onto their virtual pinhole camera (lens
+    /// distortion, range depth) as frames are built; the others deliver pinhole `z` already.
+    pub raw_cameras: Vec<RawCamera>,
 }
 
 impl Rig {
@@ -74,7 +78,7 @@ impl Rig {
         robot_tolerance: RobotTolerance,
         source: &Path,
     ) -> Result<Self> {
-        let rig = Rig { cameras, grid, workspace, robot_tolerance };
+        let rig = Rig { cameras, grid, workspace, robot_tolerance, raw_cameras: Vec::new() };
         rig.validate(source)?;
         Ok(rig)
     }
@@ -89,6 +93,39 @@ impl Rig {
 
     pub fn camera(&self, name: &str) -> Option<&Camera> {
         self.cameras.iter().find(|c| c.name == name)
+    }
+
+    // Raw images (`crate::remap`): the virtual pinhole camera is the rig camera itself.
+
+    /// How camera `name`'s images differ from its pinhole `z` images, if they do.
+    pub fn raw_camera(&self, name: &str) -> Option<&RawCamera> {
+        self.raw_cameras.iter().find(|r| r.camera == name)
+    }
+
+    /// The rig with camera `name` delivering images through `distortion` and in `depth_kind`,
+    /// its remap table built here; no distortion and `z` make it a plain pinhole camera again.
+    /// `source` names the rig in errors.
+    pub fn with_raw_camera(
+        mut self,
+        name: &str,
+        distortion: Option<crate::distortion::Distortion>,
+        depth_kind: DepthKind,
+        source: &Path,
+    ) -> Result<Self> {
+        let Some(camera) = self.camera(name) else {
+            return Err(Error::RigField {
+                path: source.into(),
+                camera: Some(name.into()),
+                field: "name".into(),
+                message: "no camera of this name in the rig".into(),
+            });
+        };
+        let intrinsics = camera.intrinsics;
+        self.raw_cameras.retain(|r| r.camera != name);
+        if distortion.is_some() || depth_kind != DepthKind::Z {
+            self.raw_cameras.push(RawCamera::new(name, intrinsics, distortion, depth_kind));
+        }
+        Ok(self)
     }
 
     pub fn load(path: &Path) -> Result<Self> {
@@ -125,7 +162,7 @@ impl Rig {
         for c in &self.cameras {
             let i = &c.intrinsics;
             let r = c.world_from_camera.rotation.transpose();
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 "[[camera]]\nname = \"{}\"\nwidth = {}\nheight = {}\nfx = {:?}\nfy = {:?}\ncx = {:?}\ncy = {:?}\ndepth_scale = {:?}\ntranslation = {}\nrotation = [{}, {}, {}]\n",
                 c.name,
@@ -141,6 +178,19 @@ impl Rig {
                 vec3(r.y_axis),
                 vec3(r.z_axis)
             );
+            if let Some(raw) = self.raw_camera(&c.name) {
+                if let Some(d) = &raw.distortion {
+                    let k: Vec<String> = d.coefficients().iter().map(|v| format!("{v:?}")).collect();
+                    let _ = writeln!(
+                        s,
+                        "distortion = {{ model = \"{}\", coefficients = [{}] }}",
+                        d.model().name(),
+                        k.join(", ")
+                    );
+                }
+                let _ = writeln!(s, "depth_kind = \"{}\"", raw.depth_kind.name());
+            }
+            s.push('\n');
         }
         s
     }
@@ -309,6 +359,9 @@ struct CameraFile {
     rotation: Option<[[f64; 3]; 3]>,
     /// `[w, x, y, z]`, normalized at load.
     quaternion: Option<[f64; 4]>,
+    /// `{ model, coefficients }`, read by `crate::remap::parse_raw_keys`.
+    distortion: Option<toml::Value>,
+    depth_kind: Option<String>,
 }
 
 /// Deserializes one `[[camera]]` table; on error, the field at fault and the message.
@@ -333,6 +386,7 @@ fn millimetres() -> f64 {
 impl RigFile {
     fn into_rig(self, path: &Path) -> Result<Rig> {
         let mut cameras = Vec::with_capacity(self.camera.len());
+        let mut raw = Vec::new();
         for (n, table) in self.camera.into_iter().enumerate() {
             let label = match table.get("name") {
                 Some(toml::Value::String(name)) if !name.is_empty() => name.clone(),
@@ -370,6 +424,9 @@ impl RigFile {
                     ));
                 }
             };
+            let (distortion, depth_kind) = crate::remap::parse_raw_keys(c.distortion.as_ref(), c.depth_kind.as_deref())
+                .map_err(|(field, message)| field_err(&field, &message))?;
+            raw.push((c.name.clone(), distortion, depth_kind));
             cameras.push(Camera {
                 name: c.name,
                 intrinsics: Intrinsics { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height },
@@ -389,6 +446,8 @@ impl RigFile {
             absolute: r.tolerance.unwrap_or(default.absolute),
             per_metre2: r.tolerance_per_m2.unwrap_or(default.per_metre2),
         });
-        Rig::new(cameras, grid, workspace, robot_tolerance, path)
+        let rig = Rig::new(cameras, grid, workspace, robot_tolerance, path)?;
+        raw.into_iter()
+            .try_fold(rig, |rig, (name, distortion, kind)| rig.with_raw_camera(&name, distortion, kind, path))
     }
 }

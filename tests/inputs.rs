@@ -1192,3 +1192,123 @@ fn map_non_finite_visibility_table_refused() {
     std::fs::write(&f.path, &bytes).unwrap();
     expect_map_err(DepthGridMap::load(&f.path, &f.rig), &f.path, &["camera `left`"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Lens distortion and depth kind (`distortion`, `depth_kind`)
+
+const LEFT_POSE: &str = "translation = [1.5, 0.25, 1.0]";
+
+/// The base rig with `keys` added to camera `left`.
+fn left_with(keys: &str) -> String {
+    edit(LEFT_POSE, &format!("{LEFT_POSE}\n{keys}"))
+}
+
+#[test]
+fn rig_distortion_and_depth_kind_load_and_round_trip() {
+    let text = left_with("distortion = { model = \"rational_polynomial\", coefficients = [0.4, -0.1, 0.001, -0.002, 0, 0.7, 0.05, 0.01] }")
+        .replace("quaternion = [1.0, 0.0, 0.0, 0.0]", "quaternion = [1.0, 0.0, 0.0, 0.0]\ndepth_kind = \"range\"");
+    let rig = parse(&text).expect("distortion and depth_kind are accepted");
+    let left = rig.raw_camera("left").expect("left is distorted");
+    let d = left.distortion.as_ref().unwrap();
+    assert_eq!(d.model().name(), "rational_polynomial");
+    assert_eq!(d.coefficients(), &[0.4, -0.1, 0.001, -0.002, 0.0, 0.7, 0.05, 0.01]);
+    assert_eq!(left.depth_kind.name(), "z");
+    let top = rig.raw_camera("top").expect("top measures range");
+    assert!(top.distortion.is_none() && top.depth_kind.name() == "range");
+    assert!(rig.raw_camera("right").is_none(), "a pinhole z camera has no remap");
+    let out = rig.to_toml();
+    let back = Rig::from_toml(&out, Path::new("roundtrip.toml")).unwrap_or_else(|e| panic!("{e}\n{out}"));
+    assert_eq!(back, rig, "{out}");
+    assert_eq!(back.to_toml(), out);
+    // Explicit defaults are no remap at all.
+    assert!(parse(&left_with("depth_kind = \"z\"")).unwrap().raw_cameras.is_empty());
+}
+
+#[test]
+fn rig_distortion_unknown_or_missing_model() {
+    let msg = expect_rig_field(
+        &left_with("distortion = { model = \"brown\", coefficients = [0, 0, 0, 0, 0] }"),
+        Some("left"),
+        "distortion.model",
+    );
+    assert!(msg.contains("brown") && msg.contains("plumb_bob") && msg.contains("equidistant"), "{msg}");
+    expect_rig_field(&left_with("distortion = { coefficients = [0, 0, 0, 0, 0] }"), Some("left"), "distortion.model");
+    expect_rig_field(
+        &left_with("distortion = { model = 5, coefficients = [0, 0, 0, 0, 0] }"),
+        Some("left"),
+        "distortion.model",
+    );
+}
+
+#[test]
+fn rig_distortion_wrong_coefficient_count() {
+    for (model, n) in [("plumb_bob", 5), ("rational_polynomial", 8), ("equidistant", 4)] {
+        for count in [0, n - 1, n + 1] {
+            let k = vec!["0.01"; count].join(", ");
+            let msg = expect_rig_field(
+                &left_with(&format!("distortion = {{ model = \"{model}\", coefficients = [{k}] }}")),
+                Some("left"),
+                "distortion.coefficients",
+            );
+            assert!(msg.contains(&format!("takes {n}")) && msg.contains(&format!("got {count}")), "{msg}");
+        }
+    }
+    expect_rig_field(&left_with("distortion = { model = \"plumb_bob\" }"), Some("left"), "distortion.coefficients");
+}
+
+#[test]
+fn rig_distortion_non_finite_or_non_numeric_coefficients() {
+    for v in ["nan", "inf", "-inf"] {
+        let msg = expect_rig_field(
+            &left_with(&format!("distortion = {{ model = \"plumb_bob\", coefficients = [0.1, 0.0, {v}, 0.0, 0.0] }}")),
+            Some("left"),
+            "distortion.coefficients",
+        );
+        assert!(msg.contains("p1") && msg.contains("finite"), "{msg}");
+    }
+    expect_rig_field(
+        &left_with("distortion = { model = \"equidistant\", coefficients = [0.1, \"x\", 0.0, 0.0] }"),
+        Some("left"),
+        "distortion.coefficients",
+    );
+    expect_rig_field(
+        &left_with("distortion = { model = \"equidistant\", coefficients = 0.1 }"),
+        Some("left"),
+        "distortion.coefficients",
+    );
+}
+
+#[test]
+fn rig_distortion_not_a_table_or_unknown_key() {
+    expect_rig_field(&left_with("distortion = \"plumb_bob\""), Some("left"), "distortion");
+    expect_rig_field(
+        &left_with("distortion = { model = \"plumb_bob\", coefficients = [0, 0, 0, 0, 0], alpha = 0 }"),
+        Some("left"),
+        "distortion.alpha",
+    );
+}
+
+#[test]
+fn rig_unknown_depth_kind() {
+    let msg = expect_rig_field(&left_with("depth_kind = \"disparity\""), Some("left"), "depth_kind");
+    assert!(msg.contains("disparity") && msg.contains("range"), "{msg}");
+    expect_rig_field(&left_with("depth_kind = 3"), Some("left"), "depth_kind");
+}
+
+#[test]
+fn frame_remap_table_for_other_intrinsics_is_refused() {
+    // The rig's cameras are public: changing a distorted camera's intrinsics after loading
+    // leaves its remap table behind, and frames say so instead of remapping wrongly.
+    let text = edit(
+        "translation = [0.0, 0.0, 2.0]",
+        "translation = [0.0, 0.0, 2.0]\ndistortion = { model = \"plumb_bob\", coefficients = [-0.1, 0.0, 0.0, 0.0, 0.0] }",
+    );
+    let mut rig = parse(&text).unwrap();
+    rig.cameras.truncate(2);
+    let (a, b) = (vec![1.0f32; 48], vec![1.0f32; 24]);
+    assert!(Frame::from_slices(&rig, &[&a, &b], None).is_ok());
+    rig.cameras[0].intrinsics.fx = 12.0;
+    let msg =
+        expect_frame_err(Frame::from_slices(&rig, &[&a, &b], None), Path::new("<slices>"), "right", &["remap table"]);
+    assert!(msg.contains("intrinsics"), "{msg}");
+}

@@ -56,8 +56,9 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// Builds a frame from images in metres, checking their sizes against the rig.
-    /// `source` names the frame in errors.
+    /// Builds a frame from images in metres, checking their sizes against the rig. The images
+    /// are on the virtual pinhole cameras already (`crate::remap`): `from_slices` and `load_dir`
+    /// take raw ones. `source` names the frame in errors.
     pub fn new(rig: &Rig, cameras: Vec<CameraFrame>, source: &Path) -> Result<Self> {
         if cameras.len() != rig.cameras.len() {
             return Err(Error::Frame {
@@ -88,6 +89,7 @@ impl Frame {
 
     /// Builds a frame from raw slices in metres (`depth[k]`, optional `robot[k]`, one per rig
     /// camera), e.g. straight from a driver. Non-finite and non-positive values become invalid.
+    /// Cameras with a distortion or range depth are remapped onto their virtual pinhole camera.
     pub fn from_slices(rig: &Rig, depth: &[&[f32]], robot: Option<&[&[f32]]>) -> Result<Self> {
         let source = Path::new("<slices>");
         let count_err = |what: &str, n: usize| Error::Frame {
@@ -124,13 +126,13 @@ impl Frame {
                 Some(r) => Some(image(r, "robot depth")?),
                 None => None,
             };
-            cameras.push(CameraFrame { depth: image(d, "depth")?, robot });
+            cameras.push(to_virtual(rig, c, CameraFrame { depth: image(d, "depth")?, robot }, source)?);
         }
         Frame::new(rig, cameras, source)
     }
 
     /// Loads `<camera>.png` or `<camera>.exr` per camera from `dir`, and `<camera>.robot.png` /
-    /// `.exr` where present.
+    /// `.exr` where present; remapped like [`Frame::from_slices`].
     pub fn load_dir(rig: &Rig, dir: &Path) -> Result<Self> {
         let mut cameras = Vec::with_capacity(rig.cameras.len());
         for c in &rig.cameras {
@@ -148,9 +150,21 @@ impl Frame {
                 Some(path) => Some(load_depth(&path, &c.name, c.intrinsics.width, c.intrinsics.height, c.depth_scale)?),
                 None => None,
             };
-            cameras.push(CameraFrame { depth, robot });
+            cameras.push(to_virtual(rig, c, CameraFrame { depth, robot }, dir)?);
         }
         Frame::new(rig, cameras, dir)
+    }
+}
+
+/// `frame` of rig camera `c` on its virtual pinhole camera; as it is for a pinhole `z` camera.
+fn to_virtual(rig: &Rig, c: &crate::camera::Camera, frame: CameraFrame, source: &Path) -> Result<CameraFrame> {
+    match rig.raw_camera(&c.name) {
+        None => Ok(frame),
+        Some(raw) => raw.remap(&c.intrinsics, &frame).map_err(|message| Error::Frame {
+            path: source.into(),
+            camera: c.name.clone(),
+            message,
+        }),
     }
 }
 
