@@ -1,15 +1,18 @@
 //! The on-line phase on the bundled scene (the paper's setup: 2 cameras at 640x480, 343 cells,
-//! 9 control points, rho 0.4 m), and the offline map build. Inputs are loaded before timing.
+//! 9 control points, rho 0.4 m), the offline map build, and the remap of a distorted camera's
+//! frame. Inputs are loaded before timing.
 
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
+use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::gpu::{AdapterPreference, GpuContext, GpuQuery};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{Mode, Query, QueryOptions, load_points_csv};
+use depthgrid::remap::{DepthKind, RemapTable};
 use depthgrid::rig::Rig;
 
 fn bundled(c: &mut Criterion) {
@@ -103,5 +106,38 @@ fn cpu_and_gpu(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bundled, cpu_and_gpu);
+/// The per-frame remap of one raw 640x480 camera onto its virtual pinhole camera (a Kinect v1
+/// `plumb_bob` lens, the bundled principal frame as the raw image), and its table's build.
+fn remap_vga(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
+    let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
+    let raw = &frame.cameras[0];
+    let robot = raw.robot.as_ref().expect("bundled robot image");
+    let intrinsics = rig.principal().intrinsics;
+    let lens = Distortion::new(DistortionModel::PlumbBob, &[0.2624, -0.9531, -0.0054, 0.0026, 1.1633]).expect("lens");
+    let plumb_bob = RemapTable::new(intrinsics, Some(&lens), DepthKind::Z);
+    let plumb_bob_range = RemapTable::new(intrinsics, Some(&lens), DepthKind::Range);
+    let range = RemapTable::new(intrinsics, None, DepthKind::Range);
+
+    let mut group = c.benchmark_group("remap_vga_one_camera");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("plumb_bob_depth_and_robot", |b| {
+        b.iter(|| black_box(plumb_bob.remap(&raw.depth, Some(robot)).unwrap()))
+    });
+    group.bench_function("plumb_bob_depth_only", |b| b.iter(|| black_box(plumb_bob.remap(&raw.depth, None).unwrap())));
+    group.bench_function("plumb_bob_range_depth_and_robot", |b| {
+        b.iter(|| black_box(plumb_bob_range.remap(&raw.depth, Some(robot)).unwrap()))
+    });
+    group.bench_function("range_only_depth_and_robot", |b| {
+        b.iter(|| black_box(range.remap(&raw.depth, Some(robot)).unwrap()))
+    });
+    group.sample_size(10);
+    group.bench_function("table_build_plumb_bob", |b| {
+        b.iter(|| black_box(RemapTable::new(intrinsics, Some(&lens), DepthKind::Z)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bundled, cpu_and_gpu, remap_vga);
 criterion_main!(benches);
