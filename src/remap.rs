@@ -342,7 +342,7 @@ impl RemapTable {
 
 /// Reads a camera's `distortion` (`{ model = "...", coefficients = [...] }`, ROS `CameraInfo`'s
 /// `distortion_model` and `D`) and `depth_kind` keys; on error, the field at fault and why.
-pub fn parse_raw_keys(
+pub(crate) fn parse_raw_keys(
     distortion: Option<&toml::Value>,
     depth_kind: Option<&str>,
 ) -> Result<(Option<Distortion>, DepthKind), (String, String)> {
