@@ -9,6 +9,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(a < b)` is how a NaN is turned away")]
 
 pub mod camera;
+pub mod distortion;
 pub mod engine;
 pub mod error;
 pub mod frame;
@@ -16,6 +17,7 @@ pub mod gpu;
 pub mod grid;
 pub mod map;
 pub mod query;
+pub mod remap;
 pub mod rig;
 
 #[cfg(feature = "bench")]
