@@ -137,6 +137,7 @@ fn bundled_dir() -> PathBuf {
 }
 
 fn main() -> ExitCode {
+    quiet_vulkan_layers();
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Demo { scene: bundled_dir(), backend: Backend::Auto }) {
         Command::Demo { scene, backend } => demo(&scene, backend),
@@ -153,6 +154,16 @@ fn main() -> ExitCode {
             eprintln!("depthgrid: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Mesa's device-select Vulkan layer asks Wayland for the display's GPU, and in a shell without
+/// `XDG_RUNTIME_DIR` libwayland prints two errors at the first GPU probe. The engine picks its own
+/// adapter, so without a display session the layer is turned off (`NODEVICE_SELECT`).
+fn quiet_vulkan_layers() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: the first thing `main` does, before any thread exists.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
     }
 }
 

@@ -29,6 +29,18 @@ pub struct GpuContext {
     lost: Arc<Mutex<Option<String>>>,
 }
 
+/// `Vulkan, Metal, Dx12`: the native backends searched, in words.
+fn backend_names(backends: wgpu::Backends) -> String {
+    let named = [
+        (wgpu::Backends::VULKAN, "Vulkan"),
+        (wgpu::Backends::METAL, "Metal"),
+        (wgpu::Backends::DX12, "Dx12"),
+        (wgpu::Backends::GL, "GL"),
+    ];
+    let names: Vec<&str> = named.iter().filter(|(b, _)| backends.contains(*b)).map(|(_, n)| *n).collect();
+    if names.is_empty() { "no native backend".into() } else { names.join(", ") }
+}
+
 fn is_software(info: &wgpu::AdapterInfo) -> bool {
     info.device_type == wgpu::DeviceType::Cpu
 }
@@ -68,7 +80,7 @@ impl GpuContext {
             .into_iter()
             .filter(|a| preference != AdapterPreference::HardwareOnly || !is_software(&a.get_info()))
             .min_by_key(rank)
-            .ok_or_else(|| GpuError::NoAdapter { backends: format!("{backends:?}"), skipped })?;
+            .ok_or_else(|| GpuError::NoAdapter { backends: backend_names(backends), skipped })?;
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("depthgrid"),
