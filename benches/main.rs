@@ -91,7 +91,9 @@ fn cpu_and_gpu(c: &mut Criterion) {
                 continue;
             }
             let name = if let Target::Gpu(_) = engine.target() { "gpu" } else { "cpu" };
-            group.bench_function(format!("{name}/{n}"), |b| b.iter(|| black_box(engine.evaluate(&points, &options).unwrap())));
+            group.bench_function(format!("{name}/{n}"), |b| {
+                b.iter(|| black_box(engine.evaluate(&points, &options).unwrap()))
+            });
         }
     }
     group.finish();

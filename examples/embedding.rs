@@ -28,7 +28,10 @@ fn main() -> Result<(), depthgrid::Error> {
     for (point, r) in points.iter().zip(&results) {
         match r.status {
             Status::Clear => println!("{}: nothing within {} m", point.id, point.rho),
-            _ => println!("{}: {:.3} m ({:?}), {} cells, mean direction {}", point.id, r.distance, r.status, r.count, r.direction),
+            _ => println!(
+                "{}: {:.3} m ({:?}), {} cells, mean direction {}",
+                point.id, r.distance, r.status, r.count, r.direction
+            ),
         }
     }
     assert!(results[0].distance <= 0.4);

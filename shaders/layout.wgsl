@@ -2,6 +2,18 @@
 // members); tests/gpu.rs checks sizes and offsets with naga. Constants come from the prelude that
 // src/gpu/layout.rs generates in front of this file.
 
+// The principal camera's intrinsics (pixels) and image size.
+struct Pinhole {
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    width: u32,
+    height: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
 // One secondary camera's part of the map build (uniform).
 struct MapParams {
     // Columns of K_k R_kp: a corner's ray `u` (z = 1, principal frame) lands at `a = M u`.
@@ -10,18 +22,15 @@ struct MapParams {
     m2: vec4<f32>,
     // `b = K_k t_kp`: the principal camera's centre in camera k's homogeneous image coordinates.
     origin: vec4<f32>,
-    fx: f32,
-    fy: f32,
-    cx: f32,
-    cy: f32,
-    width: u32,
-    height: u32,
+    principal: Pinhole,
     k_width: u32,
     k_height: u32,
     d_min: f32,
     d_max: f32,
     corner_offset: u32,
     visible_offset: u32,
+    pad0: u32,
+    pad1: u32,
 }
 
 // What the query needs of one secondary camera (storage array).
@@ -67,12 +76,7 @@ struct QueryParams {
     // The workspace grown by the largest cell's diameter (world frame).
     ws_min: vec4<f32>,
     ws_max: vec4<f32>,
-    fx: f32,
-    fy: f32,
-    cx: f32,
-    cy: f32,
-    width: u32,
-    height: u32,
+    principal: Pinhole,
     cells: u32,
     secondary_count: u32,
     d_min: f32,
@@ -90,8 +94,6 @@ struct QueryParams {
     // Bit s: ignore the s-th secondary camera.
     disabled_secondaries: u32,
     pad0: u32,
-    pad1: u32,
-    pad2: u32,
 }
 
 // A control point as the query sees it: principal frame, its projection and its window, whose

@@ -9,13 +9,13 @@
 @compute @workgroup_size(WG_LINEAR)
 fn corner_rays(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let c = flat_workgroup(wid, nwg) * WG_LINEAR + li;
-    let cw = params.width + 1u;
-    if c >= cw * (params.height + 1u) {
+    let cw = params.principal.width + 1u;
+    if c >= cw * (params.principal.height + 1u) {
         return;
     }
     let i = c % cw;
     let j = c / cw;
-    let u = vec3<f32>((f32(i) - 0.5 - params.cx) / params.fx, (f32(j) - 0.5 - params.cy) / params.fy, 1.0);
+    let u = vec3<f32>((f32(i) - 0.5 - params.principal.cx) / params.principal.fx, (f32(j) - 0.5 - params.principal.cy) / params.principal.fy, 1.0);
     let a = params.m0.xyz * u.x + params.m1.xyz * u.y + params.m2.xyz * u.z;
     rays[params.corner_offset + c] = vec4<f32>(a, 0.0);
 }
@@ -25,12 +25,12 @@ fn corner_rays(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
 @compute @workgroup_size(WG_LINEAR)
 fn visible_intervals(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let c = flat_workgroup(wid, nwg) * WG_LINEAR + li;
-    if c >= params.width * params.height {
+    if c >= params.principal.width * params.principal.height {
         return;
     }
-    let gx = c % params.width;
-    let gy = c / params.width;
-    let cw = params.width + 1u;
+    let gx = c % params.principal.width;
+    let gy = c / params.principal.width;
+    let cw = params.principal.width + 1u;
     let base = params.corner_offset + gy * cw + gx;
     let w = f32(params.k_width) - 0.5;
     let h = f32(params.k_height) - 0.5;

@@ -84,7 +84,7 @@ fn cell_of_depth_clamped(d: f32) -> u32 {
 fn column_ray(p: vec3<f32>, px: f32, py: f32, gx: u32, gy: u32) -> ColumnRay {
     let hx = clamp(px, f32(gx) - 0.5, f32(gx) + 0.5);
     let hy = clamp(py, f32(gy) - 0.5, f32(gy) + 0.5);
-    let u = vec3<f32>((hx - params.cx) / params.fx, (hy - params.cy) / params.fy, 1.0);
+    let u = vec3<f32>((hx - params.principal.cx) / params.principal.fx, (hy - params.principal.cy) / params.principal.fy, 1.0);
     let uu = dot(u, u);
     let t_star = dot(p, u) / uu;
     let e = p - u * t_star;
@@ -113,8 +113,8 @@ fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
     }
     let near_t = near(gd);
     let far_t = far(gd);
-    let cw = params.width + 1u;
-    let pixel = gy * params.width + gx;
+    let cw = params.principal.width + 1u;
+    let pixel = gy * params.principal.width + gx;
     for (var s = 0u; s < params.secondary_count; s++) {
         if (params.disabled_secondaries & (1u << s)) != 0u {
             continue;
@@ -254,7 +254,7 @@ fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32,
 fn evaluate_pixel(point: PointJob, gx: u32, gy: u32) -> PixelHit {
     let miss = PixelHit(false, 0.0, vec3<f32>(0.0));
     let limit = point.rho;
-    let pixel = gy * params.width + gx;
+    let pixel = gy * params.principal.width + gx;
     let start = evidence_depth[pixel];
     if start >= point.p.z + limit {
         return miss;

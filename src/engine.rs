@@ -94,7 +94,9 @@ impl Target {
         if device.info.device_type == wgpu::DeviceType::Cpu {
             Choice {
                 target: Target::Cpu,
-                reason: format!("backend auto: cpu, the adapter {adapter} is software, slower than the CPU path on the same cores"),
+                reason: format!(
+                    "backend auto: cpu, the adapter {adapter} is software, slower than the CPU path on the same cores"
+                ),
             }
         } else {
             Choice { target: Target::Gpu(device), reason: format!("backend auto: gpu on {adapter}") }
@@ -153,7 +155,12 @@ impl std::fmt::Debug for Engine {
 impl Engine {
     /// An engine on the CPU.
     pub fn cpu(map: Arc<DepthGridMap>) -> Self {
-        Engine { target: Target::Cpu, path: Path::Cpu { query: Query::shared(map.clone()), evidence: None }, map, frames: 0 }
+        Engine {
+            target: Target::Cpu,
+            path: Path::Cpu { query: Query::shared(map.clone()), evidence: None },
+            map,
+            frames: 0,
+        }
     }
 
     /// The device that runs it.

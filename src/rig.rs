@@ -223,7 +223,11 @@ impl Rig {
         if self.cameras.len() > MAX_SECONDARIES + 1 {
             return Err(grid_err(
                 "camera",
-                format!("{} cameras, at most {} (a principal and {MAX_SECONDARIES} secondaries)", self.cameras.len(), MAX_SECONDARIES + 1),
+                format!(
+                    "{} cameras, at most {} (a principal and {MAX_SECONDARIES} secondaries)",
+                    self.cameras.len(),
+                    MAX_SECONDARIES + 1
+                ),
             ));
         }
         let far = crate::grid::DepthGrid::new(*g).d_max();

@@ -291,8 +291,10 @@ fn remap_keeps_the_nearest_contributor_never_a_blend() {
         for round in 0..4 {
             let depth = random_image(&mut rng, n, 0.08);
             // Robot depths: half the pixels none, the others near the measured depth.
-            let robot: Vec<f32> =
-                depth.iter().map(|&z| if rng.uniform() < 0.5 { 0.0 } else { z + rng.range(-0.05, 0.3) as f32 }).collect();
+            let robot: Vec<f32> = depth
+                .iter()
+                .map(|&z| if rng.uniform() < 0.5 { 0.0 } else { z + rng.range(-0.05, 0.3) as f32 })
+                .collect();
             let raw = DepthImage::from_metres(i.width, i.height, depth.clone()).unwrap();
             let raw_robot = DepthImage::from_metres(i.width, i.height, robot.clone()).unwrap();
             let (out, out_robot) = table.remap(&raw, Some(&raw_robot)).unwrap();

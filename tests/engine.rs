@@ -87,7 +87,10 @@ fn no_frame_another_rigs_frame_and_bad_points_are_typed_errors_on_every_target()
         let mut engine: Engine = target.engine(map.clone()).unwrap();
         let name = target.name();
         let no_frame = engine.evaluate(std::slice::from_ref(&point), &QueryOptions::default());
-        assert!(matches!(&no_frame, Err(Error::NoFrame)) || matches!(&no_frame, Err(Error::Gpu(_))), "{name}: {no_frame:?}");
+        assert!(
+            matches!(&no_frame, Err(Error::NoFrame)) || matches!(&no_frame, Err(Error::Gpu(_))),
+            "{name}: {no_frame:?}"
+        );
         let wrong = engine.new_frame(&wrong_frame, RobotShadow::default());
         assert!(matches!(wrong, Err(Error::Frame { .. })), "{name}: {wrong:?}");
         let bad = ControlPoint { rho: -1.0, ..point.clone() };

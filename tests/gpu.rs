@@ -74,9 +74,10 @@ fn bindings_declared_in_rust_match_every_shader_and_entry_point() {
         let rust: Vec<_> =
             shader.bindings.iter().enumerate().map(|(n, b)| (n as u32, b.name.to_string(), b.kind)).collect();
         assert_eq!(wgsl, rust, "{}.wgsl: bindings in WGSL (left) against src/gpu/bindings.rs (right)", shader.name);
-        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
-            .validate(&module)
-            .expect("validated above");
+        let info =
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+                .validate(&module)
+                .expect("validated above");
         for (e, entry) in module.entry_points.iter().enumerate() {
             let used: Vec<String> = module
                 .global_variables
@@ -84,19 +85,25 @@ fn bindings_declared_in_rust_match_every_shader_and_entry_point() {
                 .filter(|(h, g)| g.binding.is_some() && !info.get_entry_point(e)[*h].is_empty())
                 .map(|(_, g)| g.name.clone().unwrap_or_default())
                 .collect();
-            let declared = bindings::ENTRIES
-                .iter()
-                .find(|d| d.name == entry.name && d.shader.name == shader.name)
-                .unwrap_or_else(|| panic!("entry point {} of {}.wgsl is not in bindings::ENTRIES", entry.name, shader.name));
-            let mut rust_uses: Vec<(u32, String)> = declared.bindings().map(|(n, b)| (n, b.name.to_string())).collect();
+            let declared =
+                bindings::ENTRIES.iter().find(|d| d.name == entry.name && d.shader.name == shader.name).unwrap_or_else(
+                    || panic!("entry point {} of {}.wgsl is not in bindings::ENTRIES", entry.name, shader.name),
+                );
+            let mut rust_uses: Vec<(u32, String)> =
+                declared.bindings().into_iter().map(|(n, b)| (n, b.name.to_string())).collect();
             rust_uses.sort();
             let mut wgsl_uses: Vec<(u32, String)> =
                 used.into_iter().map(|name| (wgsl.iter().find(|b| b.1 == name).unwrap().0, name)).collect();
             wgsl_uses.sort();
-            assert_eq!(wgsl_uses, rust_uses, "{}: bindings the entry point uses (left) against its Entry (right)", entry.name);
+            assert_eq!(
+                wgsl_uses, rust_uses,
+                "{}: bindings the entry point uses (left) against its Entry (right)",
+                entry.name
+            );
         }
     }
-    let entries: usize = bindings::SHADERS.iter().map(|s| parse(&layout::shader_source(s.name).unwrap()).entry_points.len()).sum();
+    let entries: usize =
+        bindings::SHADERS.iter().map(|s| parse(&layout::shader_source(s.name).unwrap()).entry_points.len()).sum();
     assert_eq!(entries, bindings::ENTRIES.len(), "every Entry names an entry point");
     assert_eq!(bindings::storage_bindings_needed(), 8, "the query pass binds 8 storage buffers");
 }
@@ -131,20 +138,18 @@ fn struct_layouts_match_naga() {
             m1,
             m2,
             origin,
-            fx,
-            fy,
-            cx,
-            cy,
-            width,
-            height,
+            principal,
             k_width,
             k_height,
             d_min,
             d_max,
             corner_offset,
-            visible_offset
+            visible_offset,
+            pad0,
+            pad1
         }
     );
+    check_layout!(module, Pinhole { fx, fy, cx, cy, width, height, pad0, pad1 });
     check_layout!(
         module,
         Secondary { origin, width, height, corner_offset, visible_offset, free_offset, pad0, pad1, pad2 }
@@ -173,12 +178,7 @@ fn struct_layouts_match_naga() {
             trans,
             ws_min,
             ws_max,
-            fx,
-            fy,
-            cx,
-            cy,
-            width,
-            height,
+            principal,
             cells,
             secondary_count,
             d_min,
@@ -195,8 +195,6 @@ fn struct_layouts_match_naga() {
             tiles_x,
             disabled_secondaries,
             pad0,
-            pad1,
-            pad2,
         }
     );
     check_layout!(module, PointJob { p, rho, px, py, job_offset, jobs, x0, y0, x1, y1, tiles_x, pad0, pad1, pad2 });

@@ -5,8 +5,8 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use depthgrid::calibration::{CalibrationOptions, CalibrationReport, check_calibration};
 use depthgrid::Engine;
+use depthgrid::calibration::{CalibrationOptions, CalibrationReport, check_calibration};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{CellState, ControlPoint, PointResult, PrincipalView, Query, QueryOptions, SecondaryVerdict};
@@ -217,7 +217,8 @@ impl Analysis {
         settings: Settings,
         clock: &dyn Clock,
     ) -> depthgrid::Result<()> {
-        let points: Vec<ControlPoint> = points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
+        let points: Vec<ControlPoint> =
+            points.iter().map(|p| ControlPoint { rho: settings.rho, ..p.clone() }).collect();
         if evaluator.generation != Some(self.generation) {
             evaluator.engine.new_frame(&self.frame, RobotShadow::default())?;
             evaluator.generation = Some(self.generation);

@@ -20,6 +20,6 @@ pub mod textures;
 pub mod ui;
 
 pub use app::InspectorApp;
-pub use inputs::{InputPaths, Inputs};
 pub use depthgrid::engine::GpuDevice;
+pub use inputs::{InputPaths, Inputs};
 pub use state::{Inspector, View};

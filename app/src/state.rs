@@ -192,7 +192,8 @@ impl Inspector {
                     &*self.clock,
                 ) {
                     Ok(analysis) => {
-                        self.data = Some(Data { map, points: inputs.points, source: inputs.source, analysis, evaluator });
+                        self.data =
+                            Some(Data { map, points: inputs.points, source: inputs.source, analysis, evaluator });
                         self.attach_gpu();
                     }
                     Err(e) => {

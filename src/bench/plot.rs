@@ -65,7 +65,12 @@ fn register_font() {
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-fn panel(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, title: &str, sweep: Sweep, series: &[Series]) -> DrawResult<()> {
+fn panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    title: &str,
+    sweep: Sweep,
+    series: &[Series],
+) -> DrawResult<()> {
     let finite = |v: &f64| v.is_finite() && *v > 0.0;
     let values: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(finite).collect();
     let xs: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|x| x.is_finite()).collect();
@@ -75,7 +80,8 @@ fn panel(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, title: &
     }
     let lo = 10f64.powf(values.iter().copied().fold(f64::INFINITY, f64::min).log10().floor());
     let hi = 10f64.powf(values.iter().copied().fold(f64::NEG_INFINITY, f64::max).log10().ceil()).max(lo * 10.0);
-    let (mut x0, mut x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let (mut x0, mut x1) =
+        (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
     if x1 - x0 < 1e-12 {
         (x0, x1) = (x0 - 1.0, x1 + 1.0);
     }
@@ -92,7 +98,10 @@ fn panel(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, title: &
     }
 }
 
-fn draw_series<'a, X>(chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, LogCoord<f64>>>, series: &[Series]) -> DrawResult<()>
+fn draw_series<'a, X>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, LogCoord<f64>>>,
+    series: &[Series],
+) -> DrawResult<()>
 where
     X: Ranged<ValueType = f64>,
 {

@@ -82,6 +82,12 @@ impl CaseResult {
         self.baselines.iter().position(|b| b.name == name)
     }
 
+    /// A table row's first cells: sweep, cameras, image, points, rho.
+    fn row_cells(&self) -> String {
+        let (c, points) = (self, format!("{} {}", self.points, self.points_source));
+        format!("| {} | {} | {}x{} | {points} | {:.1} |", c.sweep.name(), c.cameras, c.width, c.height, c.rho)
+    }
+
     fn is_base(&self) -> bool {
         self.sweep == Sweep::Cameras && self.cameras == 2
     }
@@ -293,14 +299,8 @@ impl Report {
             for (k, t) in c.cycles.iter().enumerate() {
                 let _ = write!(
                     s,
-                    "| {} | {} | {}x{} | {} {} | {:.1} | {} | {} | {} | {} | {} | {} |",
-                    c.sweep.name(),
-                    c.cameras,
-                    c.width,
-                    c.height,
-                    c.points,
-                    c.points_source,
-                    c.rho,
+                    "{} {} | {} | {} | {} | {} | {} |",
+                    c.row_cells(),
                     t.backend,
                     ms(t.warm.median_ms),
                     rate(t.warm.per_second()),
@@ -334,17 +334,7 @@ impl Report {
         }
         let _ = writeln!(s, "{header}\n{rule}");
         for c in &self.cases {
-            let _ = write!(
-                s,
-                "| {} | {} | {}x{} | {} {} | {:.1} |",
-                c.sweep.name(),
-                c.cameras,
-                c.width,
-                c.height,
-                c.points,
-                c.points_source,
-                c.rho
-            );
+            s.push_str(&c.row_cells());
             for name in &names {
                 let _ = write!(s, " {} |", c.baseline(name).map_or("-".into(), |b| ms(c.baselines[b].query.median_ms)));
             }

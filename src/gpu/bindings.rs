@@ -41,89 +41,83 @@ pub struct Shader {
     pub bindings: &'static [Binding],
 }
 
-/// An entry point and the bindings it uses (a subset of its shader's, by name, in binding order).
+/// An entry point and the bindings it uses.
 #[derive(Debug)]
 pub struct Entry {
     pub shader: &'static Shader,
     pub name: &'static str,
-    pub uses: &'static [&'static str],
+    pub uses: Uses,
 }
 
-pub const MAP_BUILD: Shader = Shader {
-    name: "map_build",
-    source: include_str!("../../shaders/map_build.wgsl"),
-    bindings: &[uniform("params"), storage_rw("rays"), storage_rw("visible")],
-};
+/// Which of its shader's bindings an entry point uses.
+#[derive(Debug)]
+pub enum Uses {
+    All,
+    /// These, by name, in binding order.
+    Only(&'static [&'static str]),
+}
 
-pub const FRAME_EVIDENCE: Shader = Shader {
-    name: "frame_evidence",
-    source: include_str!("../../shaders/frame_evidence.wgsl"),
-    bindings: &[
-        uniform("params"),
-        storage("depth_in"),
-        storage("robot_in"),
-        storage_rw("evidence_depth"),
-        storage_rw("observed"),
-    ],
-};
+/// `shader!("name": kind binding, ...)`: `shaders/name.wgsl` and its bindings in order.
+macro_rules! shader {
+    ($name:literal: $($kind:ident $binding:ident),* $(,)?) => {
+        Shader {
+            name: $name,
+            source: include_str!(concat!("../../shaders/", $name, ".wgsl")),
+            bindings: &[$($kind(stringify!($binding))),*],
+        }
+    };
+}
 
-pub const QUERY: Shader = Shader {
-    name: "query",
-    source: include_str!("../../shaders/query.wgsl"),
-    bindings: &[
-        uniform("params"),
-        storage("boundaries"),
-        storage("secondaries"),
-        storage("rays"),
-        storage("visible"),
-        storage("evidence_depth"),
-        storage("observed"),
-        storage("points"),
-        storage_rw("partials"),
-    ],
-};
-
-pub const QUERY_REDUCE: Shader = Shader {
-    name: "query_reduce",
-    source: include_str!("../../shaders/query_reduce.wgsl"),
-    bindings: &[uniform("params"), storage("points"), storage("partials"), storage_rw("accums")],
-};
+pub const MAP_BUILD: Shader = shader!("map_build": uniform params, storage_rw rays, storage_rw visible);
+pub const FRAME_EVIDENCE: Shader = shader!("frame_evidence":
+    uniform params, storage depth_in, storage robot_in, storage_rw evidence_depth, storage_rw observed);
+pub const QUERY: Shader = shader!("query":
+    uniform params, storage boundaries, storage secondaries, storage rays, storage visible,
+    storage evidence_depth, storage observed, storage points, storage_rw partials);
+pub const QUERY_REDUCE: Shader = shader!("query_reduce":
+    uniform params, storage points, storage partials, storage_rw accums);
 
 /// Every WGSL file of the GPU path.
 pub const SHADERS: [&Shader; 4] = [&MAP_BUILD, &FRAME_EVIDENCE, &QUERY, &QUERY_REDUCE];
 
-pub const CORNER_RAYS: Entry = Entry { shader: &MAP_BUILD, name: "corner_rays", uses: &["params", "rays"] };
-pub const VISIBLE_INTERVALS: Entry =
-    Entry { shader: &MAP_BUILD, name: "visible_intervals", uses: &["params", "rays", "visible"] };
-pub const FRAME_EVIDENCE_ENTRY: Entry = Entry {
-    shader: &FRAME_EVIDENCE,
-    name: "frame_evidence",
-    uses: &["params", "depth_in", "robot_in", "evidence_depth", "observed"],
-};
-pub const QUERY_ENTRY: Entry = Entry {
-    shader: &QUERY,
-    name: "query",
-    uses: &["params", "boundaries", "secondaries", "rays", "visible", "evidence_depth", "observed", "points", "partials"],
-};
-pub const QUERY_REDUCE_ENTRY: Entry =
-    Entry { shader: &QUERY_REDUCE, name: "query_reduce", uses: &["params", "points", "partials", "accums"] };
+pub const CORNER_RAYS: Entry = Entry { shader: &MAP_BUILD, name: "corner_rays", uses: Uses::Only(&["params", "rays"]) };
+pub const VISIBLE_INTERVALS: Entry = Entry { shader: &MAP_BUILD, name: "visible_intervals", uses: Uses::All };
+pub const FRAME_EVIDENCE_ENTRY: Entry = Entry { shader: &FRAME_EVIDENCE, name: "frame_evidence", uses: Uses::All };
+pub const QUERY_ENTRY: Entry = Entry { shader: &QUERY, name: "query", uses: Uses::All };
+pub const QUERY_REDUCE_ENTRY: Entry = Entry { shader: &QUERY_REDUCE, name: "query_reduce", uses: Uses::All };
 
 /// Every entry point of the GPU path.
-pub const ENTRIES: [&Entry; 5] = [&CORNER_RAYS, &VISIBLE_INTERVALS, &FRAME_EVIDENCE_ENTRY, &QUERY_ENTRY, &QUERY_REDUCE_ENTRY];
+pub const ENTRIES: [&Entry; 5] =
+    [&CORNER_RAYS, &VISIBLE_INTERVALS, &FRAME_EVIDENCE_ENTRY, &QUERY_ENTRY, &QUERY_REDUCE_ENTRY];
 
 impl Entry {
-    /// `(binding number, binding)` of each binding the entry point uses.
-    pub fn bindings(&self) -> impl Iterator<Item = (u32, Binding)> + '_ {
-        self.uses.iter().map(|name| {
-            let n = self.shader.bindings.iter().position(|b| b.name == *name);
-            let n = n.unwrap_or_else(|| panic!("{}: `{name}` is not a binding of {}.wgsl", self.name, self.shader.name));
-            (n as u32, self.shader.bindings[n])
-        })
+    /// `(binding number, binding)` of each binding the entry point uses, in binding order.
+    pub fn bindings(&self) -> Vec<(u32, Binding)> {
+        let all = self.shader.bindings.iter().copied().enumerate().map(|(n, b)| (n as u32, b));
+        match self.uses {
+            Uses::All => all.collect(),
+            Uses::Only(names) => {
+                let used: Vec<_> = all.filter(|(_, b)| names.contains(&b.name)).collect();
+                assert_eq!(
+                    used.len(),
+                    names.len(),
+                    "{}: a name in `uses` is not a binding of {}.wgsl",
+                    self.name,
+                    self.shader.name
+                );
+                used
+            }
+        }
+    }
+
+    /// The names of the bindings the entry point uses, in binding order.
+    pub fn used_names(&self) -> Vec<&'static str> {
+        self.bindings().into_iter().map(|(_, b)| b.name).collect()
     }
 
     /// Storage bindings the entry point uses.
     pub fn storage_count(&self) -> u32 {
-        self.bindings().filter(|(_, b)| b.kind != Kind::Uniform).count() as u32
+        self.bindings().iter().filter(|(_, b)| b.kind != Kind::Uniform).count() as u32
     }
 
     /// A bind group of `buffers`, each named like the WGSL variable it binds. A missing, extra
@@ -135,9 +129,10 @@ impl Entry {
         buffers: &[(&str, &wgpu::Buffer)],
     ) -> wgpu::BindGroup {
         let given: Vec<&str> = buffers.iter().map(|(n, _)| *n).collect();
-        assert_eq!(given, self.uses, "{}: buffers given against the bindings it uses", self.name);
+        assert_eq!(given, self.used_names(), "{}: buffers given against the bindings it uses", self.name);
         let entries: Vec<wgpu::BindGroupEntry> = self
             .bindings()
+            .into_iter()
             .zip(buffers)
             .map(|((binding, _), (_, buffer))| wgpu::BindGroupEntry { binding, resource: buffer.as_entire_binding() })
             .collect();

@@ -85,7 +85,8 @@ impl GpuQuery {
         }
         scoped(device, "building the pipelines and the map", || -> Result<Self, GpuError> {
             let map = MapBuildPass::new(device, queue, &plan, &limits)?;
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("map build") });
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("map build") });
             map.record(&mut encoder);
             queue.submit([encoder.finish()]);
             let evidence = FrameEvidencePass::new(device, &plan, &limits)?;
@@ -135,7 +136,12 @@ impl GpuQuery {
 
     /// Uploads 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per
     /// camera in rig order, and computes their evidence.
-    pub fn upload_frame_u16(&mut self, depth: &[&[u16]], robot: Option<&[&[u16]]>, shadow: RobotShadow) -> Result<(), GpuError> {
+    pub fn upload_frame_u16(
+        &mut self,
+        depth: &[&[u16]],
+        robot: Option<&[&[u16]]>,
+        shadow: RobotShadow,
+    ) -> Result<(), GpuError> {
         self.frame_ready = false;
         self.scratch.words.pack_u16(&self.plan, depth, robot)?;
         self.run_evidence(shadow)
@@ -208,7 +214,11 @@ impl GpuQuery {
             if self.poison {
                 self.queue.write_buffer(&self.reduce.accums, 0, bytemuck::cast_slice(&s.poison[..n as usize]));
                 if job_count > 0 {
-                    self.queue.write_buffer(&self.query.partials, 0, bytemuck::cast_slice(&s.poison[..job_count as usize]));
+                    self.queue.write_buffer(
+                        &self.query.partials,
+                        0,
+                        bytemuck::cast_slice(&s.poison[..job_count as usize]),
+                    );
                 }
             }
             let mut encoder =
@@ -217,8 +227,14 @@ impl GpuQuery {
             self.reduce.record(&mut encoder, n, &self.limits)?;
             Ok(self.queue.submit([encoder.finish()]))
         })??;
-        let result =
-            read_back(&self.device, &self.reduce.staging, submission, &mut s.accums, self.timeout, "reading the query results back");
+        let result = read_back(
+            &self.device,
+            &self.reduce.staging,
+            submission,
+            &mut s.accums,
+            self.timeout,
+            "reading the query results back",
+        );
         self.check_lost()?;
         result?;
         Ok(&self.scratch.accums)

@@ -85,6 +85,36 @@ pub fn shader_source(name: &str) -> Option<String> {
     Some(format!("{}\n{LAYOUT_WGSL}\n{}", prelude(), shader.source))
 }
 
+/// WGSL `Pinhole`: the principal camera's intrinsics (pixels) and image size. Padded to 32
+/// bytes: a struct member of a uniform is followed by a multiple of 16 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Pinhole {
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+    pub width: u32,
+    pub height: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+}
+
+impl From<&crate::camera::Intrinsics> for Pinhole {
+    fn from(i: &crate::camera::Intrinsics) -> Self {
+        Pinhole {
+            fx: i.fx as f32,
+            fy: i.fy as f32,
+            cx: i.cx as f32,
+            cy: i.cy as f32,
+            width: i.width,
+            height: i.height,
+            pad0: 0,
+            pad1: 0,
+        }
+    }
+}
+
 /// WGSL `MapParams`: one secondary camera's map build.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -93,18 +123,15 @@ pub struct MapParams {
     pub m1: [f32; 4],
     pub m2: [f32; 4],
     pub origin: [f32; 4],
-    pub fx: f32,
-    pub fy: f32,
-    pub cx: f32,
-    pub cy: f32,
-    pub width: u32,
-    pub height: u32,
+    pub principal: Pinhole,
     pub k_width: u32,
     pub k_height: u32,
     pub d_min: f32,
     pub d_max: f32,
     pub corner_offset: u32,
     pub visible_offset: u32,
+    pub pad0: u32,
+    pub pad1: u32,
 }
 
 /// WGSL `Secondary`: a secondary camera as the query reads it.
@@ -157,12 +184,7 @@ pub struct QueryParams {
     pub trans: [f32; 4],
     pub ws_min: [f32; 4],
     pub ws_max: [f32; 4],
-    pub fx: f32,
-    pub fy: f32,
-    pub cx: f32,
-    pub cy: f32,
-    pub width: u32,
-    pub height: u32,
+    pub principal: Pinhole,
     pub cells: u32,
     pub secondary_count: u32,
     pub d_min: f32,
@@ -180,8 +202,6 @@ pub struct QueryParams {
     /// Bit `s`: ignore the `s`-th secondary camera.
     pub disabled_secondaries: u32,
     pub pad0: u32,
-    pub pad1: u32,
-    pub pad2: u32,
 }
 
 /// WGSL `PointJob`: a control point in the principal frame (metres), its projection (pixels)

@@ -14,7 +14,7 @@ pub mod plan;
 pub mod twin;
 
 pub use context::{AdapterPreference, GpuContext, describe_adapter};
-pub use gpu_query::{GpuEvidence, GpuMapTables, GpuQuery};
 pub use error::GpuError;
+pub use gpu_query::{GpuEvidence, GpuMapTables, GpuQuery};
 pub use plan::{Plan, PreparedPoint};
 pub use twin::CpuTwin;

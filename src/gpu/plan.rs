@@ -11,7 +11,8 @@ use crate::frame::{Frame, RobotShadow};
 use crate::grid::{DepthGrid, Quantization};
 use crate::map::DepthGridMap;
 use crate::query::{
-    Confirmation, ControlPoint, Mode, MonitoredVolume, PointResult, QueryOptions, Status, point_window, unmonitored_point,
+    Confirmation, ControlPoint, Mode, MonitoredVolume, PointResult, QueryOptions, Status, point_window,
+    unmonitored_point,
 };
 
 use super::error::GpuError;
@@ -122,18 +123,14 @@ impl Plan {
                 m1: v4(m[1]),
                 m2: v4(m[2]),
                 origin: v4(origin),
-                fx: i.fx as f32,
-                fy: i.fy as f32,
-                cx: i.cx as f32,
-                cy: i.cy as f32,
-                width: i.width,
-                height: i.height,
+                principal: Pinhole::from(&i),
                 k_width: k.width,
                 k_height: k.height,
                 d_min: grid.d_min() as f32,
                 d_max: grid.d_max() as f32,
                 corner_offset: s as u32 * corners,
                 visible_offset: s as u32 * pixels,
+                ..Default::default()
             });
             secondaries.push(Secondary {
                 origin: v4(origin),
@@ -160,12 +157,7 @@ impl Plan {
             trans: v4(t),
             ws_min: workspace_grown.map_or([0.0; 4], |w| v4(w.0)),
             ws_max: workspace_grown.map_or([0.0; 4], |w| v4(w.1)),
-            fx: i.fx as f32,
-            fy: i.fy as f32,
-            cx: i.cx as f32,
-            cy: i.cy as f32,
-            width: i.width,
-            height: i.height,
+            principal: Pinhole::from(&i),
             cells: grid.cells(),
             secondary_count: secondaries.len() as u32,
             d_min: p.d_min as f32,

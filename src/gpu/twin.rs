@@ -61,7 +61,12 @@ impl CpuTwin {
         Ok(())
     }
 
-    pub fn upload_frame_u16(&mut self, depth: &[&[u16]], robot: Option<&[&[u16]]>, shadow: RobotShadow) -> Result<(), GpuError> {
+    pub fn upload_frame_u16(
+        &mut self,
+        depth: &[&[u16]],
+        robot: Option<&[&[u16]]>,
+        shadow: RobotShadow,
+    ) -> Result<(), GpuError> {
         self.frame_ready = false;
         self.words.pack_u16(&self.plan, depth, robot)?;
         self.run_evidence(shadow);
@@ -70,7 +75,13 @@ impl CpuTwin {
 
     fn run_evidence(&mut self, shadow: RobotShadow) {
         let params = self.words.params(&self.plan, shadow);
-        cpu::frame_evidence(&params, &self.words.depth, &self.words.robot, &mut self.evidence_depth, &mut self.observed);
+        cpu::frame_evidence(
+            &params,
+            &self.words.depth,
+            &self.words.robot,
+            &mut self.evidence_depth,
+            &mut self.observed,
+        );
         self.frame_ready = true;
     }
 

@@ -147,6 +147,14 @@ impl Prepared {
     }
 }
 
+/// A cell of the grid: principal pixel `(gx, gy)`, depth index `gd`.
+#[derive(Clone, Copy)]
+struct Cell {
+    gx: u32,
+    gy: u32,
+    gd: u32,
+}
+
 /// A principal pixel: its column `(gx, gy)` and row-major index.
 #[derive(Clone, Copy)]
 struct Column {
@@ -260,7 +268,8 @@ impl<'m> Query<'m> {
             Some(cache) if cache.evidence == evidence.id() => cache.clone(),
             _ => {
                 let i = self.map.rig().principal().intrinsics;
-                let cache = Arc::new(FrameCache::new(evidence, i.width as usize, i.height as usize, self.map.grid().cells()));
+                let cache =
+                    Arc::new(FrameCache::new(evidence, i.width as usize, i.height as usize, self.map.grid().cells()));
                 *slot = Some(cache.clone());
                 cache
             }
@@ -498,7 +507,8 @@ impl<'m> Query<'m> {
         slices.reset();
         let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
-            let obstacle = (surface == Some(g) || self.is_confirmed_cached(evidence, cache, gx, gy, g, options, slices))
+            let obstacle = (surface == Some(g)
+                || self.is_confirmed_cached(evidence, cache, Cell { gx, gy, gd: g }, options, slices))
                 && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
@@ -557,22 +567,20 @@ impl<'m> Query<'m> {
     /// sees all of it (errata items 3, 4). A cell no secondary camera sees stays an obstacle.
     pub fn is_confirmed(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> bool {
         let mut slices = SliceCache::new(self.map.secondaries().len());
-        self.is_confirmed_cached(evidence, &self.frame_cache(evidence), gx, gy, gd, options, &mut slices)
+        self.is_confirmed_cached(evidence, &self.frame_cache(evidence), Cell { gx, gy, gd }, options, &mut slices)
     }
 
     /// [`Query::is_confirmed`] with the column's projected cell boundaries kept in `slices`, which
     /// must have been reset for this column.
-    #[expect(clippy::too_many_arguments, reason = "a cell, the frame's state and the scan's cache")]
     fn is_confirmed_cached(
         &self,
         evidence: &Evidence,
         cache: &FrameCache,
-        gx: u32,
-        gy: u32,
-        gd: u32,
+        cell: Cell,
         options: &QueryOptions,
         slices: &mut SliceCache,
     ) -> bool {
+        let Cell { gx, gy, gd } = cell;
         if options.principal_only {
             return true;
         }
@@ -580,25 +588,17 @@ impl<'m> Query<'m> {
         if memo && let Some(verdict) = cache.verdicts.get(gx as usize, gy as usize, gd) {
             return verdict;
         }
-        let confirmed = self.confirm(evidence, gx, gy, gd, options, slices);
+        let confirmed = self.confirm(evidence, cell, options, slices);
         if memo {
             cache.verdicts.set(gx as usize, gy as usize, gd, confirmed);
         }
         confirmed
     }
 
-    fn confirm(
-        &self,
-        evidence: &Evidence,
-        gx: u32,
-        gy: u32,
-        gd: u32,
-        options: &QueryOptions,
-        slices: &mut SliceCache,
-    ) -> bool {
+    fn confirm(&self, evidence: &Evidence, cell: Cell, options: &QueryOptions, slices: &mut SliceCache) -> bool {
         for s in 0..self.map.secondaries().len() {
             if !options.is_disabled(s)
-                && self.verdict(evidence, s, gx, gy, gd, options.confirmation, slices) == SecondaryVerdict::Clears
+                && self.verdict(evidence, s, cell, options.confirmation, slices) == SecondaryVerdict::Clears
             {
                 return false;
             }
@@ -607,14 +607,11 @@ impl<'m> Query<'m> {
     }
 
     /// What secondary camera `s` (principal excluded) says of cell `(gx, gy, gd)`.
-    #[expect(clippy::too_many_arguments, reason = "a cell, a camera and the scan's cache")]
     fn verdict(
         &self,
         evidence: &Evidence,
         s: usize,
-        gx: u32,
-        gy: u32,
-        gd: u32,
+        Cell { gx, gy, gd }: Cell,
         confirmation: Confirmation,
         slices: &mut SliceCache,
     ) -> SecondaryVerdict {
@@ -664,10 +661,8 @@ impl<'m> Query<'m> {
         let mut slices = SliceCache::new(secondaries);
         let verdicts: Vec<Option<SecondaryVerdict>> = (0..secondaries)
             .map(|s| {
-                (principal == PrincipalView::Gray
-                    && !options.principal_only
-                    && !options.is_disabled(s))
-                    .then(|| self.verdict(evidence, s, gx, gy, gd, options.confirmation, &mut slices))
+                (principal == PrincipalView::Gray && !options.principal_only && !options.is_disabled(s))
+                    .then(|| self.verdict(evidence, s, Cell { gx, gy, gd }, options.confirmation, &mut slices))
             })
             .collect();
         let obstacle = match principal {

@@ -9,7 +9,7 @@ pub mod result;
 pub mod window;
 
 pub use control_point::{ControlPoint, load_points_csv, parse_points_csv, validate_points};
-pub use monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 pub use evaluate::{CellState, Confirmation, Mode, PrincipalView, Query, QueryOptions, SecondaryVerdict};
+pub use monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 pub use result::{PointResult, Status};
 pub use window::{PixelWindow, surveillance_window, surveillance_window_printed};

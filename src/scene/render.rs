@@ -73,7 +73,8 @@ impl Scene {
         let mut render = self.render(camera);
         measure(&mut render);
         let i = camera.intrinsics;
-        let image = |m: Vec<f32>| DepthImage::from_metres(i.width, i.height, m).expect("a render has its camera's size");
+        let image =
+            |m: Vec<f32>| DepthImage::from_metres(i.width, i.height, m).expect("a render has its camera's size");
         CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)) }
     }
 

@@ -4,11 +4,15 @@ use crate::gpu::layout::{MIN_DEPTH_K, MapParams};
 
 /// Twin of the `corner_rays` entry point: `a = K_k R_kp u` of every principal pixel corner.
 pub fn corner_rays(params: &MapParams, rays: &mut [[f32; 4]]) {
-    let cw = params.width + 1;
-    for c in 0..cw * (params.height + 1) {
+    let cw = params.principal.width + 1;
+    for c in 0..cw * (params.principal.height + 1) {
         let i = c % cw;
         let j = c / cw;
-        let u = [(i as f32 - 0.5 - params.cx) / params.fx, (j as f32 - 0.5 - params.cy) / params.fy, 1.0];
+        let u = [
+            (i as f32 - 0.5 - params.principal.cx) / params.principal.fx,
+            (j as f32 - 0.5 - params.principal.cy) / params.principal.fy,
+            1.0,
+        ];
         let a: [f32; 3] = std::array::from_fn(|r| params.m0[r] * u[0] + params.m1[r] * u[1] + params.m2[r] * u[2]);
         rays[(params.corner_offset + c) as usize] = [a[0], a[1], a[2], 0.0];
     }
@@ -16,10 +20,10 @@ pub fn corner_rays(params: &MapParams, rays: &mut [[f32; 4]]) {
 
 /// Twin of the `visible_intervals` entry point.
 pub fn visible_intervals(params: &MapParams, rays: &[[f32; 4]], visible: &mut [[f32; 2]]) {
-    for c in 0..params.width * params.height {
-        let gx = c % params.width;
-        let gy = c / params.width;
-        let cw = params.width + 1;
+    for c in 0..params.principal.width * params.principal.height {
+        let gx = c % params.principal.width;
+        let gy = c / params.principal.width;
+        let cw = params.principal.width + 1;
         let base = params.corner_offset + gy * cw + gx;
         let w = params.k_width as f32 - 0.5;
         let h = params.k_height as f32 - 0.5;

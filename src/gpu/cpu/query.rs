@@ -92,7 +92,11 @@ impl QueryBindings<'_> {
         let params = self.params;
         let hx = clamp(px, gx as f32 - 0.5, gx as f32 + 0.5);
         let hy = clamp(py, gy as f32 - 0.5, gy as f32 + 0.5);
-        let u = Vec3::new((hx - params.cx) / params.fx, (hy - params.cy) / params.fy, 1.0);
+        let u = Vec3::new(
+            (hx - params.principal.cx) / params.principal.fx,
+            (hy - params.principal.cy) / params.principal.fy,
+            1.0,
+        );
         let uu = u.dot(u);
         let t_star = p.dot(u) / uu;
         let e = p - u * t_star;
@@ -115,8 +119,8 @@ impl QueryBindings<'_> {
         }
         let near_t = self.near(gd);
         let far_t = self.far(gd);
-        let cw = params.width + 1;
-        let pixel = gy * params.width + gx;
+        let cw = params.principal.width + 1;
+        let pixel = gy * params.principal.width + gx;
         for s in 0..params.secondary_count as usize {
             if (params.disabled_secondaries & (1 << s)) != 0 {
                 continue;
@@ -265,7 +269,7 @@ impl QueryBindings<'_> {
         let miss = PixelHit { found: false, d: 0.0, o: Vec3::ZERO };
         let limit = point.rho;
         let p = Vec3::from(point.p);
-        let pixel = gy * self.params.width + gx;
+        let pixel = gy * self.params.principal.width + gx;
         let start = self.evidence_depth[pixel as usize];
         if start >= p.z + limit {
             return miss;

@@ -29,7 +29,12 @@ pub struct MapBuildPass {
 }
 
 impl MapBuildPass {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, plan: &Plan, limits: &wgpu::Limits) -> Result<Self, GpuError> {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        plan: &Plan,
+        limits: &wgpu::Limits,
+    ) -> Result<Self, GpuError> {
         let s = plan.secondaries.len().max(1) as u64;
         let rays_size = check_binding(limits, "the map's corner rays", s * plan.corners as u64 * 16)?;
         let visible_size = check_binding(limits, "the map's visible intervals", s * plan.pixels() as u64 * 8)?;
@@ -45,7 +50,8 @@ impl MapBuildPass {
                 queue.write_buffer(&u, 0, bytemuck::bytes_of(params));
                 CameraBuild {
                     corners_bind: corner_rays.bind(device, &[("params", &u), ("rays", &rays)]),
-                    visible_bind: visible_intervals.bind(device, &[("params", &u), ("rays", &rays), ("visible", &visible)]),
+                    visible_bind: visible_intervals
+                        .bind(device, &[("params", &u), ("rays", &rays), ("visible", &visible)]),
                     _params: u,
                 }
             })

@@ -23,7 +23,12 @@ pub(crate) const READBACK: wgpu::BufferUsages = wgpu::BufferUsages::MAP_READ.uni
 
 pub(crate) fn buffer(device: &wgpu::Device, label: &'static str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
     // wgpu refuses empty bindings; 16 bytes is the smallest any struct here takes.
-    device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: size.max(16), usage, mapped_at_creation: false })
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage,
+        mapped_at_creation: false,
+    })
 }
 
 /// A compute pipeline of one entry point and the layout of its group 0 (wgpu derives it from the
@@ -61,8 +66,8 @@ impl ComputePipeline {
 
     /// Records one dispatch of `groups` workgroups (see [`dispatch_grid`]).
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder, bind: &wgpu::BindGroup, groups: (u32, u32)) {
-        let mut pass =
-            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.entry.name), timestamp_writes: None });
+        let mut pass = encoder
+            .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.entry.name), timestamp_writes: None });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind, &[]);
         pass.dispatch_workgroups(groups.0, groups.1, 1);

@@ -36,11 +36,16 @@ impl QueryPass {
         let params = buffer(device, "query params", size_of::<QueryParams>() as u64, UNIFORM);
         let boundaries = buffer(device, "grid boundaries", plan.boundaries.len() as u64 * 4, STORAGE);
         queue.write_buffer(&boundaries, 0, bytemuck::cast_slice(&plan.boundaries));
-        let secondaries =
-            buffer(device, "secondary cameras", (plan.secondaries.len().max(1) * size_of::<Secondary>()) as u64, STORAGE);
+        let secondaries = buffer(
+            device,
+            "secondary cameras",
+            (plan.secondaries.len().max(1) * size_of::<Secondary>()) as u64,
+            STORAGE,
+        );
         queue.write_buffer(&secondaries, 0, bytemuck::cast_slice(&plan.secondaries));
         let (point_buffer, partials) = job_buffers(device, points, jobs);
-        let bind = bind(&pipeline, device, [&params, &boundaries, &secondaries], (map, evidence), (&point_buffer, &partials));
+        let bind =
+            bind(&pipeline, device, [&params, &boundaries, &secondaries], (map, evidence), (&point_buffer, &partials));
         QueryPass {
             pipeline,
             params,
@@ -71,7 +76,11 @@ impl QueryPass {
         let accum = size_of::<Accum>() as u64;
         let max_jobs = (limit / accum).min(u32::MAX as u64) as u32;
         if jobs > max_jobs {
-            return Err(GpuError::BindingTooLarge { binding: "the query's per-tile partials", needed: jobs as u64 * accum, limit });
+            return Err(GpuError::BindingTooLarge {
+                binding: "the query's per-tile partials",
+                needed: jobs as u64 * accum,
+                limit,
+            });
         }
         self.point_capacity = points.max(self.point_capacity).next_power_of_two();
         self.job_capacity = jobs.max(self.job_capacity).next_power_of_two().min(max_jobs);

@@ -45,7 +45,12 @@ impl QueryReducePass {
 
     /// Records the reduction of `points` points and the copy of their results to the staging
     /// buffer.
-    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, points: u32, limits: &wgpu::Limits) -> Result<(), GpuError> {
+    pub fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        points: u32,
+        limits: &wgpu::Limits,
+    ) -> Result<(), GpuError> {
         self.pipeline.record(encoder, &self.bind, dispatch_grid(points.div_ceil(WG_LINEAR), limits)?);
         encoder.copy_buffer_to_buffer(&self.accums, 0, &self.staging, 0, points as u64 * size_of::<Accum>() as u64);
         Ok(())
