@@ -27,6 +27,12 @@ fn bundled_inputs() -> (Rig, Frame, Vec<ControlPoint>) {
 
 fn bundled(c: &mut Criterion) {
     let (rig, frame, points) = bundled_inputs();
+    let (_, scene, _) = depthgrid::scene::bundled::scene();
+    let mut group = c.benchmark_group("scene_render");
+    group.sample_size(10);
+    group.bench_function("bundled_principal_view_640x480", |b| b.iter(|| black_box(scene.render(rig.principal()))));
+    group.finish();
+
     let map = DepthGridMap::build(&rig, &mut |_| {});
     let query = Query::new(&map);
     let shadow = RobotShadow::default();

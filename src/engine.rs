@@ -40,6 +40,7 @@ impl std::str::FromStr for Backend {
 /// A device engines run on: the CPU, a GPU (its handles are shared, so many maps can use one
 /// device, and a host such as the inspector lends its own), or the GPU path's CPU twins.
 #[derive(Clone, Debug)]
+#[expect(clippy::large_enum_variant, reason = "made once per device, never moved in a loop")]
 pub enum Target {
     Cpu,
     Gpu(GpuDevice),

@@ -541,13 +541,30 @@ fn bundled_assets_hold_the_scene() {
     assert!(total < 1_000_000, "assets take {total} bytes");
 }
 
-/// Renders both bundled views and reports the time (not asserted: it depends on the machine).
+/// Every surface pixel of the bundled views lies on a solid of the scene, checked with the
+/// primitives' exact distance functions (not the ray caster's intersections): a rendered depth
+/// off by more than 10 µm along the ray fails. (The render's time is in the criterion bench,
+/// `scene_render`, not asserted here.)
 #[test]
-fn bundled_render_time() {
+fn bundled_render_depths_lie_on_the_scene_surfaces() {
     let (rig, scene, _) = bundled::scene();
-    let start = std::time::Instant::now();
     for camera in &rig.cameras {
-        scene.render(camera);
+        let render = scene.render(camera);
+        let i = camera.intrinsics;
+        let mut surface = 0;
+        for y in (0..i.height).step_by(7) {
+            for x in (0..i.width).step_by(7) {
+                let z = render.depth[render.index(x as usize, y as usize)] as f64;
+                if z == 0.0 {
+                    continue;
+                }
+                let p = camera.world_from_camera.transform_point(i.ray_camera(x as f64, y as f64) * z);
+                let gap = scene.distance_to_obstacles(p).min(scene.distance_to_robot(p));
+                // f32 depth: a relative error of 2^-24 along the ray, plus the 10 µm allowed.
+                assert!(gap <= 1e-5 + z * 1e-7, "{} pixel ({x}, {y}): depth {z} m is {gap} m off any surface", camera.name);
+                surface += 1;
+            }
+        }
+        assert!(surface > 3000, "{}: only {surface} sampled pixels see a surface", camera.name);
     }
-    eprintln!("rendered {} 640x480 views in {:?}", rig.cameras.len(), start.elapsed());
 }

@@ -10,7 +10,8 @@
 //! point of the cell on the ray is at `ô_d = clamp(t*, d_1, d_2)`: that is what the query uses
 //! (never farther than the printed form, and equal on the point's own pixel). Both are a point
 //! of the cell, so both are upper bounds of the exact point-to-cell distance; the test
-//! `eq_5_7_error_against_exact_frustum_distance` measures by how much.
+//! `item6_eqs_5_7_are_upper_bounds_of_the_exact_distance_with_measured_error` (`tests/errata.rs`)
+//! measures by how much.
 
 use glam::DVec3;
 
