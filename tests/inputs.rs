@@ -1312,3 +1312,25 @@ fn frame_remap_table_for_other_intrinsics_is_refused() {
         expect_frame_err(Frame::from_slices(&rig, &[&a, &b], None), Path::new("<slices>"), "right", &["remap table"]);
     assert!(msg.contains("intrinsics"), "{msg}");
 }
+
+/// A rig with more secondaries than the per-camera masks have bits is refused at load, naming
+/// the field (a `1 << s` past 63 would have switched off the wrong camera).
+#[test]
+fn rig_more_cameras_than_the_masks_hold() {
+    let extra = |n: usize| {
+        let cameras: String = (0..n)
+            .map(|k| {
+                format!(
+                    "\n[[camera]]\nname = \"extra{k}\"\nwidth = 4\nheight = 4\nfx = 5.0\nfy = 5.0\ncx = 1.5\ncy = 1.5\n\
+                     translation = [0.0, 1.5, 1.0]\nquaternion = [1.0, 0.0, 0.0, 0.0]\n"
+                )
+            })
+            .collect();
+        base_toml() + &cameras
+    };
+    let max = depthgrid::rig::MAX_SECONDARIES;
+    // The base rig has 3 cameras: a principal and 2 secondaries.
+    assert!(parse(&extra(max - 2)).is_ok(), "{} secondaries are allowed", max);
+    let msg = expect_rig_field(&extra(max - 1), None, "camera");
+    assert!(msg.contains(&format!("{}", max + 2)) && msg.contains(&format!("{max} secondaries")), "{msg}");
+}

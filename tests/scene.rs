@@ -561,7 +561,11 @@ fn bundled_render_depths_lie_on_the_scene_surfaces() {
                 let p = camera.world_from_camera.transform_point(i.ray_camera(x as f64, y as f64) * z);
                 let gap = scene.distance_to_obstacles(p).min(scene.distance_to_robot(p));
                 // f32 depth: a relative error of 2^-24 along the ray, plus the 10 µm allowed.
-                assert!(gap <= 1e-5 + z * 1e-7, "{} pixel ({x}, {y}): depth {z} m is {gap} m off any surface", camera.name);
+                assert!(
+                    gap <= 1e-5 + z * 1e-7,
+                    "{} pixel ({x}, {y}): depth {z} m is {gap} m off any surface",
+                    camera.name
+                );
                 surface += 1;
             }
         }
