@@ -35,20 +35,22 @@ impl Inputs {
     }
 
     /// Loads what `paths` names, or the bundled scene when it names nothing. Errors are the
-    /// library's messages (file, camera, field), ready to show.
-    pub fn load(paths: &InputPaths) -> Result<Self, String> {
+    /// library's (file, camera, field).
+    pub fn load(paths: &InputPaths) -> depthgrid::Result<Self> {
+        let missing = |option: &str| depthgrid::Error::Option {
+            option: option.into(),
+            message: "missing: give --rig, --frames and --points together, or none".into(),
+        };
         let (rig_path, frames) = match (&paths.rig, &paths.frames, &paths.points) {
             (None, None, None) => return Ok(Inputs::bundled()),
             (Some(rig), Some(frames), _) => (rig, frames),
-            (None, _, _) => return Err("--rig is missing: give --rig, --frames and --points together, or none".into()),
-            (Some(_), None, _) => {
-                return Err("--frames is missing: give --rig, --frames and --points together, or none".into());
-            }
+            (None, _, _) => return Err(missing("rig")),
+            (Some(_), None, _) => return Err(missing("frames")),
         };
-        let rig = Rig::load(rig_path).map_err(|e| e.to_string())?;
-        let frame = Frame::load_dir(&rig, frames).map_err(|e| e.to_string())?;
+        let rig = Rig::load(rig_path)?;
+        let frame = Frame::load_dir(&rig, frames)?;
         let points = match &paths.points {
-            Some(p) => load_points_csv(p).map_err(|e| e.to_string())?,
+            Some(p) => load_points_csv(p)?,
             None => Vec::new(),
         };
         Ok(Inputs { rig, frame, points, source: describe(rig_path, frames, paths.points.as_deref()) })

@@ -133,7 +133,7 @@ pub struct Inspector {
 
 impl Inspector {
     /// An inspector of `inputs`, or of nothing with the error shown.
-    pub fn new(inputs: Result<Inputs, String>, clock: Arc<dyn Clock>) -> Self {
+    pub fn new(inputs: depthgrid::Result<Inputs>, clock: Arc<dyn Clock>) -> Self {
         let mut inspector = Inspector {
             view: View::Principal,
             settings: Settings { row_gy: 0, depth_gd: 0, rho: depthgrid::scene::bundled::RHO, disabled_secondaries: 0 },
@@ -163,7 +163,7 @@ impl Inspector {
     }
 
     /// Replaces what is inspected; on error the old data goes and the message stays on screen.
-    pub fn set_inputs(&mut self, inputs: Result<Inputs, String>) {
+    pub fn set_inputs(&mut self, inputs: depthgrid::Result<Inputs>) {
         self.live = None;
         self.hovered = None;
         match inputs {
@@ -202,8 +202,8 @@ impl Inspector {
                     }
                 }
             }
-            Err(message) => {
-                self.error = Some(message);
+            Err(e) => {
+                self.error = Some(e.to_string());
                 self.data = None;
             }
         }

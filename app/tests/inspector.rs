@@ -221,7 +221,7 @@ fn the_bundled_files_load_from_command_line_paths() {
     assert_eq!(inputs.points.len(), 9);
     assert_eq!(inputs.rig.cameras.len(), 2);
     let paths = InputPaths { points: Some(assets.join("rig.toml")), ..paths };
-    let error = Inputs::load(&paths).unwrap_err();
+    let error = Inputs::load(&paths).unwrap_err().to_string();
     assert!(error.contains("rig.toml") && error.contains("header"), "{error}");
 }
 
