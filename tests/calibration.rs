@@ -1,42 +1,165 @@
-//! The calibration check on the bundled scene: the rig it was rendered with passes, noisy or not;
-//! the same frames judged with the secondary camera's pose off by 2° or 5 cm fail.
+//! The calibration check on randomized cells: 2 to 4 Kinect-like cameras around a cell with a
+//! floor, a table, boxes, a robot and people who hide much of what one camera sees from another,
+//! rendered by the scene's ray caster with Kinect noise, dropouts and black spots.
+//!
+//! The reference is the rig the frames were rendered with: a perturbed rig's error is the exact
+//! correction from the perturbed pose back to that one, so the estimate is compared with the
+//! applied perturbation, not with itself. Each test fails both ways: the true rig must pass and
+//! the perturbed one must fail.
 
+mod common;
+
+use std::f64::consts::TAU;
+use std::path::Path;
 use std::sync::OnceLock;
 
-use depthgrid::calibration::{CalibrationOptions, Verdict, check_calibration};
+use common::{SplitMix64, camera, intrinsics, look_at, rig, uniform_grid};
+use depthgrid::calibration::{
+    CalibrationError, CalibrationOptions, CalibrationReport, PoseCorrection, Verdict, check_calibration,
+    refined_rig, refined_rig_toml,
+};
 use depthgrid::camera::Pose;
 use depthgrid::frame::Frame;
 use depthgrid::rig::Rig;
-use depthgrid::scene::bundled;
+use depthgrid::scene::{Capsule, Cuboid, NoiseModel, Plane, Primitive, Scene, Sphere};
 use glam::{DMat3, DVec3};
 
-/// The bundled scene's frame rendered with the true rig: noise-free, and with the bundled noise
-/// (fixed seeds per camera).
-fn frames() -> &'static (Rig, Frame, Frame) {
-    static FRAMES: OnceLock<(Rig, Frame, Frame)> = OnceLock::new();
-    FRAMES.get_or_init(|| {
-        let (rig, scene, _) = bundled::scene();
-        let renders: Vec<_> = rig.cameras.iter().map(|c| scene.render(c)).collect();
-        let exact = frame(&rig, renders.iter().map(|r| r.depth.clone()).collect(), &renders);
-        let noise = bundled::bundled_noise();
-        let noisy_depth = renders
-            .iter()
-            .zip(&rig.cameras)
-            .map(|(r, c)| {
-                let mut d = r.depth.clone();
-                noise.apply(&mut d, r.width, r.height, bundled::noise_seed(&c.name));
-                d
-            })
-            .collect();
-        let noisy = frame(&rig, noisy_depth, &renders);
-        (rig, exact, noisy)
-    })
+/// A cell: the true rig, and the frame rendered with it.
+struct Cell {
+    name: String,
+    rig: Rig,
+    frame: Frame,
 }
 
-fn frame(rig: &Rig, depth: Vec<Vec<f32>>, renders: &[depthgrid::scene::DepthRender]) -> Frame {
+/// A standing person at `feet` (floor point), 1.6-1.9 m tall, arms out at random.
+fn person(rng: &mut SplitMix64, feet: DVec3) -> Vec<Primitive> {
+    let height = rng.range(1.6, 1.9);
+    let up = |z: f64| feet + DVec3::Z * z;
+    let side = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).normalize_or(DVec3::X);
+    let mut solids = vec![
+        Primitive::obstacle(Capsule { a: up(0.2), b: up(height - 0.4), radius: rng.range(0.15, 0.2) }),
+        Primitive::obstacle(Sphere { centre: up(height - 0.12), radius: 0.11 }),
+    ];
+    for s in [1.0, -1.0] {
+        let shoulder = up(height - 0.4) + side * 0.2 * s;
+        let hand = shoulder + (side * s * rng.range(0.0, 0.5) + DVec3::Z * rng.range(-0.6, 0.2)).clamp_length_max(0.6);
+        solids.push(Primitive::obstacle(Capsule { a: shoulder, b: hand, radius: 0.045 }));
+    }
+    solids
+}
+
+/// The floor, the walls of a room, 3 or 4 machines along them, a table, 4 to 7 boxes at random yaw, a robot at the centre, and one person near
+/// each camera's line of sight to the centre (between 0.9 and 2 m in front of it) plus one in the
+/// middle of the cell.
+fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
+    let mut p = vec![Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z })];
+    let yaw = |rng: &mut SplitMix64| DMat3::from_rotation_z(rng.range(0.0, TAU));
+    let table_at = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).clamp_length(0.7, 1.0);
+    p.push(Primitive::obstacle(Cuboid {
+        centre: table_at + DVec3::Z * 0.72,
+        half_extents: DVec3::new(0.6, 0.4, 0.03),
+        rotation: yaw(rng),
+    }));
+    // Walls of a room 4.5-5.5 m from the centre, turned at random, as around a real cell.
+    let room = rng.range(0.0, TAU);
+    for w in 0..4 {
+        let out = DMat3::from_rotation_z(room + w as f64 * TAU / 4.0) * DVec3::X;
+        p.push(Primitive::obstacle(Plane { point: out * rng.range(4.5, 5.5), normal: -out }));
+    }
+    // Machines and cabinets along the walls, beyond the cameras.
+    for _ in 0..3 + rng.below(2) {
+        let half = DVec3::new(rng.range(0.2, 0.5), rng.range(0.2, 0.5), rng.range(0.5, 0.9));
+        let at = DMat3::from_rotation_z(rng.range(0.0, TAU)) * DVec3::X * rng.range(3.7, 4.2) + DVec3::Z * half.z;
+        p.push(Primitive::obstacle(Cuboid { centre: at, half_extents: half, rotation: yaw(rng) }));
+    }
+    for _ in 0..4 + rng.below(4) {
+        let half = DVec3::new(rng.range(0.1, 0.35), rng.range(0.1, 0.35), rng.range(0.1, 0.4));
+        let at = DVec3::new(rng.range(-1.3, 1.3), rng.range(-1.3, 1.3), half.z);
+        p.push(Primitive::obstacle(Cuboid { centre: at, half_extents: half, rotation: yaw(rng) }));
+    }
+    // The robot: a pedestal and two links, left out by the check through the robot images.
+    let shoulder = DVec3::new(0.0, 0.0, 0.9);
+    let elbow = shoulder + DVec3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(-0.1, 0.3));
+    let wrist = elbow + DVec3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(-0.3, 0.1));
+    p.push(Primitive::robot(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, 0.25), DVec3::new(0.15, 0.15, 0.25))));
+    p.push(Primitive::robot(Capsule { a: DVec3::new(0.0, 0.0, 0.5), b: shoulder, radius: 0.08 }));
+    p.push(Primitive::robot(Capsule { a: shoulder, b: elbow, radius: 0.07 }));
+    p.push(Primitive::robot(Capsule { a: elbow, b: wrist, radius: 0.06 }));
+    for eye in eyes {
+        let towards = DVec3::new(-eye.x, -eye.y, 0.0).normalize();
+        let lateral = towards.cross(DVec3::Z) * rng.range(-0.4, 0.4);
+        let feet = DVec3::new(eye.x, eye.y, 0.0) + towards * rng.range(0.9, 2.0) + lateral;
+        p.extend(person(rng, feet));
+    }
+    let middle = DVec3::new(rng.range(-0.8, 0.8), rng.range(-0.8, 0.8), 0.0);
+    p.extend(person(rng, middle));
+    Scene::new(p)
+}
+
+/// A cell with `cameras` cameras 2.5-3.5 m from its centre, 1.4-2.2 m up, looking at a point
+/// near the robot; the secondaries 30°-90° in azimuth from the principal, either side.
+fn random_cell(seed: u64, cameras: usize) -> Cell {
+    let mut rng = SplitMix64::new(seed);
+    let base = rng.range(0.0, TAU);
+    let eyes: Vec<DVec3> = (0..cameras)
+        .map(|k| {
+            let azimuth = if k == 0 {
+                base
+            } else {
+                let side = if rng.unit() < 0.5 { -1.0 } else { 1.0 };
+                base + side * rng.range(30.0f64, 90.0).to_radians()
+            };
+            let r = rng.range(2.5, 3.5);
+            DVec3::new(r * azimuth.cos(), r * azimuth.sin(), rng.range(1.4, 2.2))
+        })
+        .collect();
+    let scene = cell_scene(&mut rng, &eyes);
+    let cams = eyes
+        .iter()
+        .enumerate()
+        .map(|(k, &eye)| {
+            let target = DVec3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(0.3, 0.8));
+            camera(&format!("cam{k}"), intrinsics(640, 480, 525.0), look_at(eye, target))
+        })
+        .collect();
+    let rig = rig(cams, uniform_grid(0.3, 0.01, 500));
+    let frame = render(&rig, &scene, NoiseModel::kinect(), seed);
+    Cell { name: format!("cell {seed:#x} ({cameras} cameras)"), rig, frame }
+}
+
+const MAX_RANGE_M: f32 = 7.0;
+
+/// The frame of `scene` seen by `rig` with `noise` (seeded per camera) and the exact robot images.
+fn render(rig: &Rig, scene: &Scene, noise: NoiseModel, seed: u64) -> Frame {
+    let renders: Vec<_> = rig.cameras.iter().map(|c| scene.render(c)).collect();
+    let depth: Vec<Vec<f32>> = renders
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            // A Kinect reads nothing beyond about 7 m (the floor would reach the horizon).
+            let mut d: Vec<f32> = r.depth.iter().map(|&z| if z <= MAX_RANGE_M { z } else { 0.0 }).collect();
+            noise.apply(&mut d, r.width, r.height, seed.wrapping_mul(31).wrapping_add(k as u64));
+            d
+        })
+        .collect();
     let depth: Vec<&[f32]> = depth.iter().map(Vec::as_slice).collect();
     let robot: Vec<&[f32]> = renders.iter().map(|r| r.robot.as_slice()).collect();
     Frame::from_slices(rig, &depth, Some(&robot)).unwrap()
+}
+
+/// The randomized cells, rendered once for all tests.
+fn cells() -> &'static [Cell] {
+    static CELLS: OnceLock<Vec<Cell>> = OnceLock::new();
+    CELLS.get_or_init(|| {
+        [(0xCA11_0001, 2), (0xCA11_0002, 3), (0xCA11_0003, 4), (0xCA11_0004, 3), (0xCA11_0005, 2), (0xCA11_0006, 4)]
+            .iter()
+            .map(|&(seed, n)| random_cell(seed, n))
+            .collect()
+    })
+}
+
+fn check(rig: &Rig, frame: &Frame) -> CalibrationReport {
+    check_calibration(rig, frame, &CalibrationOptions::default()).expect("frame matches rig")
 }
 
 /// The rig with camera `k`'s pose changed by `camera_from_perturbed` (in that camera's frame).
@@ -47,97 +170,306 @@ fn perturbed(rig: &Rig, k: usize, camera_from_perturbed: Pose) -> Rig {
     rig
 }
 
-fn rotated(axis: DVec3, degrees: f64) -> Pose {
-    Pose { rotation: DMat3::from_axis_angle(axis.normalize(), degrees.to_radians()), translation: DVec3::ZERO }
+/// The angle (degrees) of the rotation between two corrections.
+fn angle_between(a: &PoseCorrection, b: &PoseCorrection) -> f64 {
+    PoseCorrection { rotation: a.rotation * b.rotation.transpose(), translation: DVec3::ZERO }.angle_deg()
 }
 
-fn translated(t: DVec3) -> Pose {
-    Pose { rotation: DMat3::IDENTITY, translation: t }
-}
-
-fn left(rig: &Rig) -> usize {
-    rig.cameras.iter().position(|c| c.name == "left").unwrap()
-}
+/// The share of cameras that must pass (true rigs) or fail (perturbed ones) over all cells: the
+/// rest may be undecided (a direction the shared view leaves free, or an estimate within its
+/// uncertainty of a threshold), never the wrong verdict.
+const DECIDED_SHARE: f64 = 0.5;
 
 #[test]
-fn calibrated_rig_passes_noise_free_and_noisy() {
-    let (rig, exact, noisy) = frames();
-    for (what, frame) in [("noise-free", exact), ("noisy", noisy)] {
-        let report = check_calibration(rig, frame, &CalibrationOptions::default());
-        for c in &report.checks {
-            eprintln!("{what}: {}", c.message);
+fn true_rigs_never_fail_and_mostly_pass() {
+    let (mut passed, mut total) = (0, 0);
+    for cell in cells() {
+        let report = check(&cell.rig, &cell.frame);
+        eprintln!("{}:\n{}", cell.name, report.table());
+        assert_eq!(report.cameras.len(), cell.rig.cameras.len() - 1);
+        for c in &report.cameras {
+            total += 1;
+            match c.verdict {
+                Verdict::Passed => passed += 1,
+                Verdict::Undecided => {}
+                Verdict::Failed => panic!("{}: a true rig failed: {}", cell.name, c.reason),
+            }
+            let image = &c.residual_before;
+            assert_eq!(image.metres.len(), 640 * 480);
+            assert!(image.compared() > 10_000, "{}: {} pixels compared", cell.name, image.compared());
+            assert_eq!(c.residual_after.metres.len(), 640 * 480);
         }
-        assert!(report.passed(), "{what}: {}", report.summary());
-        let check = &report.checks[0];
-        assert!(check.compared > 40_000, "{what}: only {} pixels compared", check.compared);
-        // Occlusions: many pixels disagree in a correct rig too, which is why the verdict does not
-        // judge them one by one.
-        assert!(check.share_beyond > 0.1, "{what}: {}", check.message);
-        assert!(
-            check.block_median_abs_m < 0.6 * CalibrationOptions::default().max_block_median_m,
-            "{what}: {}",
-            check.message
-        );
-        assert_eq!(check.residual.iter().filter(|r| r.is_finite()).count(), check.compared);
     }
+    eprintln!("true rigs: {passed} of {total} secondary cameras passed, the rest undecided");
+    assert!(passed as f64 >= DECIDED_SHARE * total as f64, "only {passed} of {total} passed");
+}
+
+/// The perturbations applied to one secondary camera of each cell: 1° and 2° about random axes,
+/// 2 cm and 5 cm along random directions (camera frame).
+fn perturbations(rng: &mut SplitMix64) -> Vec<(String, Pose)> {
+    let mut out = Vec::new();
+    for degrees in [1.0f64, 2.0] {
+        let axis = rng.unit_vector();
+        let rotation = DMat3::from_axis_angle(axis, degrees.to_radians());
+        out.push((format!("{degrees}° about {axis:.2}"), Pose { rotation, translation: DVec3::ZERO }));
+    }
+    for metres in [0.02, 0.05] {
+        let t = rng.unit_vector() * metres;
+        out.push((format!("{} cm along {t:.3}", metres * 100.0), Pose { rotation: DMat3::IDENTITY, translation: t }));
+    }
+    out
 }
 
 #[test]
-fn secondary_rotated_by_two_degrees_fails() {
-    let (rig, exact, noisy) = frames();
-    let k = left(rig);
-    for axis in [DVec3::X, DVec3::Y, DVec3::Z, DVec3::new(1.0, 1.0, 0.0)] {
-        let wrong = perturbed(rig, k, rotated(axis, 2.0));
-        for (what, frame) in [("noise-free", exact), ("noisy", noisy)] {
-            let report = check_calibration(&wrong, frame, &CalibrationOptions::default());
-            let check = &report.checks[0];
-            eprintln!("2° about {axis}, {what}: {}", check.message);
-            assert_eq!(check.verdict, Verdict::Failed, "2° about {axis}, {what}: {}", check.message);
-            assert!(
-                check.block_median_abs_m > 1.5 * CalibrationOptions::default().max_block_median_m,
-                "{}",
-                check.message
+fn perturbed_secondaries_never_pass_and_fail_with_the_applied_error() {
+    let o = CalibrationOptions::default();
+    let (mut failed, mut total, mut determined, mut within_30) = (0, 0, 0, 0);
+    let mut worst = (0.0f64, 0.0f64);
+    for (n, cell) in cells().iter().enumerate() {
+        let mut rng = SplitMix64::new(0x9E27_0000 + n as u64);
+        let k = 1 + rng.below(cell.rig.cameras.len() - 1);
+        let truth = cell.rig.cameras[k].world_from_camera;
+        for (what, change) in perturbations(&mut rng) {
+            let wrong = perturbed(&cell.rig, k, change);
+            let applied = PoseCorrection::between(&wrong.cameras[k].world_from_camera, &truth);
+            let report = check(&wrong, &cell.frame);
+            let c = report.cameras.iter().find(|c| c.camera == k).unwrap();
+            let label = format!("{}, {} {what}", cell.name, c.name);
+            eprintln!(
+                "{label}: applied {:.3}° {:.1} mm, estimated {:.3}° {:.1} mm; {}",
+                applied.angle_deg(),
+                applied.translation.length() * 1e3,
+                c.rotation_error_deg,
+                c.translation_error_m * 1e3,
+                c.reason
             );
+            total += 1;
+            assert_ne!(c.verdict, Verdict::Passed, "{label}: a perturbed camera passed: {}", c.reason);
             assert!(!report.passed());
-        }
-    }
-}
-
-#[test]
-fn secondary_translated_by_five_centimetres_fails() {
-    let (rig, exact, noisy) = frames();
-    let k = left(rig);
-    for t in [DVec3::X, DVec3::Y, DVec3::Z] {
-        let wrong = perturbed(rig, k, translated(t * 0.05));
-        for (what, frame) in [("noise-free", exact), ("noisy", noisy)] {
-            let check = &check_calibration(&wrong, frame, &CalibrationOptions::default()).checks[0];
-            eprintln!("5 cm along {t}, {what}: {}", check.message);
-            assert_eq!(check.verdict, Verdict::Failed, "5 cm along {t}, {what}: {}", check.message);
+            if c.verdict != Verdict::Failed {
+                continue;
+            }
+            failed += 1;
+            if !c.determined {
+                continue;
+            }
+            // The estimate against the exact perturbation: within 30 % of the applied rotation or
+            // translation, or within the `c σ` uncertainty the check reports with it, and no error
+            // of the other kind beyond its threshold.
+            let rotation_off = angle_between(&c.correction, &applied);
+            let translation_off = (c.correction.translation - applied.translation).length();
+            let (applied_deg, applied_m) = (applied.angle_deg(), applied.translation.length());
+            let c_sigma = o.confidence_sigmas;
+            if applied_deg > 0.0 {
+                let bound = (0.3 * applied_deg).max(c_sigma * c.rotation_sigma_deg);
+                assert!(rotation_off <= bound, "{label}: rotation off by {rotation_off:.3}° (bound {bound:.3}°)");
+                assert!(c.translation_error_m < o.max_translation_m, "{label}: {}", c.reason);
+                worst.0 = worst.0.max(rotation_off / applied_deg);
+                within_30 += usize::from(rotation_off <= 0.3 * applied_deg);
+            } else {
+                let bound = (0.3 * applied_m).max(c_sigma * c.translation_sigma_m);
+                assert!(
+                    translation_off <= bound,
+                    "{label}: translation off by {:.1} mm (bound {:.1} mm)",
+                    translation_off * 1e3,
+                    bound * 1e3
+                );
+                assert!(c.rotation_error_deg < o.max_rotation_deg, "{label}: {}", c.reason);
+                worst.1 = worst.1.max(translation_off / applied_m);
+                within_30 += usize::from(translation_off <= 0.3 * applied_m);
+            }
+            determined += 1;
+            // Refine against the rig the frames were rendered with.
+            let fixed = refined_rig(&wrong, &report);
+            let left = PoseCorrection::between(&fixed.cameras[k].world_from_camera, &truth);
             assert!(
-                check.block_median_abs_m > 1.5 * CalibrationOptions::default().max_block_median_m,
-                "{}",
-                check.message
+                left.angle_deg() < o.max_rotation_deg && left.translation.length() < o.max_translation_m,
+                "{label}: refined rig still off by {:.3}° and {:.1} mm",
+                left.angle_deg(),
+                left.translation.length() * 1e3
             );
+            let again = check(&fixed, &cell.frame);
+            let c = again.cameras.iter().find(|c| c.camera == k).unwrap();
+            assert_eq!(c.verdict, Verdict::Passed, "{label}, refined: {}", c.reason);
         }
+    }
+    eprintln!(
+        "perturbed: {failed} of {total} failed, the rest undecided; of {determined} fully determined estimates \
+         {within_30} within 30 % of the applied error, worst rotation {:.1} %, translation {:.1} %",
+        worst.0 * 100.0,
+        worst.1 * 100.0
+    );
+    assert!(failed as f64 >= DECIDED_SHARE * total as f64, "only {failed} of {total} failed");
+}
+
+#[test]
+fn refined_toml_replaces_the_pose_and_keeps_the_rest() {
+    let cell = &cells()[0];
+    let k = 1;
+    let change = Pose { rotation: DMat3::from_rotation_y(2f64.to_radians()), translation: DVec3::new(0.0, 0.03, 0.0) };
+    let wrong = perturbed(&cell.rig, k, change);
+    let report = check(&wrong, &cell.frame);
+    assert_eq!(report.cameras[k - 1].verdict, Verdict::Failed, "{}", report.cameras[k - 1].reason);
+    // The camera given as a quaternion: refine must write rows and drop it.
+    let q = glam::DQuat::from_mat3(&wrong.cameras[k].world_from_camera.rotation);
+    let text = wrong.to_toml().replacen(
+        &format!("name = \"{}\"", wrong.cameras[k].name),
+        &format!("name = \"{}\"\nquaternion = [{:?}, {:?}, {:?}, {:?}]", wrong.cameras[k].name, q.w, q.x, q.y, q.z),
+        1,
+    );
+    let text = strip_rotation_after(&text, &format!("name = \"{}\"", wrong.cameras[k].name));
+    let path = Path::new("<perturbed rig>");
+    let loaded = Rig::from_toml(&text, path).unwrap();
+    let refined_text = refined_rig_toml(&text, path, &report).unwrap();
+    let refined = Rig::from_toml(&refined_text, path).unwrap();
+    let expected = refined_rig(&loaded, &report);
+    assert!(!refined_text.contains("quaternion"), "{refined_text}");
+    for (a, b) in refined.cameras.iter().zip(&expected.cameras) {
+        let off = PoseCorrection::between(&a.world_from_camera, &b.world_from_camera);
+        assert!(off.angle_deg() < 1e-9 && off.translation.length() < 1e-12, "{}", a.name);
+        assert_eq!(a.intrinsics, b.intrinsics);
+    }
+    assert_eq!(refined.grid, loaded.grid);
+    assert_eq!(refined.robot_tolerance, loaded.robot_tolerance);
+    // Only failed cameras moved.
+    for (a, b) in refined.cameras.iter().zip(&loaded.cameras) {
+        let failed = report.cameras.iter().any(|c| c.name == a.name && c.verdict == Verdict::Failed);
+        assert_eq!(failed, a.world_from_camera != b.world_from_camera, "{}", a.name);
+    }
+}
+
+/// `text` without the first `rotation = ...` line after the line `marker`.
+fn strip_rotation_after(text: &str, marker: &str) -> String {
+    let at = text.find(marker).unwrap();
+    let (head, tail) = text.split_at(at);
+    let start = tail.find("\nrotation = ").unwrap();
+    let end = start + 1 + tail[start + 1..].find('\n').unwrap();
+    format!("{head}{}{}", &tail[..start], &tail[end..])
+}
+
+#[test]
+fn a_floor_alone_is_undecided() {
+    let eyes = [DVec3::new(2.8, 0.3, 1.8), DVec3::new(0.5, 2.9, 1.7)];
+    let cams = eyes.iter().enumerate().map(|(k, &e)| camera(&format!("cam{k}"), intrinsics(640, 480, 525.0), look_at(e, DVec3::ZERO)));
+    let rig = rig(cams.collect(), uniform_grid(0.3, 0.01, 500));
+    let scene = Scene::new(vec![Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z })]);
+    let frame = render(&rig, &scene, NoiseModel::kinect(), 11);
+    for (what, r) in [("true rig", rig.clone()), ("moved 5 cm in the plane", perturbed(&rig, 1, Pose { rotation: DMat3::IDENTITY, translation: DVec3::new(0.05, 0.0, 0.0) }))] {
+        let report = check(&r, &frame);
+        let c = &report.cameras[0];
+        eprintln!("{what}: {}", c.reason);
+        assert_eq!(c.verdict, Verdict::Undecided, "{what}: {}", c.reason);
+        assert!(c.reason.contains("does not constrain"), "{what}: {}", c.reason);
+        assert!(c.uncertainty > 1.0, "{what}: {}", c.uncertainty);
     }
 }
 
 #[test]
-fn cameras_that_share_no_view_are_inconclusive() {
-    let (rig, exact, _) = frames();
-    let k = left(rig);
-    // Turned around: the secondary camera's points land behind the principal camera or off its image.
-    let wrong = perturbed(rig, k, rotated(DVec3::Y, 180.0));
-    let check = &check_calibration(&wrong, exact, &CalibrationOptions::default()).checks[0];
-    assert_ne!(check.verdict, Verdict::Passed, "{}", check.message);
+fn a_camera_that_sees_nothing_the_principal_sees_is_undecided() {
+    // A wall at x = -2.5 hides from the principal camera everything the secondary camera, behind
+    // the wall and looking away, sees.
+    let principal = camera("principal", intrinsics(640, 480, 525.0), look_at(DVec3::new(3.0, 0.0, 1.8), DVec3::new(0.0, 0.0, 0.5)));
+    let away = camera("away", intrinsics(640, 480, 525.0), look_at(DVec3::new(-3.0, 0.0, 1.8), DVec3::new(-6.0, 0.5, 0.3)));
+    let rig = rig(vec![principal, away], uniform_grid(0.3, 0.01, 500));
+    let scene = Scene::new(vec![
+        Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z }),
+        Primitive::obstacle(Cuboid::axis_aligned(DVec3::new(-2.5, 0.0, 1.5), DVec3::new(0.05, 6.0, 1.5))),
+        Primitive::obstacle(Cuboid::axis_aligned(DVec3::new(-5.0, 0.5, 0.4), DVec3::new(0.4, 0.3, 0.4))),
+        Primitive::obstacle(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, 0.3), DVec3::new(0.3, 0.3, 0.3))),
+    ]);
+    let frame = render(&rig, &scene, NoiseModel::kinect(), 12);
+    let report = check(&rig, &frame);
+    let c = &report.cameras[0];
+    eprintln!("{}", report.table());
+    assert!(frame.cameras[1].depth.valid_count() > 100_000, "the secondary camera must see something");
+    assert_eq!(c.verdict, Verdict::Undecided, "{}", c.reason);
+    assert!(c.reason.contains("share too little view"), "{}", c.reason);
+    assert!(!report.passed());
+}
+
+/// The bundled rig and its committed frame.
+fn bundled() -> (Rig, Frame) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let rig = Rig::load(&dir.join("rig.toml")).unwrap();
+    let frame = Frame::load_dir(&rig, &dir.join("frame")).unwrap();
+    (rig, frame)
+}
+
+/// The bundled frame: two cameras 120° apart whose shared view (floor, back wall, table, one
+/// person) constrains the left camera's translation along world `y` only through the person's
+/// outline, so the check may say undecided but must never fail the true rig, and the rotation,
+/// which it does constrain, must fail when turned by 2°.
+#[test]
+fn bundled_rig_is_not_failed_and_fails_when_turned() {
+    let (rig, frame) = bundled();
+    let report = check(&rig, &frame);
+    eprintln!("bundled:\n{}", report.table());
+    assert_ne!(report.cameras[0].verdict, Verdict::Failed, "{}", report.table());
+    let k = rig.cameras.iter().position(|c| c.name == "left").unwrap();
+    for axis in [DVec3::X, DVec3::Y] {
+        let change = Pose { rotation: DMat3::from_axis_angle(axis, 2f64.to_radians()), translation: DVec3::ZERO };
+        let report = check(&perturbed(&rig, k, change), &frame);
+        eprintln!("bundled, 2° about {axis}:\n{}", report.table());
+        assert_eq!(report.cameras[0].verdict, Verdict::Failed, "2° about {axis}: {}", report.cameras[0].reason);
+    }
 }
 
 #[test]
 fn principal_only_rig_has_nothing_to_check() {
-    let (rig, exact, _) = frames();
+    let (rig, frame) = bundled();
     let mut alone = rig.clone();
     alone.cameras.truncate(1);
-    let frame = Frame { cameras: exact.cameras[..1].to_vec() };
-    let report = check_calibration(&alone, &frame, &CalibrationOptions::default());
-    assert!(report.checks.is_empty() && report.passed());
+    let frame = Frame { cameras: frame.cameras[..1].to_vec() };
+    let report = check(&alone, &frame);
+    assert!(report.cameras.is_empty() && report.passed());
 }
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let (rig, frame) = bundled();
+    let short = Frame { cameras: frame.cameras[..1].to_vec() };
+    assert!(matches!(
+        check_calibration(&rig, &short, &CalibrationOptions::default()),
+        Err(CalibrationError::Frame { .. })
+    ));
+    let options = CalibrationOptions { max_rotation_deg: f64::NAN, ..CalibrationOptions::default() };
+    assert!(matches!(check_calibration(&rig, &frame, &options), Err(CalibrationError::Options { field: "max_rotation_deg", .. })));
+    let report = check(&rig, &frame);
+    assert!(refined_rig_toml("not toml [", Path::new("x.toml"), &report).is_err());
+}
+
+#[test]
+fn report_serializes_as_cameras_list() {
+    let cell = &cells()[0];
+    let report = check(&cell.rig, &cell.frame);
+    let json: serde_json::Value = serde_json::to_value(&report).unwrap();
+    let c = &json["cameras"][0];
+    assert_eq!(c["name"], "cam1");
+    let verdict = match report.cameras[0].verdict {
+        Verdict::Passed => "passed",
+        Verdict::Failed => "failed",
+        Verdict::Undecided => "undecided",
+    };
+    assert_eq!(c["verdict"], verdict);
+    for key in ["rotation_error_deg", "translation_error_m", "overlap", "residual_before_m", "residual_after_m", "reason"] {
+        assert!(!c[key].is_null(), "{key} missing: {c}");
+    }
+    assert_eq!(c["rotation_axis"].as_array().unwrap().len(), 3);
+    assert_eq!(c["translation"].as_array().unwrap().len(), 3);
+}
+
+/// Time per camera at 640×480 (release): `cargo test --release --test calibration -- --ignored
+/// --nocapture timing`.
+#[test]
+#[ignore = "a measurement, not a check"]
+fn timing_per_camera() {
+    let cell = &cells()[2];
+    let runs = 5;
+    let start = std::time::Instant::now();
+    for _ in 0..runs {
+        check(&cell.rig, &cell.frame);
+    }
+    let per_camera = start.elapsed().as_secs_f64() / (runs * (cell.rig.cameras.len() - 1)) as f64;
+    eprintln!("{}: {:.1} ms per secondary camera", cell.name, per_camera * 1e3);
+}
+

@@ -1,0 +1,306 @@
+//! Point-to-plane ICP of a secondary camera's points onto the principal camera's surface.
+//!
+//! **Model.** A secondary sample `p` (principal camera frame, where the rig's poses put it) and
+//! the principal plane `(m, n)` of the pixel it projects into (eqs. 1-2, pixel centres at
+//! integers) give the residual `r = n · (C p − m)` (metres), with `C` the correction sought: the
+//! rigid motion, in the principal camera frame, that takes the rig's `principal_from_secondary`
+//! to the true one. Projective data association (the pixel `p` falls in, as in KinectFusion) is
+//! exact for the point-to-plane distance whatever the in-plane offset, and costs one projection.
+//!
+//! **Step.** Linearising `C ← exp(ξ) C` about the samples' centroid `c`, with the twist
+//! `ξ = (ω L, v)` (rotation scaled by the samples' RMS spread `L`, so that all six components are
+//! displacements in metres): `r(ξ) ≈ r + Jᵀ ξ`, `J = (((p − c) × n) / L, n)`. Gauss-Newton solves
+//! `(Σ wᵢ Jᵢ Jᵢᵀ) ξ = −Σ wᵢ Jᵢ rᵢ` with `wᵢ = ψ(rᵢ / gᵢ) / σᵢ²`: `σᵢ² = σ(z_s)² + σ_plane²` the
+//! noise-aware variance, `ψ(u) = (1 − u²)²` Tukey's biweight, and `gᵢ` the correspondence gate.
+//! Samples beyond their gate take no part.
+//!
+//! **Which pairs.** A pair counts only when the two cameras' own plane fits agree on the normal
+//! within [`CalibrationOptions::max_normal_angle_deg`]: where the principal camera sees an
+//! occluder's face and the secondary the floor or wall behind it, the normals differ, and the
+//! pairs near the occluder's foot, whose residual is small but one-sided, are left out.
+//!
+//! **Why robust and gated.** Where one camera sees a surface that something hides from the other
+//! (a person, a box), the secondary point lies behind the principal surface by the occluder's
+//! distance: such residuals are large and one-sided, and a least-squares fit would follow them.
+//! The gate starts at [`CalibrationOptions::initial_gate_m`], wide enough for the pose errors
+//! the check must measure, and shrinks by [`CalibrationOptions::gate_shrink`] per iteration down
+//! to [`CalibrationOptions::final_gate_sigmas`] `σᵢ`: once the pose is nearly right only
+//! surfaces both cameras see stay inside. The biweight makes the solution a smooth function of
+//! the samples at the gate's edge.
+//!
+//! **Observability.** A direction of `ξ` that the shared view does not constrain (a single plane
+//! leaves three) has no information in `A`; the solve is a pseudo-inverse that leaves it
+//! unchanged, and [`super::observability`] reports it to the verdict.
+
+use glam::{DMat3, DVec3};
+
+use crate::camera::{Intrinsics, Pose, pixel_index};
+
+use super::eigen::symmetric_eigen;
+use super::surface::{LocalPlane, SurfacePlanes, Sample};
+use super::options::CalibrationOptions;
+
+/// A 6-vector `(ω L, v)`.
+pub type Twist = [f64; 6];
+/// A symmetric 6×6 matrix, row-major.
+pub type Mat6 = [[f64; 6]; 6];
+
+/// The outcome of one registration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Registration {
+    /// The correction `C` (principal camera frame): the true `principal_from_secondary` is
+    /// estimated as `C ∘ principal_from_secondary`.
+    pub correction: Pose,
+    /// Samples within their final gate at the final pose.
+    pub inliers: usize,
+    /// Gauss-Newton iterations run.
+    pub iterations: usize,
+    /// Whether the last step moved every sample by less than [`CONVERGED_M`] with the gate at its
+    /// floor.
+    pub converged: bool,
+    /// Median `|r|` over the samples within the initial gate, at the rig's pose and at the
+    /// corrected one (metres; NaN when none).
+    pub residual_before_m: f64,
+    pub residual_after_m: f64,
+    /// The normal matrix `A` at the final pose, and the part of it that noise in the normals
+    /// alone would give ([`NormalEquations::noise`]).
+    pub information: Mat6,
+    pub normal_noise: Mat6,
+    /// The twist's rotation scale `L` and linearisation centre `c` (principal frame, metres).
+    pub scale_m: f64,
+    pub centre: DVec3,
+    /// `Σ wᵢ rᵢ² / (inliers − 6)` at the final pose: 1 when the noise model holds.
+    pub chi2_per_dof: f64,
+}
+
+/// How far from a principal silhouette (in standard deviations of the sample's depth, as
+/// pixels in the principal image) a pair must lie. 1σ: on the randomized cells of
+/// `tests/calibration.rs` it removes most of the bias that people near a camera caused under
+/// noise (3 cm at 0, 4 mm at 1σ on one camera), while 1.5σ and 3σ left too little of the rims
+/// that constrain a camera's sideways translation.
+pub const SILHOUETTE_SIGMAS: f64 = 1.0;
+
+/// A step below this displacement (metres, at distance `L` from the centre) ends the iteration.
+pub const CONVERGED_M: f64 = 5e-4;
+
+/// One sample's correspondence at the pose `correction`: the moved point, the plane, the
+/// residual and its standard deviation.
+fn residual<'a>(
+    surface: &'a SurfacePlanes,
+    intrinsics: &Intrinsics,
+    correction: &Pose,
+    sample: &Sample,
+    options: &CalibrationOptions,
+) -> Option<(DVec3, DVec3, &'a LocalPlane, f64, f64)> {
+    let p = correction.transform_point(sample.point);
+    if !(p.z > 0.0) {
+        return None;
+    }
+    let q = intrinsics.depth_point_from_camera(p);
+    let (x, y) = (pixel_index(q.px), pixel_index(q.py));
+    if x < 0 || y < 0 || x >= surface.width as i64 || y >= surface.height as i64 {
+        return None;
+    }
+    let plane = surface.plane(x as usize, y as usize)?;
+    if (correction.rotation * sample.normal).dot(plane.normal) < options.min_normal_cosine() {
+        return None;
+    }
+    // Noise moves the sample by about σ along its own ray, `reach` pixels in the principal image:
+    // near a silhouette the samples it moved onto the background are gated out and those it moved
+    // onto the surface kept, a selection that biases the residual. A pair counts only where the
+    // principal surface continues that far on every side.
+    let reach = (SILHOUETTE_SIGMAS * sample.sigma * intrinsics.fx.max(intrinsics.fy) / p.z).ceil().min(32.0) as i64;
+    let continues = |dx: i64, dy: i64| {
+        let (xx, yy) = (x + dx, y + dy);
+        xx >= 0
+            && yy >= 0
+            && xx < surface.width as i64
+            && yy < surface.height as i64
+            && surface.plane(xx as usize, yy as usize).is_some_and(|q| (q.point.z - plane.point.z).abs() < options.initial_gate_m)
+    };
+    if reach > 0 && !(continues(reach, 0) && continues(-reach, 0) && continues(0, reach) && continues(0, -reach)) {
+        return None;
+    }
+    let normal = plane.normal;
+    let r = normal.dot(p - plane.point);
+    let sigma = (sample.sigma * sample.sigma + plane.sigma * plane.sigma).sqrt();
+    Some((p, normal, plane, r, sigma))
+}
+
+/// Tukey's biweight `(1 − u²)²` for `|u| < 1`, else 0.
+fn biweight(u: f64) -> f64 {
+    if u.abs() < 1.0 { (1.0 - u * u) * (1.0 - u * u) } else { 0.0 }
+}
+
+/// The gate of a sample with noise `sigma` at iteration gate `gate_m`.
+fn gate(gate_m: f64, sigma: f64, options: &CalibrationOptions) -> f64 {
+    gate_m.max((options.final_gate_sigmas * sigma).min(options.max_final_gate_m))
+}
+
+/// The normal equations at one pose.
+struct NormalEquations {
+    /// `A = Σ wᵢ Jᵢ Jᵢᵀ`.
+    a: Mat6,
+    /// `Σ wᵢ Jᵢ rᵢ`.
+    b: Twist,
+    /// The part of `A` that the normals' noise alone contributes, in expectation:
+    /// `Σ wᵢ Gᵢ Σₙᵢ Gᵢᵀ`, with `Gᵢ = ([(p − c) / L]ₓ; I)` the Jacobian's derivative by the normal
+    /// (`Jᵢ = Gᵢ nᵢ`) and `Σₙᵢ` the normal's covariance from its plane fit.
+    noise: Mat6,
+    /// `Σ wᵢ rᵢ²`.
+    chi2: f64,
+    inliers: usize,
+}
+
+fn normal_equations(
+    surface: &SurfacePlanes,
+    intrinsics: &Intrinsics,
+    samples: &[Sample],
+    correction: &Pose,
+    gate_m: f64,
+    centre: DVec3,
+    scale_m: f64,
+    options: &CalibrationOptions,
+    with_noise: bool,
+) -> NormalEquations {
+    let mut e = NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0 };
+    for s in samples {
+        let Some((p, n, plane, r, sigma)) = residual(surface, intrinsics, correction, s, options) else { continue };
+        let g = gate(gate_m, sigma, options);
+        let w = biweight(r / g) / (sigma * sigma);
+        if w == 0.0 {
+            continue;
+        }
+        e.inliers += 1;
+        let arm = (p - centre) / scale_m;
+        let m = arm.cross(n);
+        let j = [m.x, m.y, m.z, n.x, n.y, n.z];
+        // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks.
+        let cross = DMat3::from_cols(DVec3::new(0.0, arm.z, -arm.y), DVec3::new(-arm.z, 0.0, arm.x), DVec3::new(arm.y, -arm.x, 0.0));
+        let cov = if with_noise { plane.normal_covariance } else { DMat3::ZERO };
+        let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
+        for i in 0..6 {
+            for k in 0..6 {
+                let gsg = match (i < 3, k < 3) {
+                    (true, true) => rr.col(k)[i],
+                    (true, false) => rt.col(k - 3)[i],
+                    (false, true) => rt.col(i - 3)[k],
+                    (false, false) => cov.col(k - 3)[i - 3],
+                };
+                e.a[i][k] += w * j[i] * j[k];
+                e.noise[i][k] += w * gsg;
+            }
+            e.b[i] += w * j[i] * r;
+        }
+        e.chi2 += w * r * r;
+    }
+    e
+}
+
+/// `x = −A⁺ b`, the pseudo-inverse leaving out directions with no information to rounding
+/// error (below `1e-12` of the largest eigenvalue): a step there would be noise.
+fn solve(values: &[f64; 6], vectors: &Mat6, b: &Twist) -> Twist {
+    let min_conditioning = 1e-12;
+    let largest = values[5];
+    let mut x = [0.0; 6];
+    if !(largest > 0.0) {
+        return x;
+    }
+    for k in 0..6 {
+        if values[k] < min_conditioning * largest {
+            continue;
+        }
+        let along: f64 = (0..6).map(|i| vectors[i][k] * b[i]).sum::<f64>() / values[k];
+        for (xi, row) in x.iter_mut().zip(vectors) {
+            *xi -= along * row[k];
+        }
+    }
+    x
+}
+
+/// The rigid motion `p ↦ c + exp(ω) (p − c) + v` of the twist `ξ = (ω L, v)`.
+pub fn twist_pose(xi: &Twist, centre: DVec3, scale_m: f64) -> Pose {
+    let omega = DVec3::new(xi[0], xi[1], xi[2]) / scale_m;
+    let angle = omega.length();
+    let rotation = if angle > 0.0 { DMat3::from_axis_angle(omega / angle, angle) } else { DMat3::IDENTITY };
+    let v = DVec3::new(xi[3], xi[4], xi[5]);
+    Pose { rotation, translation: centre - rotation * centre + v }
+}
+
+/// Median `|r|` over the samples within `gate_m` of the surface at `correction`.
+fn median_abs_residual(
+    surface: &SurfacePlanes,
+    intrinsics: &Intrinsics,
+    samples: &[Sample],
+    correction: &Pose,
+    options: &CalibrationOptions,
+) -> f64 {
+    let gate_m = options.initial_gate_m;
+    let mut v: Vec<f64> = samples
+        .iter()
+        .filter_map(|s| residual(surface, intrinsics, correction, s, options))
+        .map(|(_, _, _, r, _)| r.abs())
+        .filter(|r| *r <= gate_m)
+        .collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// Registers `samples` (principal frame, at the rig's pose) onto `surface`, starting from the
+/// rig's pose.
+pub fn register(
+    surface: &SurfacePlanes,
+    intrinsics: &Intrinsics,
+    samples: &[Sample],
+    options: &CalibrationOptions,
+) -> Registration {
+    // Weighted by 1/σ² like the fit, so that far, noisy points do not set the scale.
+    let weight = |s: &Sample| 1.0 / (s.sigma * s.sigma);
+    let total = samples.iter().map(weight).sum::<f64>().max(f64::MIN_POSITIVE);
+    let centre = samples.iter().map(|s| s.point * weight(s)).sum::<DVec3>() / total;
+    let spread = (samples.iter().map(|s| (s.point - centre).length_squared() * weight(s)).sum::<f64>() / total).sqrt();
+    let scale_m = if spread > 1e-3 { spread } else { 1.0 };
+    // Below every sample's own gate (`final_gate_sigmas σ`, σ at least the noise floor), the
+    // iteration gate no longer matters.
+    let floor_gate = options.final_gate_sigmas * options.noise_floor_m;
+    let mut correction = Pose::IDENTITY;
+    let mut gate_m = options.initial_gate_m;
+    let (mut iterations, mut converged) = (0, false);
+    while iterations < options.max_iterations {
+        iterations += 1;
+        // The linearisation centre moves with the samples it stands for.
+        let moved_centre = correction.transform_point(centre);
+        let e = normal_equations(surface, intrinsics, samples, &correction, gate_m, moved_centre, scale_m, options, false);
+        if e.inliers < 6 {
+            break;
+        }
+        let (values, vectors) = symmetric_eigen(e.a);
+        let xi = solve(&values, &vectors, &e.b);
+        correction = twist_pose(&xi, moved_centre, scale_m).compose(&correction);
+        let step = xi.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let at_floor = gate_m <= floor_gate;
+        if at_floor && step < CONVERGED_M {
+            converged = true;
+            break;
+        }
+        gate_m = (gate_m * options.gate_shrink).max(floor_gate);
+    }
+    let moved_centre = correction.transform_point(centre);
+    let e = normal_equations(surface, intrinsics, samples, &correction, floor_gate, moved_centre, scale_m, options, true);
+    Registration {
+        correction,
+        inliers: e.inliers,
+        iterations,
+        converged,
+        residual_before_m: median_abs_residual(surface, intrinsics, samples, &Pose::IDENTITY, options),
+        residual_after_m: median_abs_residual(surface, intrinsics, samples, &correction, options),
+        information: e.a,
+        normal_noise: e.noise,
+        scale_m,
+        centre: moved_centre,
+        chi2_per_dof: if e.inliers > 6 { e.chi2 / (e.inliers - 6) as f64 } else { f64::NAN },
+    }
+}

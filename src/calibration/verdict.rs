@@ -1,0 +1,234 @@
+//! The check of each secondary camera: register it onto the principal camera
+//! ([`super::icp`]), then judge the estimated correction.
+//!
+//! The verdict, in order:
+//! 1. `undecided` when fewer than [`CalibrationOptions::min_overlap_points`] samples match the
+//!    principal surface: the cameras share too little view;
+//! 2. when some direction of the pose is determined to worse than its threshold over
+//!    `c =` [`CalibrationOptions::confidence_sigmas`] ([`super::observability`]; a single plane
+//!    leaves three): `failed` if the iteration converged and the estimate projected on the
+//!    determined directions exceeds twice a threshold (the threshold plus at least `c σ`), else
+//!    `undecided`, naming the free direction;
+//! 3. `undecided` when the iteration did not converge;
+//! 4. `failed` when the rotation or the camera-centre correction exceeds its threshold by more
+//!    than `c σ`, `passed` when both are within their thresholds, else `undecided`.
+
+use glam::{DMat3, DVec3};
+
+use crate::frame::Frame;
+use crate::rig::Rig;
+
+use super::correction::PoseCorrection;
+use super::error::CalibrationError;
+use super::icp::{Registration, register};
+use super::observability::{Observability, observability};
+use super::options::CalibrationOptions;
+use super::report::{CalibrationReport, CameraCheck, Verdict};
+use super::residual::residual_image;
+use super::surface::{SurfacePlanes, samples, surface_mask};
+
+/// Checks every secondary camera of `rig` against the principal one on `frame`.
+pub fn check_calibration(
+    rig: &Rig,
+    frame: &Frame,
+    options: &CalibrationOptions,
+) -> Result<CalibrationReport, CalibrationError> {
+    options.validate()?;
+    check_frame(rig, frame)?;
+    let principal = rig.principal();
+    let principal_mask = surface_mask(&frame.cameras[0], &rig.robot_tolerance);
+    let surface = SurfacePlanes::new(
+        principal,
+        &frame.cameras[0].depth.metres,
+        &principal_mask,
+        options.normal_window_px,
+        options.noise_per_m2,
+        options.noise_floor_m,
+    );
+    let cameras = (1..rig.cameras.len())
+        .map(|k| check_secondary(rig, frame, k, &surface, &principal_mask, options))
+        .collect();
+    Ok(CalibrationReport { cameras, options: *options })
+}
+
+fn check_frame(rig: &Rig, frame: &Frame) -> Result<(), CalibrationError> {
+    if frame.cameras.len() != rig.cameras.len() {
+        return Err(CalibrationError::Frame {
+            camera: rig.principal().name.clone(),
+            message: format!("{} depth images given, the rig has {} cameras", frame.cameras.len(), rig.cameras.len()),
+        });
+    }
+    for (c, f) in rig.cameras.iter().zip(&frame.cameras) {
+        let n = c.intrinsics.pixel_count();
+        let robot_ok = f.robot.as_ref().is_none_or(|r| r.metres.len() == n);
+        if f.depth.metres.len() != n || !robot_ok {
+            return Err(CalibrationError::Frame {
+                camera: c.name.clone(),
+                message: format!("images do not hold {}x{} pixels", c.intrinsics.width, c.intrinsics.height),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks secondary camera `k` (rig index, not 0) against the principal surface.
+fn check_secondary(
+    rig: &Rig,
+    frame: &Frame,
+    k: usize,
+    surface: &SurfacePlanes,
+    principal_mask: &[bool],
+    options: &CalibrationOptions,
+) -> CameraCheck {
+    let principal = rig.principal();
+    let camera = &rig.cameras[k];
+    let mask = surface_mask(&frame.cameras[k], &rig.robot_tolerance);
+    let principal_from_secondary = principal.world_from_camera.inverse().compose(&camera.world_from_camera);
+    let planes = SurfacePlanes::new(
+        camera,
+        &frame.cameras[k].depth.metres,
+        &mask,
+        options.normal_window_px,
+        options.noise_per_m2,
+        options.noise_floor_m,
+    );
+    let points = samples(
+        camera,
+        &frame.cameras[k],
+        &planes,
+        &principal_from_secondary,
+        options.sample_stride,
+        options.noise_per_m2,
+        options.noise_floor_m,
+    );
+    let reg = register(surface, &principal.intrinsics, &points, options);
+    let correction =
+        PoseCorrection::from_principal_frame(&principal.world_from_camera, &camera.world_from_camera, &reg.correction);
+    let residual = |p| residual_image(principal, &frame.cameras[0], principal_mask, camera, &frame.cameras[k], &mask, p);
+    let residual_before = residual(&principal_from_secondary);
+    let residual_after = residual(&reg.correction.compose(&principal_from_secondary));
+
+    let (axis, angle) = correction.axis_angle();
+    // The secondary camera centre in the principal frame, at the corrected pose.
+    let centre = reg.correction.transform_point(principal_from_secondary.translation);
+    let (axis_p, angle_p) = glam::DQuat::from_mat3(&reg.correction.rotation).to_axis_angle();
+    let omega = axis_p * angle_p / options.max_rotation_deg.to_radians();
+    let moved = (centre - principal_from_secondary.translation) / options.max_translation_m;
+    let seen = observability(&reg, centre, [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z], options);
+    let estimate = Estimate { rotation_deg: angle.to_degrees(), translation_m: correction.translation.length() };
+    let (verdict, reason) =
+        judge(&reg, &seen, &estimate, principal.world_from_camera.rotation, options, points.len());
+    let name = &camera.name;
+    CameraCheck {
+        camera: k,
+        name: name.clone(),
+        verdict,
+        reason: format!("`{name}`: {reason}"),
+        rotation_error_deg: estimate.rotation_deg,
+        rotation_axis: axis.to_array(),
+        translation_error_m: estimate.translation_m,
+        translation: correction.translation.to_array(),
+        overlap: if points.is_empty() { 0.0 } else { reg.inliers as f64 / points.len() as f64 },
+        overlap_points: reg.inliers,
+        sampled_points: points.len(),
+        residual_before_m: reg.residual_before_m,
+        residual_after_m: reg.residual_after_m,
+        determined: seen.all_determined,
+        uncertainty: options.confidence_sigmas * seen.worst_sigma,
+        rotation_sigma_deg: seen.rotation_sigma.to_degrees(),
+        translation_sigma_m: seen.translation_sigma,
+        iterations: reg.iterations,
+        correction,
+        residual_before,
+        residual_after,
+    }
+}
+
+/// The estimated error's size.
+struct Estimate {
+    rotation_deg: f64,
+    translation_m: f64,
+}
+
+fn judge(
+    reg: &Registration,
+    seen: &Observability,
+    estimate: &Estimate,
+    world_from_principal: DMat3,
+    options: &CalibrationOptions,
+    sampled: usize,
+) -> (Verdict, String) {
+    let o = options;
+    if reg.inliers < o.min_overlap_points {
+        return (
+            Verdict::Undecided,
+            format!(
+                "only {} of {sampled} sampled surface pixels match the principal camera's surface (at least {} needed): \
+                 the cameras share too little view to say.",
+                reg.inliers, o.min_overlap_points
+            ),
+        );
+    }
+    let numbers = format!(
+        "estimated error {:.2}° and {:.1} mm (σ {:.2}°, {:.1} mm) over {} matched pixels, median residual {:.1} mm \
+         before and {:.1} mm after correction (passes up to {}° and {} mm)",
+        estimate.rotation_deg,
+        estimate.translation_m * 1e3,
+        seen.rotation_sigma.to_degrees(),
+        seen.translation_sigma * 1e3,
+        reg.inliers,
+        reg.residual_before_m * 1e3,
+        reg.residual_after_m * 1e3,
+        o.max_rotation_deg,
+        o.max_translation_m * 1e3
+    );
+    if !seen.all_determined {
+        // Each determined direction has `confidence_sigmas σ ≤ 1` threshold: beyond 2 thresholds
+        // the error exceeds its threshold by more than that.
+        if reg.converged && (seen.determined_rotation > 2.0 || seen.determined_translation > 2.0) {
+            return (
+                Verdict::Failed,
+                format!(
+                    "pose is off in the directions the shared view determines ({:.1} and {:.1} times the rotation and \
+                     translation thresholds there): {numbers}.",
+                    seen.determined_rotation, seen.determined_translation
+                ),
+            );
+        }
+        let v = seen.worst_direction;
+        let (rotation, translation) = (DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5]));
+        let direction = if rotation.length() > translation.length() {
+            let a = world_from_principal * rotation.normalize();
+            format!("the rotation about ({:+.2}, {:+.2}, {:+.2})", a.x, a.y, a.z)
+        } else {
+            let a = world_from_principal * translation.normalize();
+            format!("the translation along ({:+.2}, {:+.2}, {:+.2})", a.x, a.y, a.z)
+        };
+        return (
+            Verdict::Undecided,
+            format!(
+                "the shared view does not constrain {direction} (world frame): {}σ there is {:.1} times its threshold, \
+                 as when only one plane is seen; the directions it does constrain agree within the thresholds.",
+                o.confidence_sigmas,
+                o.confidence_sigmas * seen.worst_sigma
+            ),
+        );
+    }
+    if !reg.converged {
+        return (Verdict::Undecided, format!("the registration did not converge in {} iterations.", o.max_iterations));
+    }
+    let c = o.confidence_sigmas;
+    let rotation_sigma_deg = seen.rotation_sigma.to_degrees();
+    if estimate.rotation_deg > o.max_rotation_deg + c * rotation_sigma_deg
+        || estimate.translation_m > o.max_translation_m + c * seen.translation_sigma
+    {
+        (Verdict::Failed, format!("pose is off: {numbers}."))
+    } else if estimate.rotation_deg <= o.max_rotation_deg && estimate.translation_m <= o.max_translation_m {
+        (Verdict::Passed, format!("agrees with the principal camera: {numbers}."))
+    } else {
+        (
+            Verdict::Undecided,
+            format!("the estimate is beyond a threshold by less than its {c}σ uncertainty: {numbers}."),
+        )
+    }
+}
