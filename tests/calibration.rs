@@ -15,8 +15,8 @@ use std::sync::OnceLock;
 
 use common::{SplitMix64, camera, intrinsics, look_at, rig, uniform_grid};
 use depthgrid::calibration::{
-    CalibrationError, CalibrationOptions, CalibrationReport, PoseCorrection, Verdict, check_calibration,
-    refined_rig, refined_rig_toml,
+    CalibrationError, CalibrationOptions, CalibrationReport, PoseCorrection, Verdict, check_calibration, refined_rig,
+    refined_rig_toml,
 };
 use depthgrid::camera::Pose;
 use depthgrid::frame::Frame;
@@ -350,11 +350,20 @@ fn strip_rotation_after(text: &str, marker: &str) -> String {
 #[test]
 fn a_floor_alone_is_undecided() {
     let eyes = [DVec3::new(2.8, 0.3, 1.8), DVec3::new(0.5, 2.9, 1.7)];
-    let cams = eyes.iter().enumerate().map(|(k, &e)| camera(&format!("cam{k}"), intrinsics(640, 480, 525.0), look_at(e, DVec3::ZERO)));
+    let cams = eyes
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| camera(&format!("cam{k}"), intrinsics(640, 480, 525.0), look_at(e, DVec3::ZERO)));
     let rig = rig(cams.collect(), uniform_grid(0.3, 0.01, 500));
     let scene = Scene::new(vec![Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z })]);
     let frame = render(&rig, &scene, NoiseModel::kinect(), 11);
-    for (what, r) in [("true rig", rig.clone()), ("moved 5 cm in the plane", perturbed(&rig, 1, Pose { rotation: DMat3::IDENTITY, translation: DVec3::new(0.05, 0.0, 0.0) }))] {
+    for (what, r) in [
+        ("true rig", rig.clone()),
+        (
+            "moved 5 cm in the plane",
+            perturbed(&rig, 1, Pose { rotation: DMat3::IDENTITY, translation: DVec3::new(0.05, 0.0, 0.0) }),
+        ),
+    ] {
         let report = check(&r, &frame);
         let c = &report.cameras[0];
         eprintln!("{what}: {}", c.reason);
@@ -368,8 +377,10 @@ fn a_floor_alone_is_undecided() {
 fn a_camera_that_sees_nothing_the_principal_sees_is_undecided() {
     // A wall at x = -2.5 hides from the principal camera everything the secondary camera, behind
     // the wall and looking away, sees.
-    let principal = camera("principal", intrinsics(640, 480, 525.0), look_at(DVec3::new(3.0, 0.0, 1.8), DVec3::new(0.0, 0.0, 0.5)));
-    let away = camera("away", intrinsics(640, 480, 525.0), look_at(DVec3::new(-3.0, 0.0, 1.8), DVec3::new(-6.0, 0.5, 0.3)));
+    let principal =
+        camera("principal", intrinsics(640, 480, 525.0), look_at(DVec3::new(3.0, 0.0, 1.8), DVec3::new(0.0, 0.0, 0.5)));
+    let away =
+        camera("away", intrinsics(640, 480, 525.0), look_at(DVec3::new(-3.0, 0.0, 1.8), DVec3::new(-6.0, 0.5, 0.3)));
     let rig = rig(vec![principal, away], uniform_grid(0.3, 0.01, 500));
     let scene = Scene::new(vec![
         Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z }),
@@ -433,7 +444,10 @@ fn bad_input_is_an_error_not_a_panic() {
         Err(CalibrationError::Frame { .. })
     ));
     let options = CalibrationOptions { max_rotation_deg: f64::NAN, ..CalibrationOptions::default() };
-    assert!(matches!(check_calibration(&rig, &frame, &options), Err(CalibrationError::Options { field: "max_rotation_deg", .. })));
+    assert!(matches!(
+        check_calibration(&rig, &frame, &options),
+        Err(CalibrationError::Options { field: "max_rotation_deg", .. })
+    ));
     let report = check(&rig, &frame);
     assert!(refined_rig_toml("not toml [", Path::new("x.toml"), &report).is_err());
 }
@@ -451,7 +465,9 @@ fn report_serializes_as_cameras_list() {
         Verdict::Undecided => "undecided",
     };
     assert_eq!(c["verdict"], verdict);
-    for key in ["rotation_error_deg", "translation_error_m", "overlap", "residual_before_m", "residual_after_m", "reason"] {
+    for key in
+        ["rotation_error_deg", "translation_error_m", "overlap", "residual_before_m", "residual_after_m", "reason"]
+    {
         assert!(!c[key].is_null(), "{key} missing: {c}");
     }
     assert_eq!(c["rotation_axis"].as_array().unwrap().len(), 3);
@@ -472,4 +488,3 @@ fn timing_per_camera() {
     let per_camera = start.elapsed().as_secs_f64() / (runs * (cell.rig.cameras.len() - 1)) as f64;
     eprintln!("{}: {:.1} ms per secondary camera", cell.name, per_camera * 1e3);
 }
-

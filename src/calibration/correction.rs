@@ -20,14 +20,20 @@ impl PoseCorrection {
 
     /// The correction that takes the pose `from` to the pose `to`.
     pub fn between(from: &Pose, to: &Pose) -> Self {
-        PoseCorrection { rotation: to.rotation * from.rotation.transpose(), translation: to.translation - from.translation }
+        PoseCorrection {
+            rotation: to.rotation * from.rotation.transpose(),
+            translation: to.translation - from.translation,
+        }
     }
 
     /// The correction of the camera at `world_from_camera` whose `principal_from_camera` is to be
     /// replaced by `principal_frame ∘ principal_from_camera` (a rigid motion in the principal
     /// camera's frame, as the registration estimates it).
     pub fn from_principal_frame(world_from_principal: &Pose, world_from_camera: &Pose, principal_frame: &Pose) -> Self {
-        let corrected = world_from_principal.compose(principal_frame).compose(&world_from_principal.inverse()).compose(world_from_camera);
+        let corrected = world_from_principal
+            .compose(principal_frame)
+            .compose(&world_from_principal.inverse())
+            .compose(world_from_camera);
         Self::between(world_from_camera, &corrected)
     }
 

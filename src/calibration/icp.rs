@@ -8,8 +8,8 @@
 //! exact for the point-to-plane distance whatever the in-plane offset, and costs one projection.
 //!
 //! **Step.** Linearising `C ← exp(ξ) C` about the samples' centroid `c`, with the twist
-//! `ξ = (ω L, v)` (rotation scaled by the samples' RMS spread `L`, so that all six components are
-//! displacements in metres): `r(ξ) ≈ r + Jᵀ ξ`, `J = (((p − c) × n) / L, n)`. Gauss-Newton solves
+//! `ξ = (ω L, v)` (rotation scaled by the samples' RMS spread `L`, weighted by `1/σ²`, so that
+//! all six components are displacements in metres): `r(ξ) ≈ r + Jᵀ ξ`, `J = (((p − c) × n) / L, n)`. Gauss-Newton solves
 //! `(Σ wᵢ Jᵢ Jᵢᵀ) ξ = −Σ wᵢ Jᵢ rᵢ` with `wᵢ = ψ(rᵢ / gᵢ) / σᵢ²`: `σᵢ² = σ(z_s)² + σ_plane²` the
 //! noise-aware variance, `ψ(u) = (1 − u²)²` Tukey's biweight, and `gᵢ` the correspondence gate.
 //! Samples beyond their gate take no part.
@@ -17,16 +17,27 @@
 //! **Which pairs.** A pair counts only when the two cameras' own plane fits agree on the normal
 //! within [`CalibrationOptions::max_normal_angle_deg`]: where the principal camera sees an
 //! occluder's face and the secondary the floor or wall behind it, the normals differ, and the
-//! pairs near the occluder's foot, whose residual is small but one-sided, are left out.
+//! pairs near the occluder's foot, whose residual is small but one-sided, are left out. Nor does
+//! a pair count within `σ` (as pixels) of a principal silhouette ([`SILHOUETTE_SIGMAS`]).
 //!
 //! **Why robust and gated.** Where one camera sees a surface that something hides from the other
 //! (a person, a box), the secondary point lies behind the principal surface by the occluder's
 //! distance: such residuals are large and one-sided, and a least-squares fit would follow them.
 //! The gate starts at [`CalibrationOptions::initial_gate_m`], wide enough for the pose errors
 //! the check must measure, and shrinks by [`CalibrationOptions::gate_shrink`] per iteration down
-//! to [`CalibrationOptions::final_gate_sigmas`] `σᵢ`: once the pose is nearly right only
+//! to [`CalibrationOptions::final_gate_sigmas`] `σᵢ` (at most
+//! [`CalibrationOptions::max_final_gate_m`]): once the pose is nearly right only
 //! surfaces both cameras see stay inside. The biweight makes the solution a smooth function of
 //! the samples at the gate's edge.
+//!
+//! **Why it finds the pose.** At the true pose a pair on a surface both cameras see has a
+//! zero-mean residual (depth noise along the secondary ray, the plane's own error), so the
+//! weighted objective is least there; an occluded pair's residual is large and falls outside the
+//! final gate. Starting at the rig's pose, within the first gate of the truth, each step solves
+//! the linearised problem exactly, and the shrinking gate drops the occluded pairs as the pose
+//! improves. Noise-free, the randomized cells give errors below 5 mm and 0.1°; with Kinect noise
+//! some cameras show systematic errors of 5-20 mm along their weakest direction, beyond the noise
+//! model's `σ`, which [`CalibrationOptions::confidence_sigmas`] allows for.
 //!
 //! **Observability.** A direction of `ξ` that the shared view does not constrain (a single plane
 //! leaves three) has no information in `A`; the solve is a pseudo-inverse that leaves it
@@ -37,8 +48,8 @@ use glam::{DMat3, DVec3};
 use crate::camera::{Intrinsics, Pose, pixel_index};
 
 use super::eigen::symmetric_eigen;
-use super::surface::{LocalPlane, SurfacePlanes, Sample};
 use super::options::CalibrationOptions;
+use super::surface::{LocalPlane, Sample, SurfacePlanes};
 
 /// A 6-vector `(ω L, v)`.
 pub type Twist = [f64; 6];
@@ -86,12 +97,11 @@ pub const CONVERGED_M: f64 = 5e-4;
 /// One sample's correspondence at the pose `correction`: the moved point, the plane, the
 /// residual and its standard deviation.
 fn residual<'a>(
-    surface: &'a SurfacePlanes,
-    intrinsics: &Intrinsics,
+    problem: &Problem<'a>,
     correction: &Pose,
     sample: &Sample,
-    options: &CalibrationOptions,
 ) -> Option<(DVec3, DVec3, &'a LocalPlane, f64, f64)> {
+    let Problem { surface, intrinsics, options, .. } = *problem;
     let p = correction.transform_point(sample.point);
     if !(p.z > 0.0) {
         return None;
@@ -116,7 +126,9 @@ fn residual<'a>(
             && yy >= 0
             && xx < surface.width as i64
             && yy < surface.height as i64
-            && surface.plane(xx as usize, yy as usize).is_some_and(|q| (q.point.z - plane.point.z).abs() < options.initial_gate_m)
+            && surface
+                .plane(xx as usize, yy as usize)
+                .is_some_and(|q| (q.point.z - plane.point.z).abs() < options.initial_gate_m)
     };
     if reach > 0 && !(continues(reach, 0) && continues(-reach, 0) && continues(0, reach) && continues(0, -reach)) {
         return None;
@@ -152,20 +164,29 @@ struct NormalEquations {
     inliers: usize,
 }
 
+/// What one registration matches: the samples, the principal surface and its camera.
+#[derive(Clone, Copy)]
+struct Problem<'a> {
+    surface: &'a SurfacePlanes,
+    intrinsics: &'a Intrinsics,
+    samples: &'a [Sample],
+    options: &'a CalibrationOptions,
+}
+
+/// The normal equations at `correction` with the iteration gate `gate_m`, linearised about
+/// `centre` with rotation scale `scale_m`; the normals' noise part only `with_noise`.
 fn normal_equations(
-    surface: &SurfacePlanes,
-    intrinsics: &Intrinsics,
-    samples: &[Sample],
+    problem: &Problem,
     correction: &Pose,
     gate_m: f64,
     centre: DVec3,
     scale_m: f64,
-    options: &CalibrationOptions,
     with_noise: bool,
 ) -> NormalEquations {
+    let options = problem.options;
     let mut e = NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0 };
-    for s in samples {
-        let Some((p, n, plane, r, sigma)) = residual(surface, intrinsics, correction, s, options) else { continue };
+    for s in problem.samples {
+        let Some((p, n, plane, r, sigma)) = residual(problem, correction, s) else { continue };
         let g = gate(gate_m, sigma, options);
         let w = biweight(r / g) / (sigma * sigma);
         if w == 0.0 {
@@ -176,7 +197,11 @@ fn normal_equations(
         let m = arm.cross(n);
         let j = [m.x, m.y, m.z, n.x, n.y, n.z];
         // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks.
-        let cross = DMat3::from_cols(DVec3::new(0.0, arm.z, -arm.y), DVec3::new(-arm.z, 0.0, arm.x), DVec3::new(arm.y, -arm.x, 0.0));
+        let cross = DMat3::from_cols(
+            DVec3::new(0.0, arm.z, -arm.y),
+            DVec3::new(-arm.z, 0.0, arm.x),
+            DVec3::new(arm.y, -arm.x, 0.0),
+        );
         let cov = if with_noise { plane.normal_covariance } else { DMat3::ZERO };
         let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
         for i in 0..6 {
@@ -227,18 +252,13 @@ pub fn twist_pose(xi: &Twist, centre: DVec3, scale_m: f64) -> Pose {
     Pose { rotation, translation: centre - rotation * centre + v }
 }
 
-/// Median `|r|` over the samples within `gate_m` of the surface at `correction`.
-fn median_abs_residual(
-    surface: &SurfacePlanes,
-    intrinsics: &Intrinsics,
-    samples: &[Sample],
-    correction: &Pose,
-    options: &CalibrationOptions,
-) -> f64 {
-    let gate_m = options.initial_gate_m;
-    let mut v: Vec<f64> = samples
+/// Median `|r|` over the samples within the initial gate of the surface at `correction`.
+fn median_abs_residual(problem: &Problem, correction: &Pose) -> f64 {
+    let gate_m = problem.options.initial_gate_m;
+    let mut v: Vec<f64> = problem
+        .samples
         .iter()
-        .filter_map(|s| residual(surface, intrinsics, correction, s, options))
+        .filter_map(|s| residual(problem, correction, s))
         .map(|(_, _, _, r, _)| r.abs())
         .filter(|r| *r <= gate_m)
         .collect();
@@ -257,6 +277,7 @@ pub fn register(
     samples: &[Sample],
     options: &CalibrationOptions,
 ) -> Registration {
+    let problem = Problem { surface, intrinsics, samples, options };
     // Weighted by 1/σ² like the fit, so that far, noisy points do not set the scale.
     let weight = |s: &Sample| 1.0 / (s.sigma * s.sigma);
     let total = samples.iter().map(weight).sum::<f64>().max(f64::MIN_POSITIVE);
@@ -273,7 +294,7 @@ pub fn register(
         iterations += 1;
         // The linearisation centre moves with the samples it stands for.
         let moved_centre = correction.transform_point(centre);
-        let e = normal_equations(surface, intrinsics, samples, &correction, gate_m, moved_centre, scale_m, options, false);
+        let e = normal_equations(&problem, &correction, gate_m, moved_centre, scale_m, false);
         if e.inliers < 6 {
             break;
         }
@@ -289,14 +310,14 @@ pub fn register(
         gate_m = (gate_m * options.gate_shrink).max(floor_gate);
     }
     let moved_centre = correction.transform_point(centre);
-    let e = normal_equations(surface, intrinsics, samples, &correction, floor_gate, moved_centre, scale_m, options, true);
+    let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m, true);
     Registration {
         correction,
         inliers: e.inliers,
         iterations,
         converged,
-        residual_before_m: median_abs_residual(surface, intrinsics, samples, &Pose::IDENTITY, options),
-        residual_after_m: median_abs_residual(surface, intrinsics, samples, &correction, options),
+        residual_before_m: median_abs_residual(&problem, &Pose::IDENTITY),
+        residual_after_m: median_abs_residual(&problem, &correction),
         information: e.a,
         normal_noise: e.noise,
         scale_m,

@@ -47,7 +47,12 @@ pub struct Observability {
 /// The uncertainty of `reg`'s estimate `u` (rotation vector over `θ_max`, camera-centre
 /// displacement over `t_max`, principal frame) for the camera centred at `camera_centre`
 /// (principal frame, corrected).
-pub fn observability(reg: &Registration, camera_centre: DVec3, u: [f64; 6], options: &CalibrationOptions) -> Observability {
+pub fn observability(
+    reg: &Registration,
+    camera_centre: DVec3,
+    u: [f64; 6],
+    options: &CalibrationOptions,
+) -> Observability {
     let theta = options.max_rotation_deg.to_radians();
     let t = options.max_translation_m;
     let arm = camera_centre - reg.centre;

@@ -48,7 +48,10 @@ pub fn refined_rig_toml(text: &str, path: &Path, report: &CalibrationReport) -> 
         // Rows of the rotation are the columns of its transpose.
         let rows = pose.rotation.transpose();
         entry.insert("translation".into(), vector(pose.translation));
-        entry.insert("rotation".into(), toml::Value::Array(vec![vector(rows.x_axis), vector(rows.y_axis), vector(rows.z_axis)]));
+        entry.insert(
+            "rotation".into(),
+            toml::Value::Array(vec![vector(rows.x_axis), vector(rows.y_axis), vector(rows.z_axis)]),
+        );
         entry.remove("quaternion");
     }
     let out = toml::to_string(&table)

@@ -113,7 +113,10 @@ impl CalibrationReport {
         } else if failed.is_empty() {
             format!("Calibration check undecided for {}: see the reasons.", undecided.join(", "))
         } else {
-            format!("Calibration check failed for {}: recalibrate or refine before trusting the gray area.", failed.join(", "))
+            format!(
+                "Calibration check failed for {}: recalibrate or refine before trusting the gray area.",
+                failed.join(", ")
+            )
         }
     }
 

@@ -47,7 +47,8 @@ pub fn residual_image(
             if !secondary_mask[idx] {
                 continue;
             }
-            let p_secondary = si.camera_from_depth_point(DepthPoint { px: x as f64, py: y as f64, d: depth[idx] as f64 });
+            let p_secondary =
+                si.camera_from_depth_point(DepthPoint { px: x as f64, py: y as f64, d: depth[idx] as f64 });
             let p = principal_from_secondary.transform_point(p_secondary);
             if !(p.z > 0.0) {
                 continue;

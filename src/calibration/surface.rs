@@ -125,7 +125,13 @@ impl SurfacePlanes {
 
 /// The plane of a window's sums `s` (see [`CHANNELS`]) out of `window` pixels, at the pixel with
 /// normalized coordinates `(u0, v0)`.
-fn fit_plane(s: &[f64; CHANNELS], window: usize, (u0, v0): (f64, f64), per_m2: f64, floor_m: f64) -> Option<LocalPlane> {
+fn fit_plane(
+    s: &[f64; CHANNELS],
+    window: usize,
+    (u0, v0): (f64, f64),
+    per_m2: f64,
+    floor_m: f64,
+) -> Option<LocalPlane> {
     let n = s[0];
     if 2.0 * n < window as f64 || n < 6.0 {
         return None;

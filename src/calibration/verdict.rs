@@ -45,9 +45,8 @@ pub fn check_calibration(
         options.noise_per_m2,
         options.noise_floor_m,
     );
-    let cameras = (1..rig.cameras.len())
-        .map(|k| check_secondary(rig, frame, k, &surface, &principal_mask, options))
-        .collect();
+    let cameras =
+        (1..rig.cameras.len()).map(|k| check_secondary(rig, frame, k, &surface, &principal_mask, options)).collect();
     Ok(CalibrationReport { cameras, options: *options })
 }
 
@@ -104,7 +103,8 @@ fn check_secondary(
     let reg = register(surface, &principal.intrinsics, &points, options);
     let correction =
         PoseCorrection::from_principal_frame(&principal.world_from_camera, &camera.world_from_camera, &reg.correction);
-    let residual = |p| residual_image(principal, &frame.cameras[0], principal_mask, camera, &frame.cameras[k], &mask, p);
+    let residual =
+        |p| residual_image(principal, &frame.cameras[0], principal_mask, camera, &frame.cameras[k], &mask, p);
     let residual_before = residual(&principal_from_secondary);
     let residual_after = residual(&reg.correction.compose(&principal_from_secondary));
 
@@ -116,8 +116,7 @@ fn check_secondary(
     let moved = (centre - principal_from_secondary.translation) / options.max_translation_m;
     let seen = observability(&reg, centre, [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z], options);
     let estimate = Estimate { rotation_deg: angle.to_degrees(), translation_m: correction.translation.length() };
-    let (verdict, reason) =
-        judge(&reg, &seen, &estimate, principal.world_from_camera.rotation, options, points.len());
+    let (verdict, reason) = judge(&reg, &seen, &estimate, principal.world_from_camera.rotation, options, points.len());
     let name = &camera.name;
     CameraCheck {
         camera: k,
