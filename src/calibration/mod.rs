@@ -4,10 +4,10 @@
 //! A statistic of reprojection residuals cannot tell a good rig from a bad one once occlusions
 //! dominate the shared view: where a person or the robot hides from one camera what the other
 //! sees, residuals are large in a correct rig too. Estimating the pose error itself can: a
-//! robust registration ([`icp`]) leaves the occluded parts out and finds the correction that the
-//! parts both cameras see agree on; the verdict ([`verdict`]) compares it with thresholds in
+//! robust registration (`icp.rs`) leaves the occluded parts out and finds the correction that the
+//! parts both cameras see agree on; the verdict (`verdict.rs`) compares it with thresholds in
 //! degrees and metres, and says `undecided` when the shared view is too small or does not
-//! constrain every direction. Refine ([`refine`]) writes the corrected rig.
+//! constrain every direction. Refine (`refine.rs`) writes the corrected rig.
 //!
 //! Convention: [`PoseCorrection`], about the camera centre in the world frame:
 //! `R' = rotation · R`, `t' = t + translation` for `world_from_camera = (R, t)`.
@@ -15,17 +15,17 @@
 //! Entry points: [`check_calibration`] (the report, serializable as `{"cameras": [...]}`),
 //! [`CalibrationReport::table`] (the text), [`refined_rig_toml`] and [`refined_rig`].
 
-pub mod correction;
-pub mod eigen;
-pub mod error;
-pub mod icp;
-pub mod observability;
-pub mod options;
-pub mod refine;
-pub mod report;
-pub mod residual;
-pub mod surface;
-pub mod verdict;
+mod correction;
+mod eigen;
+mod error;
+mod icp;
+mod observability;
+mod options;
+mod refine;
+mod report;
+mod residual;
+mod surface;
+mod verdict;
 
 pub use correction::PoseCorrection;
 pub use error::CalibrationError;

@@ -55,7 +55,7 @@ pub struct CalibrationOptions {
     pub min_overlap_points: usize,
     /// `c`: a direction of the pose counts as determined when `c σ` of the estimate along it
     /// is within its threshold, and a camera fails only when its error exceeds a threshold by
-    /// more than `c σ` ([`super::verdict`]). Default 6: `σ` comes from the noise model, which
+    /// more than `c σ` (the `verdict` module). Default 6: `σ` comes from the noise model, which
     /// ignores correlated errors (neighbouring samples share a plane fit; outlines, curved
     /// people); on the randomized cells of `tests/calibration.rs` the true rigs' estimates were
     /// off by up to 5.5σ, hence 6.
