@@ -178,7 +178,7 @@ fn angle_between(a: &PoseCorrection, b: &PoseCorrection) -> f64 {
 /// The share of cameras that must pass (true rigs) or fail (perturbed ones) over all cells: the
 /// rest may be undecided (a direction the shared view leaves free, or an estimate within its
 /// uncertainty of a threshold), never the wrong verdict.
-const DECIDED_SHARE: f64 = 0.5;
+const DECIDED_SHARE: f64 = 0.8;
 
 #[test]
 fn true_rigs_never_fail_and_mostly_pass() {

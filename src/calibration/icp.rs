@@ -17,8 +17,7 @@
 //! **Which pairs.** A pair counts only when the two cameras' own plane fits agree on the normal
 //! within [`CalibrationOptions::max_normal_angle_deg`]: where the principal camera sees an
 //! occluder's face and the secondary the floor or wall behind it, the normals differ, and the
-//! pairs near the occluder's foot, whose residual is small but one-sided, are left out. Nor does
-//! a pair count within `σ` (as pixels) of a principal silhouette ([`SILHOUETTE_SIGMAS`]).
+//! pairs near the occluder's foot, whose residual is small but one-sided, are left out.
 //!
 //! **Why robust and gated.** Where one camera sees a surface that something hides from the other
 //! (a person, a box), the secondary point lies behind the principal surface by the occluder's
@@ -35,9 +34,9 @@
 //! weighted objective is least there; an occluded pair's residual is large and falls outside the
 //! final gate. Starting at the rig's pose, within the first gate of the truth, each step solves
 //! the linearised problem exactly, and the shrinking gate drops the occluded pairs as the pose
-//! improves. Noise-free, the randomized cells give errors below 5 mm and 0.1°; with Kinect noise
-//! some cameras show systematic errors of 5-20 mm along their weakest direction, beyond the noise
-//! model's `σ`, which [`CalibrationOptions::confidence_sigmas`] allows for.
+//! improves. Each sample is its own camera's fitted point, not the raw measurement: a noisy
+//! point meets a curved principal surface's local plane slightly outside on average, a bias that
+//! the weakest direction amplified to 1-3 cm on cells with people.
 //!
 //! **Observability.** A direction of `ξ` that the shared view does not constrain (a single plane
 //! leaves three) has no information in `A`; the solve is a pseudo-inverse that leaves it
@@ -84,13 +83,6 @@ pub struct Registration {
     pub chi2_per_dof: f64,
 }
 
-/// How far from a principal silhouette (in standard deviations of the sample's depth, as
-/// pixels in the principal image) a pair must lie. 1σ: on the randomized cells of
-/// `tests/calibration.rs` it removes most of the bias that people near a camera caused under
-/// noise (3 cm at 0, 4 mm at 1σ on one camera), while 1.5σ and 3σ left too little of the rims
-/// that constrain a camera's sideways translation.
-pub const SILHOUETTE_SIGMAS: f64 = 1.0;
-
 /// A step below this displacement (metres, at distance `L` from the centre) ends the iteration.
 pub const CONVERGED_M: f64 = 5e-4;
 
@@ -113,24 +105,6 @@ fn residual<'a>(
     }
     let plane = surface.plane(x as usize, y as usize)?;
     if (correction.rotation * sample.normal).dot(plane.normal) < options.min_normal_cosine() {
-        return None;
-    }
-    // Noise moves the sample by about σ along its own ray, `reach` pixels in the principal image:
-    // near a silhouette the samples it moved onto the background are gated out and those it moved
-    // onto the surface kept, a selection that biases the residual. A pair counts only where the
-    // principal surface continues that far on every side.
-    let reach = (SILHOUETTE_SIGMAS * sample.sigma * intrinsics.fx.max(intrinsics.fy) / p.z).ceil().min(32.0) as i64;
-    let continues = |dx: i64, dy: i64| {
-        let (xx, yy) = (x + dx, y + dy);
-        xx >= 0
-            && yy >= 0
-            && xx < surface.width as i64
-            && yy < surface.height as i64
-            && surface
-                .plane(xx as usize, yy as usize)
-                .is_some_and(|q| (q.point.z - plane.point.z).abs() < options.initial_gate_m)
-    };
-    if reach > 0 && !(continues(reach, 0) && continues(-reach, 0) && continues(0, reach) && continues(0, -reach)) {
         return None;
     }
     let normal = plane.normal;

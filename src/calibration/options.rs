@@ -55,10 +55,10 @@ pub struct CalibrationOptions {
     pub min_overlap_points: usize,
     /// `c`: a direction of the pose counts as determined when `c σ` of the estimate along it
     /// is within its threshold, and a camera fails only when its error exceeds a threshold by
-    /// more than `c σ` (the `verdict` module). Default 6: `σ` comes from the noise model, which
-    /// ignores correlated errors (neighbouring samples share a plane fit; outlines, curved
-    /// people); on the randomized cells of `tests/calibration.rs` the true rigs' estimates were
-    /// off by up to 5.5σ, hence 6.
+    /// more than `c σ` (the `verdict` module). Default 4: `σ` comes from the noise model, which
+    /// ignores correlated errors (neighbouring samples share their plane fits); on the
+    /// randomized cells of `tests/calibration.rs` the true rigs' estimates were off by at most
+    /// 3.7 mm and 0.07° (up to 4.4σ where σ was smallest), within half the thresholds.
     pub confidence_sigmas: f64,
 }
 
@@ -78,7 +78,7 @@ impl Default for CalibrationOptions {
             normal_window_px: 5,
             max_normal_angle_deg: 30.0,
             min_overlap_points: 2000,
-            confidence_sigmas: 6.0,
+            confidence_sigmas: 4.0,
         }
     }
 }

@@ -47,7 +47,8 @@ pub struct CameraCheck {
     /// Surface pixels sampled (every `sample_stride`-th).
     pub sampled_points: usize,
     /// Median `|point-to-plane residual|` over the samples within the initial gate, at the rig's
-    /// pose and at the corrected one (metres).
+    /// pose and at the corrected one (metres); the samples are the secondary's fitted points, so
+    /// this is below the raw depth noise.
     pub residual_before_m: f64,
     pub residual_after_m: f64,
     /// Whether the shared view determines every direction of the pose (see `uncertainty`).

@@ -7,7 +7,7 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::camera::{Camera, DepthPoint, Pose};
+use crate::camera::{Camera, Pose};
 use crate::frame::CameraFrame;
 use crate::frame::evidence::{PixelKind, pixel_kind};
 use crate::rig::RobotTolerance;
@@ -178,7 +178,7 @@ fn fit_plane(
 /// A secondary camera's surface pixel as a point in the principal camera frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
-    /// Where the rig's poses put it (metres, principal camera frame).
+    /// Where the rig's poses put its own camera's fitted plane point (metres, principal frame).
     pub point: DVec3,
     /// The normal of its own camera's plane there (principal camera frame).
     pub normal: DVec3,
@@ -187,10 +187,12 @@ pub struct Sample {
 }
 
 /// Every `stride`-th surface pixel of `camera` in both directions that has a plane in `planes`
-/// (its own camera's), lifted by eq. (3) and mapped by `principal_from_camera`.
+/// (its own camera's): the plane's point on the pixel's ray (eq. 3 at the fitted depth), mapped
+/// by `principal_from_camera`. Its standard deviation stays that of one measurement, although
+/// the fit averages several: neighbouring samples share their windows, so their errors are not
+/// independent.
 pub fn samples(
     camera: &Camera,
-    frame: &CameraFrame,
     planes: &SurfacePlanes,
     principal_from_camera: &Pose,
     stride: usize,
@@ -203,10 +205,12 @@ pub fn samples(
     for y in (0..i.height as usize).step_by(stride.max(1)) {
         for x in (0..width).step_by(stride.max(1)) {
             let Some(plane) = planes.plane(x, y) else { continue };
-            let d = frame.depth.metres[y * width + x] as f64;
-            let p = i.camera_from_depth_point(DepthPoint { px: x as f64, py: y as f64, d });
             out.push(Sample {
-                point: principal_from_camera.transform_point(p),
+                // The fitted point, not the measured one: a noisy point projected into the
+                // principal image lands on the principal surface's plane at a shifted pixel, and
+                // on curved surfaces (people) that lands a few tenths of a millimetre outside on
+                // average, which the weakest direction of the pose amplified to centimetres.
+                point: principal_from_camera.transform_point(plane.point),
                 normal: principal_from_camera.rotation * plane.normal,
                 // From the fitted depth: a weight from the measured one would favour the samples
                 // the noise moved nearer, biasing the fit toward the camera by about 4 σ² / z.

@@ -93,7 +93,6 @@ fn check_secondary(
     );
     let points = samples(
         camera,
-        &frame.cameras[k],
         &planes,
         &principal_from_secondary,
         options.sample_stride,
