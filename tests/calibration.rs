@@ -1,11 +1,13 @@
-//! The calibration check on randomized cells: 2 to 4 Kinect-like cameras around a cell with a
-//! floor, a table, boxes, a robot and people who hide much of what one camera sees from another,
-//! rendered by the scene's ray caster with Kinect noise, dropouts and black spots.
+//! The calibration check on randomized cells: 2 to 4 Kinect-like cameras around a room with a
+//! floor, walls, machines, a table, boxes, a robot and people who hide much of what one camera
+//! sees from another, rendered by the scene's ray caster with Kinect noise, dropouts and black
+//! spots.
 //!
 //! The reference is the rig the frames were rendered with: a perturbed rig's error is the exact
 //! correction from the perturbed pose back to that one, so the estimate is compared with the
-//! applied perturbation, not with itself. Each test fails both ways: the true rig must pass and
-//! the perturbed one must fail.
+//! applied perturbation, not with itself. The tests fail both ways: a true rig must never fail
+//! and mostly pass, a perturbed one must never pass and mostly fail with the applied error;
+//! `undecided` (a direction the shared view leaves free) stays a minority.
 
 mod common;
 
@@ -48,9 +50,9 @@ fn person(rng: &mut SplitMix64, feet: DVec3) -> Vec<Primitive> {
     solids
 }
 
-/// The floor, the walls of a room, 3 or 4 machines along them, a table, 4 to 7 boxes at random yaw, a robot at the centre, and one person near
-/// each camera's line of sight to the centre (between 0.9 and 2 m in front of it) plus one in the
-/// middle of the cell.
+/// The floor, the walls of a room, 3 or 4 machines along them, a table, 4 to 7 boxes at random
+/// yaw, a robot at the centre, and one person near each camera's line of sight to the centre
+/// (between 0.9 and 2 m in front of it) plus one in the middle of the cell.
 fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
     let mut p = vec![Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z })];
     let yaw = |rng: &mut SplitMix64| DMat3::from_rotation_z(rng.range(0.0, TAU));

@@ -1,5 +1,5 @@
-//! What the registration matches: the principal camera's surface as local planes, and the
-//! secondary camera's pixels as points.
+//! What the registration matches: each camera's surface as local planes, the principal's to
+//! match against, the secondary's as its samples (fitted points and normals).
 //!
 //! Only surface pixels take part ([`PixelKind::Surface`]): invalid pixels have no depth, and
 //! robot pixels (`|measured − robot depth| ≤ tolerance`, the rig's `[robot]` table) move with the
@@ -53,6 +53,9 @@ pub struct LocalPlane {
 /// homoscedastic for `σ(z) = k z²` (`σ_w = k`), unlike a total-least-squares plane through the
 /// points, whose normal tilts toward the ray where depth noise exceeds the window's extent (far,
 /// grazing surfaces). The sums come from integral images, O(1) per pixel.
+///
+/// The normal comes from the `(2 r + 1)²` window, the point from the same fit over the inner
+/// window of half-width `⌈r / 2⌉` (less curvature bias, see below).
 ///
 /// A plane is kept when the window is at least half surface, its points lie within
 /// `2 σ(z) + 2 mm` RMS of it (a window across a depth edge does not) and the camera sees it
