@@ -32,9 +32,21 @@ pub enum Error {
     #[error("no frame given yet: call Engine::new_frame before evaluate")]
     NoFrame,
 
+    /// The calibration check could not run (boxed: it may carry an input error in turn).
+    #[cfg(feature = "calibration")]
+    #[error(transparent)]
+    Calibration(Box<crate::calibration::CalibrationError>),
+
     /// A command-line option out of range.
     #[error("--{option}: {message}")]
     Option { option: String, message: String },
+}
+
+#[cfg(feature = "calibration")]
+impl From<crate::calibration::CalibrationError> for Error {
+    fn from(e: crate::calibration::CalibrationError) -> Self {
+        Error::Calibration(Box::new(e))
+    }
 }
 
 impl From<crate::gpu::GpuError> for Error {

@@ -49,6 +49,11 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+    /// Check the rig's calibration on a frame: each secondary camera's pose error, estimated.
+    Calibration {
+        #[command(subcommand)]
+        command: CalibrationCommand,
+    },
     /// Benchmark the on-line cycle against a voxel grid and a k-d tree on the bundled scene.
     Bench {
         /// Few repetitions, for CI smoke runs.
@@ -108,6 +113,40 @@ enum MapCommand {
 }
 
 #[derive(Subcommand)]
+enum CalibrationCommand {
+    /// Estimate each secondary camera's pose error; exit status 0 only when every camera passed.
+    Check {
+        #[command(flatten)]
+        input: CalibrationArgs,
+        /// Print JSON (`{"cameras": [...]}`) instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the rig with each failed camera's pose corrected by its estimate.
+    Refine {
+        #[command(flatten)]
+        input: CalibrationArgs,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct CalibrationArgs {
+    #[arg(long)]
+    rig: PathBuf,
+    /// Folder with `<camera>.png|exr` and optional `<camera>.robot.png|exr`.
+    #[arg(long)]
+    frames: PathBuf,
+    /// Largest rotation error that passes (degrees).
+    #[arg(long)]
+    max_rotation_deg: Option<f64>,
+    /// Largest translation error that passes (metres).
+    #[arg(long)]
+    max_translation_m: Option<f64>,
+}
+
+#[derive(Subcommand)]
 enum SceneCommand {
     /// Regenerate the bundled scene's files (rig.toml, frame/, points.csv) into a folder.
     Write { dir: PathBuf },
@@ -146,6 +185,16 @@ fn main() -> ExitCode {
         Command::Scene { command: SceneCommand::Write { dir } } => {
             depthgrid::scene::bundled::write_assets(&dir).map_err(|source| Error::Io { path: dir.clone(), source })
         }
+        Command::Calibration { command: CalibrationCommand::Check { input, json } } => {
+            match calibration_check(&input, json) {
+                Ok(true) => Ok(()),
+                Ok(false) => return ExitCode::FAILURE,
+                Err(e) => Err(e),
+            }
+        }
+        Command::Calibration { command: CalibrationCommand::Refine { input, output } } => {
+            calibration_refine(&input, &output)
+        }
         Command::Bench { quick, json, out, backend } => depthgrid::bench::run(quick, json, out.as_deref(), backend),
     };
     match result {
@@ -169,6 +218,43 @@ fn quiet_vulkan_layers() {
 
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
+}
+
+fn calibration_report(args: &CalibrationArgs) -> Result<(Rig, depthgrid::calibration::CalibrationReport)> {
+    let rig = Rig::load(&args.rig)?;
+    let frame = Frame::load_dir(&rig, &args.frames)?;
+    let defaults = depthgrid::calibration::CalibrationOptions::default();
+    let options = depthgrid::calibration::CalibrationOptions {
+        max_rotation_deg: args.max_rotation_deg.unwrap_or(defaults.max_rotation_deg),
+        max_translation_m: args.max_translation_m.unwrap_or(defaults.max_translation_m),
+        ..defaults
+    };
+    let report = depthgrid::calibration::check_calibration(&rig, &frame, &options)?;
+    Ok((rig, report))
+}
+
+/// Whether every secondary camera passed.
+fn calibration_check(args: &CalibrationArgs, json: bool) -> Result<bool> {
+    let (_, report) = calibration_report(args)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).expect("plain data serializes"));
+    } else {
+        print!("{}", report.table());
+    }
+    if !report.passed() {
+        eprintln!("depthgrid: calibration check: {}", report.summary());
+    }
+    Ok(report.passed())
+}
+
+fn calibration_refine(args: &CalibrationArgs, output: &Path) -> Result<()> {
+    let (_, report) = calibration_report(args)?;
+    let text = std::fs::read_to_string(&args.rig).map_err(|source| Error::Io { path: args.rig.clone(), source })?;
+    let refined = depthgrid::calibration::refined_rig_toml(&text, &args.rig, &report)?;
+    std::fs::write(output, refined).map_err(|source| Error::Io { path: output.into(), source })?;
+    print!("{}", report.table());
+    println!("wrote the refined rig to {}", output.display());
+    Ok(())
 }
 
 fn map_build(rig_path: &Path, output: &Path) -> Result<()> {

@@ -10,6 +10,7 @@ use depthgrid::calibration::{CalibrationOptions, CalibrationReport, check_calibr
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{CellState, ControlPoint, PointResult, PrincipalView, Query, QueryOptions, SecondaryVerdict};
+use depthgrid::rig::Rig;
 
 use crate::clock::Clock;
 
@@ -162,7 +163,16 @@ pub struct Analysis {
     /// Wall time of [`Query::evaluate`] for all points, by the clock given.
     pub query_time: Duration,
     pub slices: Vec<Slice>,
-    pub calibration: Option<Arc<CalibrationReport>>,
+    pub calibration: Option<Calibration>,
+}
+
+/// The calibration check of a frame, or why it could not run.
+pub type Calibration = Arc<Result<CalibrationReport, String>>;
+
+/// The calibration check of `frame` (about half a second per secondary camera: run it off the UI
+/// thread).
+pub fn calibration_of(rig: &Rig, frame: &Frame) -> Calibration {
+    Arc::new(check_calibration(rig, frame, &CalibrationOptions::default()).map_err(|e| e.to_string()))
 }
 
 /// The library's engine and which analysis' frame it holds.
@@ -248,9 +258,9 @@ impl Analysis {
         self.slices.last().expect("just pushed")
     }
 
-    pub fn ensure_calibration(&mut self, map: &DepthGridMap) -> Arc<CalibrationReport> {
-        self.calibration
-            .get_or_insert_with(|| Arc::new(check_calibration(map.rig(), &self.frame, &CalibrationOptions::default())))
-            .clone()
+    /// The calibration check, computed here if missing (the live worker's way; the window runs
+    /// it on a thread of its own, [`crate::state::Inspector::sync`]).
+    pub fn ensure_calibration(&mut self, map: &DepthGridMap) -> Calibration {
+        self.calibration.get_or_insert_with(|| calibration_of(map.rig(), &self.frame)).clone()
     }
 }

@@ -44,6 +44,9 @@ fn main() -> ExitCode {
             live.paused = true;
         }
     }
+    if inspector.view == View::Calibration && inspector.live.is_none() {
+        inspector.wait_for_calibration(Duration::from_secs(120));
+    }
     match screenshot::save(inspector, size, path) {
         Ok(()) => {
             println!("{}", path.display());

@@ -9,7 +9,7 @@ use depthgrid::engine::{GpuDevice, Target};
 use depthgrid::map::{DepthGridMap, Footprint};
 use depthgrid::query::{CellState, ControlPoint, Query};
 
-use crate::analysis::{Analysis, Evaluator, Settings, Slice, SliceAxis, SliceKey};
+use crate::analysis::{Analysis, Calibration, Evaluator, Settings, Slice, SliceAxis, SliceKey, calibration_of};
 use crate::clock::{Clock, SystemClock};
 use crate::inputs::{InputPaths, Inputs};
 use crate::live::{Live, LiveRequest};
@@ -102,6 +102,8 @@ pub struct PathFields {
     pub rig: String,
     pub frames: String,
     pub points: String,
+    /// Where the calibration view saves the refined rig.
+    pub refined_rig: String,
 }
 
 impl PathFields {
@@ -128,6 +130,8 @@ pub struct Inspector {
     pub textures: Textures,
     /// Where the query runs: `None` on the CPU.
     pub gpu_device: Option<GpuDevice>,
+    /// The calibration check running off the UI thread: the analysis generation it is for.
+    calibration_job: Option<(u64, std::sync::mpsc::Receiver<Calibration>)>,
     next_generation: u64,
 }
 
@@ -137,7 +141,7 @@ impl Inspector {
         let mut inspector = Inspector {
             view: View::Principal,
             settings: Settings { row_gy: 0, depth_gd: 0, rho: depthgrid::scene::bundled::RHO, disabled_secondaries: 0 },
-            fields: PathFields::default(),
+            fields: PathFields { refined_rig: "refined_rig.toml".into(), ..PathFields::default() },
             error: None,
             data: None,
             clock,
@@ -147,6 +151,7 @@ impl Inspector {
             max_image_width: 640.0,
             textures: Textures::default(),
             gpu_device: None,
+            calibration_job: None,
             next_generation: 0,
         };
         inspector.set_inputs(inputs);
@@ -157,8 +162,12 @@ impl Inspector {
     pub fn from_paths(paths: &InputPaths) -> Self {
         let mut inspector = Inspector::new(Inputs::load(paths), Arc::new(SystemClock::default()));
         let text = |p: &Option<std::path::PathBuf>| p.as_ref().map_or(String::new(), |p| p.display().to_string());
-        inspector.fields =
-            PathFields { rig: text(&paths.rig), frames: text(&paths.frames), points: text(&paths.points) };
+        inspector.fields = PathFields {
+            rig: text(&paths.rig),
+            frames: text(&paths.frames),
+            points: text(&paths.points),
+            ..inspector.fields
+        };
         inspector
     }
 
@@ -296,8 +305,38 @@ impl Inspector {
         for key in wanted(self.view, self.settings) {
             data.analysis.ensure_slice(&data.map, key);
         }
-        if self.view == View::Calibration {
-            data.analysis.ensure_calibration(&data.map);
+        if self.view == View::Calibration && data.analysis.calibration.is_none() {
+            let generation = data.analysis.generation;
+            match &self.calibration_job {
+                Some((g, rx)) if *g == generation => {
+                    if let Ok(done) = rx.try_recv() {
+                        data.analysis.calibration = Some(done);
+                        self.calibration_job = None;
+                    }
+                }
+                _ => {
+                    let (tx, rx) = std::sync::mpsc::channel();
+                    let (map, frame) = (data.map.clone(), data.analysis.frame.clone());
+                    std::thread::spawn(move || tx.send(calibration_of(map.rig(), &frame)));
+                    self.calibration_job = Some((generation, rx));
+                }
+            }
+        }
+    }
+
+    /// Blocks until the calibration check of the current frame is done (tests, screenshots);
+    /// `false` on timeout.
+    pub fn wait_for_calibration(&mut self, timeout: Duration) -> bool {
+        let start = std::time::Instant::now();
+        loop {
+            self.sync();
+            if self.data.as_ref().is_some_and(|d| d.analysis.calibration.is_some()) {
+                return true;
+            }
+            if start.elapsed() > timeout {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
     }
 

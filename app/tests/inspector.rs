@@ -101,9 +101,16 @@ fn snapshot_slices_view() {
     harness.snapshot("slices");
 }
 
+/// An inspector of the calibration view with the check (run off the UI thread) done.
+fn calibration_inspector(inputs: Inputs) -> Inspector {
+    let mut inspector = inspector(inputs, View::Calibration);
+    assert!(inspector.wait_for_calibration(Duration::from_secs(120)), "the calibration check finishes");
+    inspector
+}
+
 #[test]
 fn snapshot_calibration_view() {
-    let mut harness = harness(inspector(bundled(), View::Calibration), 720.0, 620.0);
+    let mut harness = harness(calibration_inspector(bundled()), 900.0, 760.0);
     harness.snapshot("calibration");
 }
 
@@ -181,19 +188,30 @@ fn rotated_left(degrees: f64) -> Inputs {
 
 #[test]
 fn miscalibrated_rig_fails_the_check_in_the_calibration_view() {
-    let mut harness = harness(inspector(rotated_left(2.0), View::Calibration), 720.0, 620.0);
+    let mut harness = harness(calibration_inspector(rotated_left(2.0)), 900.0, 760.0);
     harness.get_by_label("left: check failed");
     harness.get_by_label_contains("Calibration check failed for left");
-    let report = harness.state().state.data.as_ref().unwrap().analysis.calibration.clone().unwrap();
-    assert_eq!(report.checks[0].verdict, Verdict::Failed);
+    let calibration = harness.state().state.data.as_ref().unwrap().analysis.calibration.clone().unwrap();
+    let report = calibration.as_ref().as_ref().expect("the check runs");
+    assert_eq!(report.cameras[0].verdict, Verdict::Failed);
+    // The estimate finds the 2° turn, and the refined rig is offered.
+    assert!((report.cameras[0].rotation_error_deg - 2.0).abs() < 0.6, "{}", report.cameras[0].rotation_error_deg);
+    harness.get_by_label("Save refined rig");
     harness.snapshot("calibration_failed");
 }
 
+/// The bundled rig is correct: it never fails. Its shared view leaves one translation of `left`
+/// unconstrained, so the honest verdict shown is the library's `undecided` (see the README).
 #[test]
-fn calibrated_rig_passes_the_check_in_the_calibration_view() {
-    let harness = harness(inspector(bundled(), View::Calibration), 760.0, 720.0);
-    harness.get_by_label("left: check passed");
+fn calibrated_rig_does_not_fail_the_check_in_the_calibration_view() {
+    let harness = harness(calibration_inspector(bundled()), 900.0, 760.0);
     assert!(harness.query_by_label("left: check failed").is_none());
+    let calibration = harness.state().state.data.as_ref().unwrap().analysis.calibration.clone().unwrap();
+    let verdict = calibration.as_ref().as_ref().expect("the check runs").cameras[0].verdict;
+    assert_ne!(verdict, Verdict::Failed);
+    let shown = if verdict == Verdict::Passed { "left: check passed" } else { "left: check undecided" };
+    harness.get_by_label(shown);
+    assert!(harness.query_by_label("Save refined rig").is_none(), "nothing to refine");
 }
 
 #[test]

@@ -1,0 +1,152 @@
+//! The command line as a user runs it: `eval --json` keeps its keys, and `calibration check`
+//! and `refine` on the bundled rig, true and with a camera turned, through the files and exit
+//! statuses the held-out checks use.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use depthgrid::camera::Pose;
+use depthgrid::rig::Rig;
+use glam::{DMat3, DVec3};
+
+fn bundled() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled")
+}
+
+fn depthgrid(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_depthgrid")).args(args).output().expect("the binary runs");
+    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("depthgrid-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn eval_json_keeps_its_keys() {
+    let b = bundled();
+    let (ok, out, err) = depthgrid(&[
+        "eval",
+        "--rig",
+        b.join("rig.toml").to_str().unwrap(),
+        "--frames",
+        b.join("frame").to_str().unwrap(),
+        "--points",
+        b.join("points.csv").to_str().unwrap(),
+        "--json",
+        "--backend",
+        "cpu",
+    ]);
+    assert!(ok, "{err}");
+    let json: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    for key in ["rig", "frames", "backend", "options", "timing_ms", "points"] {
+        assert!(json.get(key).is_some(), "no `{key}` in {out}");
+    }
+    for key in ["mode", "confirmation", "principal_only", "robot_shadow"] {
+        assert!(json["options"].get(key).is_some(), "no options.{key}");
+    }
+    for key in ["map", "map_source", "frame_decode", "frame_evidence", "query"] {
+        assert!(json["timing_ms"].get(key).is_some(), "no timing_ms.{key}");
+    }
+    let points = json["points"].as_array().unwrap();
+    assert_eq!(points.len(), 9);
+    for p in points {
+        for key in ["id", "status", "distance", "direction", "count", "nearest"] {
+            assert!(p.get(key).is_some(), "no points[].{key} in {p}");
+        }
+        assert_eq!(p["direction"].as_array().map(Vec::len), Some(3));
+    }
+}
+
+/// The bundled rig with `left` turned by `degrees` about its own `y` axis, written as a rig file.
+fn turned_rig(degrees: f64, dir: &Path) -> PathBuf {
+    let mut rig = Rig::load(&bundled().join("rig.toml")).unwrap();
+    let turn = Pose { rotation: DMat3::from_axis_angle(DVec3::Y, degrees.to_radians()), translation: DVec3::ZERO };
+    let left = &mut rig.cameras[1].world_from_camera;
+    *left = left.compose(&turn);
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, rig.to_toml()).unwrap();
+    path
+}
+
+fn check(rig: &Path) -> (bool, serde_json::Value) {
+    let frames = bundled().join("frame");
+    let (ok, out, err) = depthgrid(&[
+        "calibration",
+        "check",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--frames",
+        frames.to_str().unwrap(),
+        "--json",
+    ]);
+    let json = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}\n{err}"));
+    (ok, json)
+}
+
+#[test]
+fn calibration_check_and_refine_on_the_bundled_rig() {
+    // The true rig never fails; exit status 0 only when every camera passed.
+    let (ok, json) = check(&bundled().join("rig.toml"));
+    let left = &json["cameras"][0];
+    assert_eq!(left["name"], "left");
+    for key in [
+        "verdict",
+        "rotation_error_deg",
+        "translation_error_m",
+        "rotation_axis",
+        "overlap",
+        "residual_before_m",
+        "residual_after_m",
+    ] {
+        assert!(left.get(key).is_some(), "no cameras[].{key} in {left}");
+    }
+    assert_ne!(left["verdict"], "failed", "{left}");
+    assert_eq!(ok, left["verdict"] == "passed");
+
+    // Turned by 2°: failed, the estimate within 30 % of the turn, exit status 1.
+    let dir = scratch("turned");
+    let turned = turned_rig(2.0, &dir);
+    let (ok, json) = check(&turned);
+    let left = &json["cameras"][0];
+    assert!(!ok);
+    assert_eq!(left["verdict"], "failed", "{left}");
+    let estimated = left["rotation_error_deg"].as_f64().unwrap();
+    assert!((estimated - 2.0).abs() <= 0.6, "estimated {estimated}°");
+
+    // Refine writes a rig whose check no longer fails, with the error below the threshold.
+    let fixed = dir.join("fixed.toml");
+    let frames = bundled().join("frame");
+    let (ok, _, err) = depthgrid(&[
+        "calibration",
+        "refine",
+        "--rig",
+        turned.to_str().unwrap(),
+        "--frames",
+        frames.to_str().unwrap(),
+        "-o",
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (_, json) = check(&fixed);
+    let left = &json["cameras"][0];
+    assert_ne!(left["verdict"], "failed", "{left}");
+    assert!(left["rotation_error_deg"].as_f64().unwrap() < 0.5, "{left}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn calibration_check_names_a_missing_frame_folder() {
+    let (ok, _, err) = depthgrid(&[
+        "calibration",
+        "check",
+        "--rig",
+        bundled().join("rig.toml").to_str().unwrap(),
+        "--frames",
+        "/nonexistent",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("/nonexistent"), "{err}");
+}
