@@ -119,16 +119,8 @@ fn calibration_check_and_refine_on_the_bundled_rig() {
     // Refine writes a rig whose check no longer fails, with the error below the threshold.
     let fixed = dir.join("fixed.toml");
     let frames = bundled().join("frame");
-    let (ok, _, err) = depthgrid(&[
-        "calibration",
-        "refine",
-        "--rig",
-        turned.to_str().unwrap(),
-        "--frames",
-        frames.to_str().unwrap(),
-        "-o",
-        fixed.to_str().unwrap(),
-    ]);
+    let (rig, frames, out) = (turned.to_str().unwrap(), frames.to_str().unwrap(), fixed.to_str().unwrap());
+    let (ok, _, err) = depthgrid(&["calibration", "refine", "--rig", rig, "--frames", frames, "-o", out]);
     assert!(ok, "{err}");
     let (_, json) = check(&fixed);
     let left = &json["cameras"][0];

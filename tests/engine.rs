@@ -12,7 +12,7 @@ use depthgrid::frame::RobotShadow;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, QueryOptions};
 use depthgrid::{Engine, Error};
-use gpu_common::{Rng, gpu, random_points, random_rig, random_scene, render_frame};
+use gpu_common::{Rng, gpu, random_case, random_points, random_rig, random_scene, render_frame};
 
 fn targets() -> Vec<Target> {
     vec![Target::Cpu, Target::Twin, Target::Gpu(GpuDevice::from(gpu()))]
@@ -45,10 +45,7 @@ fn auto_uses_a_hardware_gpu_and_says_why_it_skips_a_software_one() {
 #[test]
 fn every_target_answers_the_same_on_random_scenes() {
     for seed in 0..4u64 {
-        let mut rng = Rng::new(0xe1 + seed);
-        let rig = random_rig(&mut rng);
-        let scene = random_scene(&mut rng);
-        let frame = render_frame(&rig, &scene, &mut rng, 0.02, seed % 2 == 0);
+        let (rig, _, frame, mut rng) = random_case(0xe1 + seed, 0.02, seed % 2 == 0);
         let points = random_points(&rig, &mut rng, 12);
         let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
         let options = QueryOptions::default();

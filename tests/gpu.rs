@@ -399,8 +399,9 @@ fn gpu_evidence_from_u16_equals_twin_and_core_within_an_ulp() {
     let mut gpu_query = engine(&map);
     let mut twin = CpuTwin::new(&map).expect("twin");
     let shadow = RobotShadow::default();
-    gpu_query.upload_frame_u16(&depth, Some(&robot), shadow).expect("upload");
-    twin.upload_frame_u16(&depth, Some(&robot), shadow).expect("twin upload");
+    let frame = depthgrid::gpu::FrameU16 { depth: &depth, robot: Some(&robot) };
+    gpu_query.upload_frame_u16(frame, shadow).expect("upload");
+    twin.upload_frame_u16(frame, shadow).expect("twin upload");
     let got = gpu_query.read_evidence().expect("readback");
     assert_eq!(
         got.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),

@@ -18,7 +18,7 @@ use super::context::{read_back, scoped};
 use super::error::GpuError;
 use super::layout::Accum;
 use super::pass::{FrameEvidencePass, MapBuildPass, QueryPass, QueryReducePass, READBACK};
-use super::plan::{FrameWords, Plan, PreparedPoint};
+use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
 /// The map's tables as the GPU built them (for comparison with the CPU map).
 #[derive(Clone, Debug, PartialEq)]
@@ -136,14 +136,9 @@ impl GpuQuery {
 
     /// Uploads 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per
     /// camera in rig order, and computes their evidence.
-    pub fn upload_frame_u16(
-        &mut self,
-        depth: &[&[u16]],
-        robot: Option<&[&[u16]]>,
-        shadow: RobotShadow,
-    ) -> Result<(), GpuError> {
+    pub fn upload_frame_u16(&mut self, frame: FrameU16, shadow: RobotShadow) -> Result<(), GpuError> {
         self.frame_ready = false;
-        self.scratch.words.pack_u16(&self.plan, depth, robot)?;
+        self.scratch.words.pack_u16(&self.plan, frame)?;
         self.run_evidence(shadow)
     }
 

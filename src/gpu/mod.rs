@@ -16,5 +16,5 @@ pub mod twin;
 pub use context::{AdapterPreference, GpuContext, describe_adapter};
 pub use error::GpuError;
 pub use gpu_query::{GpuEvidence, GpuMapTables, GpuQuery};
-pub use plan::{Plan, PreparedPoint};
+pub use plan::{FrameU16, Plan, PreparedPoint};
 pub use twin::CpuTwin;

@@ -40,6 +40,14 @@ pub struct Plan {
     tolerance: (f32, f32),
 }
 
+/// 16-bit frames as drivers deliver them: per camera in rig order, units of its `depth_scale`
+/// (0 = invalid), and optionally the robot's own depth in the same units.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameU16<'a> {
+    pub depth: &'a [&'a [u16]],
+    pub robot: Option<&'a [&'a [u16]]>,
+}
+
 /// A frame packed for the evidence pass (`frame_evidence.wgsl`'s inputs); the vectors are reused
 /// frame after frame.
 #[derive(Clone, Debug, Default)]
@@ -60,7 +68,7 @@ impl FrameWords {
 
     /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
     /// rig order.
-    pub fn pack_u16(&mut self, plan: &Plan, depth: &[&[u16]], robot: Option<&[&[u16]]>) -> Result<(), GpuError> {
+    pub fn pack_u16(&mut self, plan: &Plan, FrameU16 { depth, robot }: FrameU16) -> Result<(), GpuError> {
         self.units = UNITS_U16;
         plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }

@@ -9,7 +9,7 @@ use crate::query::{ControlPoint, PointResult, QueryOptions};
 use super::cpu;
 use super::error::GpuError;
 use super::layout::{Accum, PointJob};
-use super::plan::{FrameWords, Plan, PreparedPoint};
+use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
 #[derive(Clone, Debug)]
 pub struct CpuTwin {
@@ -61,14 +61,9 @@ impl CpuTwin {
         Ok(())
     }
 
-    pub fn upload_frame_u16(
-        &mut self,
-        depth: &[&[u16]],
-        robot: Option<&[&[u16]]>,
-        shadow: RobotShadow,
-    ) -> Result<(), GpuError> {
+    pub fn upload_frame_u16(&mut self, frame: FrameU16, shadow: RobotShadow) -> Result<(), GpuError> {
         self.frame_ready = false;
-        self.words.pack_u16(&self.plan, depth, robot)?;
+        self.words.pack_u16(&self.plan, frame)?;
         self.run_evidence(shadow);
         Ok(())
     }

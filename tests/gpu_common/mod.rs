@@ -34,6 +34,16 @@ pub use super::common::SplitMix64 as Rng;
 
 pub use depthgrid::scene::bundled::look_at;
 
+/// A random case from `seed`: a rig, a scene and its frame with a share `invalid` of invalid
+/// pixels (robot images when `with_robot`), and the generator for what the test draws next.
+pub fn random_case(seed: u64, invalid: f64, with_robot: bool) -> (Rig, Scene, Frame, Rng) {
+    let mut rng = Rng::new(seed);
+    let rig = random_rig(&mut rng);
+    let scene = random_scene(&mut rng);
+    let frame = render_frame(&rig, &scene, &mut rng, invalid, with_robot);
+    (rig, scene, frame, rng)
+}
+
 /// A random rig: a principal and one or two secondaries around the origin, small images.
 pub fn random_rig(rng: &mut Rng) -> Rig {
     let sizes = [(64, 48), (80, 60), (96, 72), (120, 90), (160, 120)];
