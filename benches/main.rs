@@ -1,6 +1,6 @@
 //! The on-line phase on the bundled scene (the paper's setup: 2 cameras at 640x480, 343 cells,
-//! 9 control points, rho 0.4 m), the offline map build, and the remap of a distorted camera's
-//! frame. Inputs are loaded before timing.
+//! 9 control points, rho 0.4 m), the offline map build, the remap of a distorted camera's
+//! frame and the hole rule. Inputs are loaded before timing.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -10,6 +10,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
+use depthgrid::frame::holes::{HoleScratch, hole_fill};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
@@ -106,6 +107,22 @@ fn cpu_and_gpu(c: &mut Criterion) {
     group.finish();
 }
 
+/// The hole rule on one VGA camera's frame: the bundled principal frame (Kinect noise, 2 %
+/// dropouts, five black spots).
+fn holes_vga(c: &mut Criterion) {
+    let (rig, frame, _) = bundled_inputs();
+    let depth = &frame.cameras[0].depth.metres;
+    let intrinsics = rig.principal().intrinsics;
+    let noise = rig.noise_of(0);
+    let mut scratch = HoleScratch::default();
+    let mut group = c.benchmark_group("holes_vga_one_camera");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("label_and_fill", |b| {
+        b.iter(|| black_box(hole_fill(depth, &intrinsics, &noise, rig.detection_capability, &mut scratch)))
+    });
+    group.finish();
+}
+
 /// The per-frame remap of one raw 640x480 camera onto its virtual pinhole camera (a Kinect v1
 /// `plumb_bob` lens, the bundled principal frame as the raw image), and its table's build.
 fn remap_vga(c: &mut Criterion) {
@@ -137,5 +154,5 @@ fn remap_vga(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bundled, cpu_and_gpu, remap_vga);
+criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga);
 criterion_main!(benches);

@@ -1,7 +1,9 @@
 // What each pixel says about space along its ray, for one frame. CPU twin:
 // src/gpu/cpu/frame_evidence.rs; core: Evidence::new and pixel_kind in src/frame/evidence.rs.
 // Output `evidence_depth`: the principal's occupied_from, then each secondary's free_until, in the
-// global pixel index space of EvidenceParams.cameras.
+// global pixel index space of EvidenceParams.cameras. The host has applied the hole rule
+// (src/frame/holes.rs): an invalid pixel of a filled region arrives as the metres word -f, its
+// fill depth negated.
 
 @group(0) @binding(0) var<uniform> params: EvidenceParams;
 @group(0) @binding(1) var<storage, read> depth_in: array<u32>;
@@ -30,6 +32,21 @@ fn to_metres(word: u32, g: u32, depth_scale: f32) -> f32 {
     return v;
 }
 
+// The fill depth of pixel `g`'s word: f > 0 for a filled hole (a finite negative metres word),
+// else 0.
+fn hole_fill(word: u32) -> f32 {
+    let v = bitcast<f32>(word);
+    if params.units == UNITS_U16 || (word & INF_BITS) == INF_BITS || !(v < 0.0) {
+        return 0.0;
+    }
+    return -v;
+}
+
+// m - k sigma(m), at least 0: the depth up to which a measurement shows free space.
+fn free_depth(m: f32, camera: EvidenceCamera) -> f32 {
+    return max(m - camera.noise_k * (camera.noise_a + camera.noise_b * m * m), 0.0);
+}
+
 fn pixel_kind(m: f32, r: f32) -> u32 {
     if m <= 0.0 {
         return KIND_INVALID;
@@ -55,7 +72,8 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     if g - camera.pixel_offset >= camera.pixel_count {
         return;
     }
-    let m = to_metres(depth_in[word_index(g)], g, camera.depth_scale);
+    let word = depth_in[word_index(g)];
+    let m = to_metres(word, g, camera.depth_scale);
     var r = 0.0;
     if camera.has_robot != 0u {
         r = to_metres(robot_in[word_index(g)], g, camera.depth_scale);
@@ -64,8 +82,10 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     if k == 0u {
         var occupied = 0.0;
         var seen = 0u;
-        if kind == KIND_SURFACE {
-            occupied = m;
+        if kind == KIND_INVALID {
+            occupied = hole_fill(word);
+        } else if kind == KIND_SURFACE {
+            occupied = free_depth(m, camera);
             seen = 1u;
         } else if kind == KIND_ROBOT {
             // Case iv: free up to the robot, the robot's own extent, then gray.
@@ -75,8 +95,10 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
         observed[g] = seen;
     } else {
         var free = 0.0;
-        if kind == KIND_SURFACE {
-            free = m;
+        if kind == KIND_INVALID {
+            free = hole_fill(word);
+        } else if kind == KIND_SURFACE {
+            free = free_depth(m, camera);
         } else if kind == KIND_ROBOT {
             if params.shadow_free != 0u {
                 free = infinity();

@@ -37,12 +37,17 @@ struct Secondary {
     pad2: u32,
 }
 
-// One camera's slice of the frame buffers (global pixel index space).
+// One camera's slice of the frame buffers (global pixel index space) and its depth noise
+// sigma(z) = noise_a + noise_b z^2, noise_k sigmas allowed.
 struct EvidenceCamera {
     pixel_offset: u32,
     pixel_count: u32,
     depth_scale: f32,
     has_robot: u32,
+    noise_a: f32,
+    noise_b: f32,
+    noise_k: f32,
+    pad0: u32,
 }
 
 struct EvidenceParams {

@@ -411,6 +411,27 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
          default keeps {thickness} m behind each robot pixel as robot and the rest as unknown; `free` (the paper's\n\
          practice) would also clear an obstacle hidden behind the robot from every camera."
     );
+    // The bundled frame has Kinect noise, dropouts and black spots; the same scene rendered
+    // without noise shows what they cost.
+    let (_, scene_model, _) = depthgrid::scene::bundled::scene();
+    let clean_frame = scene_model.frame(l.rig(), |_, _| {});
+    engine.new_frame(&clean_frame, shadows[0])?;
+    let clean = engine.evaluate(&l.points, &all)?;
+    let c = l.rig().detection_capability;
+    let n = l.rig().noise_of(0);
+    println!(
+        "\nNoise (all cameras, robot thickness {thickness} m): the frame without noise beside the bundled one\n\
+         (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m)",
+        n.a, n.b, n.k
+    );
+    println!("{:<6} | {:<24} | {:<24} | noisy - clean", "id", "without noise", "Kinect noise");
+    for (i, p) in l.points.iter().enumerate() {
+        let diff = match (clean[i].status, both[i].status) {
+            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", both[i].distance - clean[i].distance),
+            _ => "-".into(),
+        };
+        println!("{:<6} | {} | {} | {diff}", p.id, cell(&clean[i]), cell(&both[i]));
+    }
     let t = Instant::now();
     engine.new_frame(&l.frame, shadows[0])?;
     let first = engine.evaluate(&l.points, &all)?;

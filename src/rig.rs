@@ -57,6 +57,53 @@ impl RobotTolerance {
     }
 }
 
+/// A depth camera's axial noise, `sigma(z) = a + b z^2` (metres, `z` the measured depth in
+/// metres), and how many sigmas the method allows for: a measured surface may be up to
+/// `k sigma(m)` nearer than the measurement `m`, so the principal camera's free space ends at
+/// `m - k sigma(m)` and a secondary camera clears only what lies in front of that depth.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DepthNoise {
+    /// Metres: the floor where `b z^2` vanishes.
+    pub a: f64,
+    /// Metres per square metre: the quadratic growth of structured-light and stereo sensors.
+    pub b: f64,
+    /// Sigmas allowed for (dimensionless).
+    pub k: f64,
+}
+
+impl Default for DepthNoise {
+    /// A Kinect-like sensor. `b = 1.5e-3`: the quadratic random error of the Kinect v1
+    /// (Khoshelham and Elberink, Sensors 2012: ~4 cm at 5 m), the `sigma(z)` of
+    /// `scene::NoiseModel::kinect` and of [`RobotTolerance::default`]. `a = 1 mm`: the depth step
+    /// of the 16-bit millimetre frames that the Kinect, RealSense, Azure Kinect and Orbbec
+    /// drivers deliver. `k = 3`: as [`RobotTolerance::default`], 99.87 % of a gaussian one-sided.
+    fn default() -> Self {
+        DepthNoise { a: 1e-3, b: 1.5e-3, k: 3.0 }
+    }
+}
+
+impl DepthNoise {
+    /// `sigma(z)` (metres).
+    pub fn sigma(&self, z: f64) -> f64 {
+        self.a + self.b * z * z
+    }
+
+    /// `k sigma(z)` (metres): how much nearer than a measurement `z` the surface may be.
+    pub fn margin(&self, z: f64) -> f64 {
+        self.k * self.sigma(z)
+    }
+
+    /// `m - k sigma(m)` in f32, as every evidence path computes it (the GPU pass and its twin
+    /// too): the depth up to which a measurement `m` (metres) shows free space, at least `0`.
+    pub fn free_depth(&self, m: f32) -> f32 {
+        let (a, b, k) = (self.a as f32, self.b as f32, self.k as f32);
+        (m - k * (a + b * m * m)).max(0.0)
+    }
+}
+
+/// The rig's detection capability by default (metres): see [`Rig::detection_capability`].
+pub const DEFAULT_DETECTION_CAPABILITY: f64 = 0.05;
+
 /// Secondary cameras a rig may have: each is one bit of
 /// [`crate::query::QueryOptions::disabled_secondaries`]. The GPU path takes fewer
 /// ([`crate::gpu::layout::MAX_CAMERAS`]) and says so when it is built.
@@ -69,6 +116,12 @@ pub struct Rig {
     pub grid: GridParams,
     pub workspace: Option<Aabb>,
     pub robot_tolerance: RobotTolerance,
+    /// Per camera (rig order), its depth noise.
+    pub noise: Vec<DepthNoise>,
+    /// The smallest object the rig must detect (metres): the diameter of the test piece, as IEC
+    /// 61496 and ISO 13855 state a detection capability. Invalid regions too small to hide it are
+    /// filled from their border (`crate::frame::holes`).
+    pub detection_capability: f64,
     /// The cameras whose images are remapped onto their virtual pinhole camera (lens
     /// distortion, range depth) as frames are built; the others deliver pinhole `z` already.
     pub raw_cameras: Vec<RawCamera>,
@@ -83,7 +136,16 @@ impl Rig {
         robot_tolerance: RobotTolerance,
         source: &Path,
     ) -> Result<Self> {
-        let rig = Rig { cameras, grid, workspace, robot_tolerance, raw_cameras: Vec::new() };
+        let noise = vec![DepthNoise::default(); cameras.len()];
+        let rig = Rig {
+            cameras,
+            grid,
+            workspace,
+            robot_tolerance,
+            noise,
+            detection_capability: DEFAULT_DETECTION_CAPABILITY,
+            raw_cameras: Vec::new(),
+        };
         rig.validate(source)?;
         Ok(rig)
     }
@@ -133,6 +195,34 @@ impl Rig {
         Ok(self)
     }
 
+    /// The rig with camera `name`'s depth noise set, checked like a file's (`source` names the
+    /// rig in errors).
+    pub fn with_noise(mut self, name: &str, noise: DepthNoise, source: &Path) -> Result<Self> {
+        let Some(n) = self.cameras.iter().position(|c| c.name == name) else {
+            return Err(Error::RigField {
+                path: source.into(),
+                camera: Some(name.into()),
+                field: "name".into(),
+                message: "no camera of this name in the rig".into(),
+            });
+        };
+        self.noise[n] = noise;
+        self.validate(source)?;
+        Ok(self)
+    }
+
+    /// The rig with detection capability `metres`, checked like a file's.
+    pub fn with_detection_capability(mut self, metres: f64, source: &Path) -> Result<Self> {
+        self.detection_capability = metres;
+        self.validate(source)?;
+        Ok(self)
+    }
+
+    /// Camera `k`'s depth noise (rig order).
+    pub fn noise_of(&self, k: usize) -> DepthNoise {
+        self.noise[k]
+    }
+
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;
         Self::from_toml(&text, path)
@@ -149,7 +239,7 @@ impl Rig {
     pub fn to_toml(&self) -> String {
         use std::fmt::Write;
         let g = &self.grid;
-        let mut s = String::new();
+        let mut s = format!("detection_capability = {:?}\n\n", self.detection_capability);
         let q = match g.quantization {
             Quantization::Uniform => "uniform",
             Quantization::Proportional => "proportional",
@@ -164,7 +254,7 @@ impl Rig {
         }
         let t = &self.robot_tolerance;
         let _ = writeln!(s, "[robot]\ntolerance = {:?}\ntolerance_per_m2 = {:?}\n", t.absolute, t.per_metre2);
-        for c in &self.cameras {
+        for (c, noise) in self.cameras.iter().zip(&self.noise) {
             let i = &c.intrinsics;
             let r = c.world_from_camera.rotation.transpose();
             let _ = write!(
@@ -195,6 +285,7 @@ impl Rig {
                 }
                 let _ = writeln!(s, "depth_kind = \"{}\"", raw.depth_kind.name());
             }
+            let _ = writeln!(s, "noise = {{ a = {:?}, b = {:?}, k = {:?} }}", noise.a, noise.b, noise.k);
             s.push('\n');
         }
         s
@@ -244,6 +335,16 @@ impl Rig {
         }
         if !(t.per_metre2.is_finite() && t.per_metre2 >= 0.0) {
             return Err(grid_err("robot.tolerance_per_m2", format!("must be finite and >= 0, got {}", t.per_metre2)));
+        }
+        let c = self.detection_capability;
+        if !(c.is_finite() && c > 0.0) {
+            return Err(grid_err("detection_capability", format!("must be a finite size > 0 m, got {c}")));
+        }
+        if self.noise.len() != self.cameras.len() {
+            return Err(grid_err(
+                "noise",
+                format!("{} noise models for {} cameras", self.noise.len(), self.cameras.len()),
+            ));
         }
         if self.cameras.is_empty() {
             return Err(grid_err(
@@ -295,6 +396,12 @@ impl Rig {
             if !r.is_finite() {
                 return Err(err("rotation", "must be finite".into()));
             }
+            let noise = &self.noise[n];
+            for (field, v, unit) in [("noise.a", noise.a, "m"), ("noise.b", noise.b, "m per m^2"), ("noise.k", noise.k, "sigmas")] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(err(field, format!("must be finite and >= 0 {unit}, got {v}")));
+                }
+            }
             let off = (r.transpose() * r - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if off > 1e-6 || r.determinant() < 0.0 {
                 return Err(err(
@@ -317,6 +424,7 @@ fn vec3(v: DVec3) -> String {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RigFile {
+    detection_capability: Option<f64>,
     grid: GridFile,
     workspace: Option<WorkspaceFile>,
     robot: Option<RobotFile>,
@@ -373,6 +481,15 @@ struct CameraFile {
     /// `{ model, coefficients }`, read by `crate::remap::parse_raw_keys`.
     distortion: Option<toml::Value>,
     depth_kind: Option<String>,
+    noise: Option<NoiseFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoiseFile {
+    a: Option<f64>,
+    b: Option<f64>,
+    k: Option<f64>,
 }
 
 /// Deserializes one `[[camera]]` table; on error, the field at fault and the message.
@@ -398,6 +515,7 @@ impl RigFile {
     fn into_rig(self, path: &Path) -> Result<Rig> {
         let mut cameras = Vec::with_capacity(self.camera.len());
         let mut raw = Vec::new();
+        let mut noise = Vec::with_capacity(self.camera.len());
         for (n, table) in self.camera.into_iter().enumerate() {
             let label = match table.get("name") {
                 Some(toml::Value::String(name)) if !name.is_empty() => name.clone(),
@@ -438,6 +556,12 @@ impl RigFile {
             let (distortion, depth_kind) = crate::remap::parse_raw_keys(c.distortion.as_ref(), c.depth_kind.as_deref())
                 .map_err(|(field, message)| field_err(&field, &message))?;
             raw.push((c.name.clone(), distortion, depth_kind));
+            let d = DepthNoise::default();
+            noise.push(c.noise.map_or(d, |f| DepthNoise {
+                a: f.a.unwrap_or(d.a),
+                b: f.b.unwrap_or(d.b),
+                k: f.k.unwrap_or(d.k),
+            }));
             cameras.push(Camera {
                 name: c.name,
                 intrinsics: Intrinsics { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height },
@@ -457,7 +581,10 @@ impl RigFile {
             absolute: r.tolerance.unwrap_or(default.absolute),
             per_metre2: r.tolerance_per_m2.unwrap_or(default.per_metre2),
         });
-        let rig = Rig::new(cameras, grid, workspace, robot_tolerance, path)?;
+        let mut rig = Rig::new(cameras, grid, workspace, robot_tolerance, path)?;
+        rig.noise = noise;
+        rig.detection_capability = self.detection_capability.unwrap_or(DEFAULT_DETECTION_CAPABILITY);
+        rig.validate(path)?;
         raw.into_iter()
             .try_fold(rig, |rig, (name, distortion, kind)| rig.with_raw_camera(&name, distortion, kind, path))
     }

@@ -149,7 +149,10 @@ fn struct_layouts_match_naga() {
         module,
         Secondary { origin, width, height, corner_offset, visible_offset, free_offset, pad0, pad1, pad2 }
     );
-    check_layout!(module, EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot });
+    check_layout!(
+        module,
+        EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot, noise_a, noise_b, noise_k, pad0 }
+    );
     check_layout!(
         module,
         EvidenceParams {

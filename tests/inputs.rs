@@ -9,7 +9,7 @@ use depthgrid::frame::{CameraFrame, DepthImage, Frame, load_depth};
 use depthgrid::grid::Quantization;
 use depthgrid::map::{DepthGridMap, MAP_FORMAT_VERSION};
 use depthgrid::query::{load_points_csv, parse_points_csv};
-use depthgrid::rig::Rig;
+use depthgrid::rig::{DepthNoise, Rig};
 use glam::{DMat3, DVec3};
 
 // ---------------------------------------------------------------------------------------------
@@ -302,6 +302,37 @@ fn rig_workspace_min_not_below_max() {
 fn rig_negative_robot_tolerance() {
     expect_rig_field(&edit("tolerance = 0.02", "tolerance = -0.02"), None, "robot.tolerance");
     expect_rig_field(&edit("tolerance_per_m2 = 0.004", "tolerance_per_m2 = nan"), None, "robot.tolerance_per_m2");
+}
+
+#[test]
+fn rig_noise_and_detection_capability_default_and_read() {
+    let rig = parse(&base_toml()).unwrap();
+    assert_eq!(rig.noise, vec![DepthNoise::default(); 3]);
+    assert_eq!(rig.detection_capability, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY);
+    let text = format!("detection_capability = 0.1\n{}", edit("name = \"left\"", "name = \"left\"\nnoise = { a = 0.002, k = 2.5 }"));
+    let rig = parse(&text).unwrap();
+    assert_eq!(rig.detection_capability, 0.1);
+    assert_eq!(rig.noise[1], DepthNoise { a: 0.002, b: DepthNoise::default().b, k: 2.5 });
+    assert_eq!(rig.noise[0], DepthNoise::default());
+    // A `[camera.noise]` table belongs to the camera above it.
+    let text = format!("{}\n[camera.noise]\nb = 0.003\n", base_toml());
+    assert_eq!(parse(&text).unwrap().noise[2].b, 0.003);
+}
+
+#[test]
+fn rig_bad_noise_names_the_camera_and_field() {
+    let with = |noise: &str| edit("name = \"left\"", &format!("name = \"left\"\nnoise = {noise}"));
+    expect_rig_field(&with("{ a = -0.001 }"), Some("left"), "noise.a");
+    expect_rig_field(&with("{ b = nan }"), Some("left"), "noise.b");
+    expect_rig_field(&with("{ k = inf }"), Some("left"), "noise.k");
+    expect_rig_field(&with("0.01"), Some("left"), "noise");
+}
+
+#[test]
+fn rig_bad_detection_capability() {
+    for bad in ["0.0", "-0.05", "nan", "inf"] {
+        expect_rig_field(&format!("detection_capability = {bad}\n{}", base_toml()), None, "detection_capability");
+    }
 }
 
 #[test]

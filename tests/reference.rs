@@ -558,3 +558,267 @@ fn fig9_hidden_hand_found_with_both_cameras_missed_by_the_principal_alone() {
     }
     assert!(found >= 4, "the bundled hand should be the nearest obstacle of several control points, got {found}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Noisy frames (issue 10): Kinect-like noise, dropouts and black spots, against the brute-force
+// truth of the same scene without noise.
+//
+// Statistics over the points where the truth or the library has an obstacle within rho (a point
+// both call clear has error 0 and is left out rather than counted as agreement), distances capped
+// at rho:
+// - safety: never farther than the clean truth by more than `b_safe + k sigma` (k sigma of the
+//   rig's noise model at the deepest the ball reaches, the largest over the cameras), the issue's
+//   bound;
+// - usefulness: nearer by more than 5 cm at no more than 15 % of the points outside black spots,
+//   and a median error `|d_lib - d_ref|` of at most 2 cm (both the issue's).
+// A point is in a black spot when its reported nearest obstacle lies on a principal ray that the
+// hole rule left unknown (an invalid region too large to fill): there the answer is unknown space
+// at any depth by design.
+
+use depthgrid::frame::PixelKind;
+use depthgrid::scene::NoiseModel;
+
+/// Nearer than the truth by more than this counts against usefulness (metres; the issue's 5 cm).
+const NEARER_BY: f64 = 0.05;
+/// The share of points outside black spots that may be nearer by more than [`NEARER_BY`] (the issue's).
+const NEARER_SHARE: f64 = 0.15;
+/// The largest median error allowed (metres; the issue's).
+const MEDIAN_ERROR: f64 = 0.02;
+
+/// 2-4 cameras with Kinect v1 optics (640x480, f = 525) around the scene, as [`random_rig`] places them.
+fn kinect_rig(rng: &mut SplitMix64, count: usize) -> Rig {
+    let azimuth0 = rng.range(0.0, std::f64::consts::TAU);
+    let mut cameras = Vec::new();
+    for k in 0..count {
+        let azimuth = azimuth0 + std::f64::consts::TAU * k as f64 / count as f64 + rng.range(-0.3, 0.3);
+        let radius = rng.range(2.0, 2.8);
+        let eye = DVec3::new(radius * azimuth.cos(), radius * azimuth.sin(), rng.range(0.9, 2.3));
+        let target = DVec3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(0.5, 0.7));
+        cameras.push(camera(&format!("c{k}"), intrinsics(640, 480, 525.0), look_at(eye, target)));
+    }
+    rig(cameras, uniform_grid(0.5, 0.01, 450))
+}
+
+/// Camera `k`'s Kinect noise seed in scene `n`.
+fn noise_seed(seed: u64, n: usize, k: usize) -> u64 {
+    seed ^ ((n as u64) << 32) ^ (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
+/// The deepest `k sigma` any camera allows for within `rho` of `p` (metres).
+fn noise_margin(rig: &Rig, p: DVec3, rho: f64) -> f64 {
+    rig.cameras.iter().enumerate().map(|(k, c)| rig.noise_of(k).margin(project(c, p).2 + rho)).fold(0.0, f64::max)
+}
+
+/// Whether principal column `pixel` is unknown from the sensor on: invalid and not filled.
+fn black_spot(evidence: &Evidence, pixel: usize) -> bool {
+    evidence.kinds()[0][pixel] == PixelKind::Invalid && evidence.occupied_from()[pixel] == 0.0
+}
+
+fn principal_pixel(rig: &Rig, x: DVec3) -> Option<usize> {
+    let c = rig.principal();
+    let (u, v, _) = project(c, x);
+    pixel_of(&c.intrinsics, u, v).map(|(px, py)| py * c.intrinsics.width as usize + px)
+}
+
+#[derive(Default)]
+struct NoiseStats {
+    errors: Vec<f64>,
+    outside_black: usize,
+    nearer: usize,
+    in_black: usize,
+    worst_excess: f64,
+    worst_excess_of_margin: f64,
+    worst_nearer: f64,
+}
+
+fn run_noisy_scenes(seed: u64, scenes: &[usize], per_kind: usize) {
+    let mut rng = SplitMix64::new(seed);
+    let mut stats = NoiseStats { worst_excess: f64::NEG_INFINITY, ..NoiseStats::default() };
+    let mut failures = Vec::new();
+    for (n, &cameras) in scenes.iter().enumerate() {
+        let scene = random_scene(&mut rng);
+        let rig = kinect_rig(&mut rng, cameras);
+        let clean = Images::render(&rig, &scene);
+        let reference = Reference::new(&rig.cameras, &clean.depth, RHO + 0.3);
+        let names: Vec<String> = rig.cameras.iter().map(|c| c.name.clone()).collect();
+        let frame = scene.frame(&rig, |c, r| {
+            let k = names.iter().position(|m| *m == c.name).expect("a rig camera");
+            NoiseModel::kinect().apply(&mut r.depth, r.width, r.height, noise_seed(seed, n, k));
+        });
+        let evidence = Evidence::new(&rig, &frame, RobotShadow::default());
+        let map = map(&rig);
+        let query = Query::new(&map);
+        let points = control_points(&mut rng, &rig, &scene, &reference, per_kind);
+        assert!(points.len() >= 2 * per_kind, "scene {n}: only {} usable control points", points.len());
+        for (p, kind) in points {
+            let (b_safe, b_useful) = bounds(&rig, p, RHO);
+            let margin = noise_margin(&rig, p, RHO);
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            let d_ref = reference.nearest(p, RHO + b_useful).unwrap_or(f64::INFINITY);
+            let lib = if r.status == Status::Obstacle { r.distance } else { f64::INFINITY };
+            if !matches!(r.status, Status::Obstacle | Status::Clear) {
+                failures.push(format!("scene {n} point {p} ({kind:?}): status {:?}", r.status));
+                continue;
+            }
+            // Safety.
+            let bound = d_ref + b_safe + margin;
+            if bound < RHO && lib > bound {
+                failures.push(format!(
+                    "SAFETY: scene {n} point {p} ({kind:?}): library {lib:.4}, clean truth {d_ref:.4}, bound {bound:.4}: {r:?}"
+                ));
+            }
+            let (lib_c, ref_c) = (lib.min(RHO), d_ref.min(RHO));
+            if lib_c >= RHO && ref_c >= RHO {
+                continue;
+            }
+            if d_ref < RHO {
+                let excess = lib_c - d_ref - b_safe;
+                stats.worst_excess = stats.worst_excess.max(excess);
+                stats.worst_excess_of_margin = stats.worst_excess_of_margin.max(excess / margin);
+            }
+            stats.errors.push((lib_c - ref_c).abs());
+            let in_black = r.nearest.and_then(|o| principal_pixel(&rig, o)).is_some_and(|px| black_spot(&evidence, px));
+            if in_black {
+                stats.in_black += 1;
+            } else {
+                stats.outside_black += 1;
+                stats.worst_nearer = stats.worst_nearer.max(ref_c - lib_c);
+                if ref_c - lib_c > NEARER_BY {
+                    stats.nearer += 1;
+                }
+            }
+        }
+    }
+    let mut errors = stats.errors.clone();
+    errors.sort_by(f64::total_cmp);
+    let median = errors.get(errors.len() / 2).copied().unwrap_or(0.0);
+    let share = stats.nearer as f64 / stats.outside_black.max(1) as f64;
+    println!(
+        "{} points with an obstacle within rho ({} answered from a black spot): median error {:.4} m, \
+         nearer by > {NEARER_BY} m at {} of {} outside black spots ({:.1} %), worst nearer {:.4} m; \
+         farther than truth + b_safe by at most {:.4} m ({:.2} of k sigma)",
+        errors.len(),
+        stats.in_black,
+        median,
+        stats.nearer,
+        stats.outside_black,
+        100.0 * share,
+        stats.worst_nearer,
+        stats.worst_excess,
+        stats.worst_excess_of_margin
+    );
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(errors.len() >= 20, "too few points with an obstacle: {}", errors.len());
+    assert!(share <= NEARER_SHARE, "nearer by > {NEARER_BY} m at {:.1} % of the points outside black spots", 100.0 * share);
+    assert!(median <= MEDIAN_ERROR, "median error {median:.4} m");
+}
+
+#[test]
+fn noisy_frames_two_to_four_cameras_safe_and_useful_against_the_clean_truth() {
+    run_noisy_scenes(0x0005_eed0_0a10, &[2, 3, 4, 2, 3, 4], 6);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Detection capability (issue 10): a ball of diameter c anywhere in a noisy frame, also inside
+// and behind dropouts and across depth edges, is never missed: every control point near it reads
+// no farther than its exact distance to the ball plus b_safe.
+
+/// Invalidates a disc of radius `r` (pixels) around `(u, v)` in a row-major depth image.
+fn punch(depth: &mut [f32], width: usize, height: usize, u: f64, v: f64, r: f64) {
+    for y in 0..height {
+        for x in 0..width {
+            let (dx, dy) = (x as f64 - u, y as f64 - v);
+            if dx * dx + dy * dy <= r * r {
+                depth[y * width + x] = 0.0;
+            }
+        }
+    }
+}
+
+fn run_balls(seed: u64, c: f64, scenes: usize) {
+    let mut rng = SplitMix64::new(seed);
+    let mut failures = Vec::new();
+    let (mut checked, mut placements) = (0, [0usize; 3]);
+    for n in 0..scenes {
+        let base = random_scene(&mut rng);
+        let cameras = 2 + rng.below(3);
+        let rig = kinect_rig(&mut rng, cameras)
+            .with_detection_capability(c, std::path::Path::new("<ball rig>"))
+            .expect("valid capability");
+        let radius = c / 2.0;
+        // Where the ball goes: anywhere free, against a solid (a depth edge in some view), or
+        // behind a solid from the principal camera.
+        let placement = n % 3;
+        let eye = rig.principal().world_from_camera.translation;
+        let mut centre = None;
+        for _ in 0..10_000 {
+            let x = DVec3::new(rng.range(-0.7, 0.7), rng.range(-0.7, 0.7), rng.range(0.1, 1.3));
+            let gap = base.distance_to_obstacles(x) - radius;
+            let ok = match placement {
+                0 => gap > 0.01,
+                1 => gap > 0.002 && gap < 0.03,
+                _ => gap > 0.01 && !base.visible_from(eye, x, radius),
+            };
+            if ok && cube_in_view(rig.principal(), x, RHO + VIEW_MARGIN, 1.0, rig.grid.d_min + 0.05, 4.9) {
+                centre = Some(x);
+                break;
+            }
+        }
+        let Some(centre) = centre else { continue };
+        placements[placement] += 1;
+        let ball = Sphere { centre, radius };
+        let mut primitives = base.primitives.clone();
+        primitives.push(Primitive::obstacle(ball));
+        let scene = Scene::new(primitives);
+        // Per camera: Kinect noise, then with probability 3/4 a hole over the ball's image, from
+        // well inside it to well beyond, at its centre or across its silhouette.
+        let holes: Vec<(f64, f64)> = rig.cameras.iter().map(|_| (rng.uniform(), rng.range(0.3, 2.5))).collect();
+        let offsets: Vec<DVec3> = rig.cameras.iter().map(|_| rng.unit_vector()).collect();
+        let names: Vec<String> = rig.cameras.iter().map(|c| c.name.clone()).collect();
+        let frame = scene.frame(&rig, |cam, r| {
+            let k = names.iter().position(|m| *m == cam.name).expect("a rig camera");
+            NoiseModel::kinect().apply(&mut r.depth, r.width, r.height, noise_seed(seed, n, k));
+            let (chance, scale) = holes[k];
+            if chance < 0.75 {
+                let (u, v, z) = project(cam, centre);
+                let image_radius = cam.intrinsics.fx * radius / z;
+                let shift = if chance < 0.4 { 0.0 } else { image_radius };
+                let (du, dv) = (offsets[k].x * shift, offsets[k].y * shift);
+                punch(&mut r.depth, r.width, r.height, u + du, v + dv, scale * image_radius);
+            }
+        });
+        let evidence = Evidence::new(&rig, &frame, RobotShadow::default());
+        let map = map(&rig);
+        let query = Query::new(&map);
+        for _ in 0..6 {
+            let p = centre + rng.unit_vector() * (radius + rng.range(0.02, 0.25));
+            if scene.distance_to_obstacles(p) <= 0.0
+                || !cube_in_view(rig.principal(), p, RHO + VIEW_MARGIN, 1.0, rig.grid.d_min + 0.05, 4.9)
+            {
+                continue;
+            }
+            let truth = ball.distance(p);
+            let (b_safe, _) = bounds(&rig, p, RHO);
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            checked += 1;
+            if !(r.status == Status::Obstacle && r.distance <= truth + b_safe) {
+                failures.push(format!(
+                    "c {c}: scene {n} (placement {placement}) ball at {centre:.3}, point {p:.3}: ball at {truth:.4} + b_safe {b_safe:.4}, library {r:?}"
+                ));
+            }
+        }
+    }
+    println!("c = {c} m: {checked} points near balls (placements free/against a solid/hidden: {placements:?})");
+    assert!(checked >= 10 * scenes / 3, "only {checked} points checked");
+    assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn an_object_of_the_detection_capability_is_never_missed() {
+    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12);
+}
+
+#[test]
+fn an_object_of_twice_the_detection_capability_is_never_missed() {
+    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12);
+}

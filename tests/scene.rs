@@ -526,9 +526,13 @@ fn bundled_assets_hold_the_scene() {
         assert_eq!(robot, depth_units(&render.robot, camera.depth_scale), "{}: robot image is exact", camera.name);
         let (_, _, measured) = read_png16(&dir.join("frame").join(format!("{}.png", camera.name)));
         let exact = depth_units(&render.depth, camera.depth_scale);
-        // `bundled_noise` keeps every measured pixel: invalid only where nothing was hit.
-        let dropped = measured.iter().zip(&exact).filter(|&(&m, &e)| (m == 0) != (e == 0)).count();
-        assert_eq!(dropped, 0, "{}: pixels invalid in one of measured and exact only", camera.name);
+        // `bundled_noise` invents no measurement, and drops about its 2 % of pixels plus its five
+        // spots (at most 5 pi 15^2 pixels, 1.2 % of the image).
+        let invented = measured.iter().zip(&exact).filter(|&(&m, &e)| m != 0 && e == 0).count();
+        assert_eq!(invented, 0, "{}: pixels valid in the measured image only", camera.name);
+        let dropped = measured.iter().zip(&exact).filter(|&(&m, &e)| m == 0 && e != 0).count() as f64;
+        let share = dropped / measured.len() as f64;
+        assert!((0.019..=0.033).contains(&share), "{}: {share} of the pixels dropped", camera.name);
         // The noise is within 6 sigma of the exact depth wherever the pixel is valid.
         for (&m, &e) in measured.iter().zip(&exact) {
             if m != 0 {

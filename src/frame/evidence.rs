@@ -4,10 +4,16 @@
 //! (an obstacle, eq. (7) case ii) or gray area that secondary cameras must confirm (case iii).
 //! A secondary camera: free of obstacles up to `free_until` (metres); a cell is cleared by it when
 //! the whole cell lies in front of that depth (errata item 3).
+//!
+//! Both sides allow for the camera's depth noise ([`crate::rig::DepthNoise`]): a measurement `m`
+//! shows free space up to `m - k sigma(m)` only. An invalid pixel of a region the hole rule fills
+//! ([`crate::frame::holes`]) shows free space up to its fill depth and, in the principal camera,
+//! gray area beyond; other invalid pixels are unknown from the sensor on.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
+use crate::frame::holes::{HoleScratch, hole_fill};
 use crate::rig::{Rig, RobotTolerance};
 
 /// What lies behind a robot pixel (errata item 8).
@@ -67,6 +73,17 @@ impl PartialEq for Evidence {
 /// Evidence ids: unique within the process, so a cache keyed by one is never stale.
 static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
+/// Per camera of `frame`, the hole rule's fill depths ([`hole_fill`]; `0` where none).
+pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<f32>> {
+    let mut scratch = HoleScratch::default();
+    rig.cameras
+        .iter()
+        .zip(&frame.cameras)
+        .enumerate()
+        .map(|(k, (c, f))| hole_fill(&f.depth.metres, &c.intrinsics, &rig.noise_of(k), rig.detection_capability, &mut scratch))
+        .collect()
+}
+
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
 pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
     if m <= 0.0 {
@@ -100,13 +117,15 @@ impl Evidence {
             })
             .collect();
         let robot_depth = |k: usize, i: usize| frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]);
+        let fills = hole_fills(rig, frame);
+        let noise = |k: usize| rig.noise_of(k);
         let principal = &frame.cameras[0].depth.metres;
         let mut occupied_from = Vec::with_capacity(principal.len());
         let mut observed = Vec::with_capacity(principal.len());
         for (i, &m) in principal.iter().enumerate() {
             let (from, seen) = match kinds[0][i] {
-                PixelKind::Invalid => (0.0, false),
-                PixelKind::Surface => (m, true),
+                PixelKind::Invalid => (fills[0][i], false),
+                PixelKind::Surface => (noise(0).free_depth(m), true),
                 // Case iv: free up to the robot, the robot's own extent, then gray.
                 PixelKind::Robot => (robot_depth(0, i) + thickness.unwrap_or(0.0), false),
             };
@@ -121,8 +140,8 @@ impl Evidence {
                     .iter()
                     .enumerate()
                     .map(|(i, &m)| match kinds[k][i] {
-                        PixelKind::Invalid => 0.0,
-                        PixelKind::Surface => m,
+                        PixelKind::Invalid => fills[k][i],
+                        PixelKind::Surface => noise(k).free_depth(m),
                         PixelKind::Robot => thickness.map_or(f32::INFINITY, |t| robot_depth(k, i) + t),
                     })
                     .collect()
@@ -142,7 +161,8 @@ impl Evidence {
         self.id
     }
 
-    /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
+    /// Principal camera: depth where non-free space starts (metres): `m - k sigma(m)` for a
+    /// surface, the fill depth for an invalid pixel of a filled region, else `0` for invalid pixels.
     pub fn occupied_from(&self) -> &[f32] {
         &self.occupied_from
     }
@@ -154,7 +174,8 @@ impl Evidence {
     }
 
     /// Per secondary camera (rig order, principal excluded): depth up to which the pixel shows
-    /// no obstacle (metres); `0` for invalid pixels, `inf` under [`RobotShadow::Free`].
+    /// no obstacle (metres): `m - k sigma(m)` for a surface, the fill depth for an invalid pixel
+    /// of a filled region, `0` for other invalid pixels, `inf` under [`RobotShadow::Free`].
     pub fn free_until(&self) -> &[Vec<f32>] {
         &self.free_until
     }

@@ -1,7 +1,8 @@
 //! Depth frames: the images ([`image`]) and what each camera's pixels say about space
-//! ([`evidence`]).
+//! ([`evidence`]), after the hole rule ([`holes`]).
 
 pub mod evidence;
+pub mod holes;
 pub mod image;
 
 pub use evidence::{Evidence, PixelKind, RobotShadow};

@@ -122,7 +122,8 @@ pub struct Secondary {
     pub pad2: u32,
 }
 
-/// WGSL `EvidenceCamera`.
+/// WGSL `EvidenceCamera`: a camera's slice of the frame buffers and its depth noise
+/// `sigma(z) = noise_a + noise_b z^2` with `noise_k` sigmas allowed ([`crate::rig::DepthNoise`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct EvidenceCamera {
@@ -130,6 +131,10 @@ pub struct EvidenceCamera {
     pub pixel_count: u32,
     pub depth_scale: f32,
     pub has_robot: u32,
+    pub noise_a: f32,
+    pub noise_b: f32,
+    pub noise_k: f32,
+    pub pad0: u32,
 }
 
 /// WGSL `EvidenceParams`.

@@ -14,6 +14,8 @@ use crate::query::{
     Confirmation, ControlPoint, Mode, MonitoredVolume, PointResult, QueryOptions, Status, point_window, unmonitored_point,
 };
 
+use crate::frame::holes::{HoleScratch, hole_fill};
+
 use super::error::GpuError;
 use super::layout::*;
 
@@ -37,6 +39,9 @@ pub struct Plan {
     pub query: QueryParams,
     volume: MonitoredVolume,
     tolerance: (f32, f32),
+    /// What the hole rule needs per camera: its intrinsics and noise, and the rig's `c`.
+    holes: Vec<(Intrinsics, crate::rig::DepthNoise)>,
+    detection_capability: f64,
 }
 
 /// A frame packed for the evidence pass (`frame_evidence.wgsl`'s inputs); the vectors are reused
@@ -46,7 +51,8 @@ pub struct FrameWords {
     pub depth: Vec<u32>,
     pub robot: Vec<u32>,
     pub has_robot: Vec<bool>,
-    /// [`UNITS_METRES`] or [`UNITS_U16`].
+    /// [`UNITS_METRES`] (16-bit frames are converted on the host: [`Plan::pack_frame_u16`]) or
+    /// [`UNITS_U16`].
     pub units: u32,
 }
 
@@ -60,7 +66,7 @@ impl FrameWords {
     /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
     /// rig order.
     pub fn pack_u16(&mut self, plan: &Plan, depth: &[&[u16]], robot: Option<&[&[u16]]>) -> Result<(), GpuError> {
-        self.units = UNITS_U16;
+        self.units = UNITS_METRES;
         plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
@@ -98,13 +104,18 @@ impl Plan {
         let pixels = i.width * i.height;
         let mut cameras = Vec::with_capacity(rig.cameras.len());
         let mut offset = 0u32;
-        for c in &rig.cameras {
+        for (k, c) in rig.cameras.iter().enumerate() {
             let count = c.intrinsics.width * c.intrinsics.height;
+            let noise = rig.noise_of(k);
             cameras.push(EvidenceCamera {
                 pixel_offset: offset,
                 pixel_count: count,
                 depth_scale: c.depth_scale as f32,
                 has_robot: 0,
+                noise_a: noise.a as f32,
+                noise_b: noise.b as f32,
+                noise_k: noise.k as f32,
+                pad0: 0,
             });
             // Even offsets: a camera's u16 pixels start a word.
             offset += count + (count & 1);
@@ -195,6 +206,8 @@ impl Plan {
             query,
             volume,
             tolerance,
+            holes: rig.cameras.iter().enumerate().map(|(k, c)| (c.intrinsics, rig.noise_of(k))).collect(),
+            detection_capability: rig.detection_capability,
         })
     }
 
@@ -243,10 +256,13 @@ impl Plan {
         robot.clear();
         robot.resize(self.total_pixels as usize, 0);
         has_robot.clear();
-        for (c, f) in self.cameras.iter().zip(&frame.cameras) {
+        let mut scratch = HoleScratch::default();
+        for ((c, f), (intrinsics, noise)) in self.cameras.iter().zip(&frame.cameras).zip(&self.holes) {
             let at = c.pixel_offset as usize;
-            for (w, m) in depth[at..].iter_mut().zip(&f.depth.metres) {
-                *w = m.to_bits();
+            // The hole rule on the host: a filled pixel goes up as its fill depth negated.
+            let fill = hole_fill(&f.depth.metres, intrinsics, noise, self.detection_capability, &mut scratch);
+            for ((w, m), fill) in depth[at..].iter_mut().zip(&f.depth.metres).zip(&fill) {
+                *w = if *fill > 0.0 { (-fill).to_bits() } else { m.to_bits() };
             }
             if let Some(r) = &f.robot {
                 for (w, m) in robot[at..].iter_mut().zip(&r.metres) {
@@ -258,7 +274,9 @@ impl Plan {
         Ok(())
     }
 
-    /// Packs 16-bit frames (units of each camera's `depth_scale`), two pixels a word.
+    /// Packs 16-bit frames (units of each camera's `depth_scale`) as metres words, converted as
+    /// the pass's `to_metres` converts 16-bit words (`f32(units) * depth_scale`): the hole rule
+    /// needs the metres on the host, so the upload is in metres.
     pub fn pack_frame_u16(
         &self,
         depth: &[&[u16]],
@@ -268,23 +286,24 @@ impl Plan {
         has_robot: &mut Vec<bool>,
     ) -> Result<(), GpuError> {
         self.check_frame(depth.len(), |k| depth[k].len(), |k| robot.and_then(|r| r.get(k)).map(|r| r.len()))?;
-        let words = (self.total_pixels as usize).div_ceil(2);
         depth_words.clear();
-        depth_words.resize(words, 0);
+        depth_words.resize(self.total_pixels as usize, 0);
         robot_words.clear();
-        robot_words.resize(words, 0);
+        robot_words.resize(self.total_pixels as usize, 0);
         has_robot.clear();
-        let put = |words: &mut [u32], at: usize, values: &[u16]| {
-            for (n, &v) in values.iter().enumerate() {
-                let g = at + n;
-                words[g / 2] |= (v as u32) << ((g & 1) * 16);
+        let mut scratch = HoleScratch::default();
+        for (k, (c, (intrinsics, noise))) in self.cameras.iter().zip(&self.holes).enumerate() {
+            let at = c.pixel_offset as usize;
+            let metres: Vec<f32> = depth[k].iter().map(|&v| v as f32 * c.depth_scale).collect();
+            let fill = hole_fill(&metres, intrinsics, noise, self.detection_capability, &mut scratch);
+            for ((w, m), fill) in depth_words[at..].iter_mut().zip(&metres).zip(&fill) {
+                *w = if *fill > 0.0 { (-fill).to_bits() } else { m.to_bits() };
             }
-        };
-        for (k, c) in self.cameras.iter().enumerate() {
-            put(depth_words, c.pixel_offset as usize, depth[k]);
             let r = robot.and_then(|r| r.get(k));
             if let Some(r) = r {
-                put(robot_words, c.pixel_offset as usize, r);
+                for (w, &v) in robot_words[at..].iter_mut().zip(r.iter()) {
+                    *w = (v as f32 * c.depth_scale).to_bits();
+                }
             }
             has_robot.push(r.is_some());
         }

@@ -278,12 +278,14 @@ pub fn frame(rig: &Rig, scene: &Scene) -> Frame {
     scene.frame(rig, measure)
 }
 
-/// The bundled frames' noise: Kinect depth noise and millimetre quantization, without the dropouts
-/// and black spots. The paper's experiment removed most of those by vibrating one sensor (its
-/// Fig. 14); here every invalid pixel is unknown space, so a dropout on a link next to a control
-/// point would read as an obstacle at a few millimetres and hide the effects the demo shows.
+/// The bundled frames' noise: a Kinect v1's ([`NoiseModel::kinect`]): depth noise, millimetre
+/// steps, random dropouts and black spots. The method allows for them: the rig's [`DepthNoise`]
+/// on both sides of the secondary test, and the hole rule (`crate::frame::holes`) for the
+/// dropouts; the black spots, larger than the detection capability, stay unknown.
+///
+/// [`DepthNoise`]: crate::rig::DepthNoise
 pub fn bundled_noise() -> NoiseModel {
-    NoiseModel { dropout: 0.0, blobs: 0, ..NoiseModel::kinect() }
+    NoiseModel::kinect()
 }
 
 /// Writes the bundled assets under `dir`: `rig.toml`, `points.csv`, and for each camera

@@ -1,6 +1,6 @@
 //! CPU twin of `shaders/frame_evidence.wgsl`, line for line in f32.
 
-use crate::gpu::layout::{EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE, UNITS_U16};
+use crate::gpu::layout::{EvidenceCamera, EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE, UNITS_U16};
 
 fn word_index(params: &EvidenceParams, g: u32) -> u32 {
     if params.units == UNITS_U16 {
@@ -19,6 +19,20 @@ fn to_metres(params: &EvidenceParams, word: u32, g: u32, depth_scale: f32) -> f3
         return 0.0;
     }
     v
+}
+
+/// Twin of `hole_fill`.
+fn hole_fill(params: &EvidenceParams, word: u32) -> f32 {
+    let v = f32::from_bits(word);
+    if params.units == UNITS_U16 || (word & INF_BITS) == INF_BITS || !(v < 0.0) {
+        return 0.0;
+    }
+    -v
+}
+
+/// Twin of `free_depth` (the core's is [`crate::rig::DepthNoise::free_depth`]).
+fn free_depth(m: f32, camera: &EvidenceCamera) -> f32 {
+    (m - camera.noise_k * (camera.noise_a + camera.noise_b * m * m)).max(0.0)
 }
 
 /// Twin of `pixel_kind` (the core's is [`crate::frame::evidence::pixel_kind`], in f64 tolerance).
@@ -50,7 +64,8 @@ pub fn frame_evidence(
         if g - camera.pixel_offset >= camera.pixel_count {
             continue;
         }
-        let m = to_metres(params, depth_in[word_index(params, g) as usize], g, camera.depth_scale);
+        let word = depth_in[word_index(params, g) as usize];
+        let m = to_metres(params, word, g, camera.depth_scale);
         let mut r = 0.0;
         if camera.has_robot != 0 {
             r = to_metres(params, robot_in[word_index(params, g) as usize], g, camera.depth_scale);
@@ -59,8 +74,10 @@ pub fn frame_evidence(
         if k == 0 {
             let mut occupied = 0.0;
             let mut seen = 0;
-            if kind == KIND_SURFACE {
-                occupied = m;
+            if kind == KIND_INVALID {
+                occupied = hole_fill(params, word);
+            } else if kind == KIND_SURFACE {
+                occupied = free_depth(m, &camera);
                 seen = 1;
             } else if kind == KIND_ROBOT {
                 occupied = r + params.thickness;
@@ -69,8 +86,10 @@ pub fn frame_evidence(
             observed[g as usize] = seen;
         } else {
             let mut free = 0.0;
-            if kind == KIND_SURFACE {
-                free = m;
+            if kind == KIND_INVALID {
+                free = hole_fill(params, word);
+            } else if kind == KIND_SURFACE {
+                free = free_depth(m, &camera);
             } else if kind == KIND_ROBOT {
                 if params.shadow_free != 0 {
                     free = f32::INFINITY;

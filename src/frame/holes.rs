@@ -1,0 +1,158 @@
+//! The hole rule: invalid regions too small to hide an object of the rig's detection capability
+//! `c` are filled from their valid border; larger ones stay unknown.
+//!
+//! Per camera, the invalid pixels are labelled into 8-connected regions `H` (8 rather than 4:
+//! regions only grow, which only keeps more of them unknown). A region that touches the image
+//! border, or has no valid 8-neighbour, stays unknown. Otherwise, with `w × h` its bounding box
+//! (pixels), `f_b` the least free depth `m - k sigma(m)` over its valid 8-neighbours (metres,
+//! [`DepthNoise::free_depth`]) and
+//!
+//! `Z_min(H) = (sqrt(3) / 2) c max(fx / (w + 1), fy / (h + 1))`,
+//!
+//! its pixels are filled with the free depth `f = f_b - c` when `f > 0` and `f_b <= Z_min + c / 2`:
+//! free space up to `f`, unknown (gray, for the principal camera) beyond.
+//!
+//! # Why no object of size `c` is missed
+//!
+//! An object of size `c` contains a ball `B` of diameter `c`, centre depth `Z`, radius `R = c/2`.
+//! Assume every valid measurement `m` has its surface no nearer than `m - k sigma(m)` (the noise
+//! model) and `Z <= c min(fx, fy) / 2` (`B` spans at least 2 pixels: 13 m for Kinect optics and
+//! 5 cm). Claim: on every pixel ray through `B`, a filled pixel's free depth `f` is at most `B`'s
+//! front depth `Z - R`. Then no camera shows a point of `B` free, and the query's safety argument
+//! (tests/reference.rs) goes through unchanged.
+//!
+//! - `B`'s image contains the image of its fronto-parallel disc: an ellipse of semi-axes
+//!   `fx R / Z`, `fy R / Z` (at least 1 pixel each). The pixel row nearest its centre crosses it
+//!   in a chord at least `sqrt(3)/2 fx c / Z` long, holding more than `sqrt(3)/2 fx c / Z - 1`
+//!   pixel centres; likewise for columns.
+//! - *`B` entirely in one region*: every pixel centre of `B`'s image lies in `H`, so
+//!   `w + 1 > sqrt(3)/2 fx c / Z` and `h + 1 > sqrt(3)/2 fy c / Z`, i.e. `Z > Z_min(H)`, and
+//!   `B`'s front lies beyond `Z_min - c/2 >= f_b - c = f`.
+//! - *`B` partly visible*: some pixel centre of `B`'s image is not in `H`. The pixel centres of
+//!   `B`'s (convex, at least 2 pixels wide) image are 8-connected, so one of them is a valid
+//!   8-neighbour of `H`; its ray meets `B` (or something in front of it) no deeper than
+//!   `Z + R`, so `f_b <= Z + R` and `f = f_b - c <= Z - R`.
+//!
+//! The rule is the same for the principal and the secondary cameras. A depth edge changes
+//! nothing: `f_b` is the border's nearest free depth, whichever side of the edge it lies on.
+
+use crate::camera::Intrinsics;
+use crate::rig::DepthNoise;
+
+/// Per pixel of one camera's depth image (metres, `0` = invalid, row-major), the free depth the
+/// hole rule gives it: `f > 0` for a pixel of a filled region, `0` for every other pixel.
+/// `scratch` is reused between calls.
+pub fn hole_fill(
+    depth: &[f32],
+    intrinsics: &Intrinsics,
+    noise: &DepthNoise,
+    detection_capability: f64,
+    scratch: &mut HoleScratch,
+) -> Vec<f32> {
+    let (width, height) = (intrinsics.width as usize, intrinsics.height as usize);
+    debug_assert_eq!(depth.len(), width * height);
+    let mut fill = vec![0.0f32; depth.len()];
+    let seen = &mut scratch.seen;
+    seen.clear();
+    seen.resize(depth.len(), false);
+    let (stack, region) = (&mut scratch.stack, &mut scratch.region);
+    let c = detection_capability;
+    let z_scale = 3f64.sqrt() / 2.0 * c;
+    for start in 0..depth.len() {
+        if depth[start] > 0.0 || seen[start] {
+            continue;
+        }
+        // Flood the 8-connected invalid region of `start`.
+        stack.clear();
+        region.clear();
+        stack.push(start as u32);
+        seen[start] = true;
+        let (mut x0, mut x1, mut y0, mut y1) = (usize::MAX, 0, usize::MAX, 0);
+        let mut f_b = f32::INFINITY;
+        let mut on_border = false;
+        while let Some(i) = stack.pop() {
+            let i = i as usize;
+            region.push(i as u32);
+            let (x, y) = (i % width, i / width);
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+            on_border |= x == 0 || y == 0 || x + 1 == width || y + 1 == height;
+            for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
+                for nx in x.saturating_sub(1)..=(x + 1).min(width - 1) {
+                    let n = ny * width + nx;
+                    let m = depth[n];
+                    if m > 0.0 {
+                        f_b = f_b.min(noise.free_depth(m));
+                    } else if !seen[n] {
+                        seen[n] = true;
+                        stack.push(n as u32);
+                    }
+                }
+            }
+        }
+        if on_border || !f_b.is_finite() {
+            continue;
+        }
+        let (w, h) = ((x1 - x0 + 1) as f64, (y1 - y0 + 1) as f64);
+        let z_min = z_scale * (intrinsics.fx / (w + 1.0)).max(intrinsics.fy / (h + 1.0));
+        let f = f_b as f64 - c;
+        if f > 0.0 && f_b as f64 <= z_min + c / 2.0 {
+            for &i in region.iter() {
+                fill[i as usize] = f as f32;
+            }
+        }
+    }
+    fill
+}
+
+/// Buffers [`hole_fill`] reuses.
+#[derive(Clone, Debug, Default)]
+pub struct HoleScratch {
+    seen: Vec<bool>,
+    stack: Vec<u32>,
+    region: Vec<u32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kinect() -> Intrinsics {
+        Intrinsics { fx: 525.0, fy: 525.0, cx: 9.5, cy: 9.5, width: 20, height: 20 }
+    }
+
+    #[test]
+    fn a_single_dropout_is_filled_from_its_nearest_border_less_c() {
+        let mut depth = vec![2.0f32; 400];
+        depth[5 * 20 + 5] = 0.0;
+        depth[4 * 20 + 4] = 1.5;
+        let noise = DepthNoise::default();
+        let fill = hole_fill(&depth, &kinect(), &noise, 0.05, &mut HoleScratch::default());
+        let expect = noise.free_depth(1.5) as f64 - 0.05;
+        assert_eq!(fill[5 * 20 + 5], expect as f32);
+        assert_eq!(fill.iter().filter(|&&f| f > 0.0).count(), 1);
+    }
+
+    #[test]
+    fn a_region_that_can_hide_a_ball_in_front_of_its_border_stays_unknown() {
+        // 10 x 10 pixels at 2 m: Z_min = 0.866 * 0.05 * 525 / 11 = 2.07 m; f_b ~ 1.98 m is below
+        // Z_min + c/2 = 2.09 m, so filled; at 3 m it is not.
+        for (d, filled) in [(2.0f32, true), (3.0, false)] {
+            let mut depth = vec![d; 400];
+            for y in 5..15 {
+                for x in 5..15 {
+                    depth[y * 20 + x] = 0.0;
+                }
+            }
+            let fill = hole_fill(&depth, &kinect(), &DepthNoise::default(), 0.05, &mut HoleScratch::default());
+            assert_eq!(fill[10 * 20 + 10] > 0.0, filled, "border at {d} m");
+        }
+    }
+
+    #[test]
+    fn a_region_on_the_image_border_stays_unknown() {
+        let mut depth = vec![2.0f32; 400];
+        depth[0] = 0.0;
+        let fill = hole_fill(&depth, &kinect(), &DepthNoise::default(), 0.05, &mut HoleScratch::default());
+        assert!(fill.iter().all(|&f| f == 0.0));
+    }
+}
