@@ -576,6 +576,7 @@ fn fig9_hidden_hand_found_with_both_cameras_missed_by_the_principal_alone() {
 // at any depth by design.
 
 use depthgrid::frame::PixelKind;
+use depthgrid::rig::DepthNoise;
 use depthgrid::scene::NoiseModel;
 
 /// Nearer than the truth by more than this counts against usefulness (metres; the 5 cm).
@@ -715,7 +716,7 @@ fn run_noisy_scenes(seed: u64, scenes: &[usize], per_kind: usize) {
 
 #[test]
 fn noisy_frames_two_to_four_cameras_safe_and_useful_against_the_clean_truth() {
-    run_noisy_scenes(0x0005_eed0_0a10, &[2, 3, 4, 2, 3, 4], 6);
+    run_noisy_scenes(0x0005_eed0_0a10, &[2, 3, 4, 2, 3, 4, 2, 3, 4, 2, 3, 4], 8);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -735,16 +736,22 @@ fn punch(depth: &mut [f32], width: usize, height: usize, u: f64, v: f64, r: f64)
     }
 }
 
-fn run_balls(seed: u64, c: f64, scenes: usize) {
+/// `noisy`: Kinect noise and the default noise model; else exact frames and `k = 0`, where the
+/// hole rule alone must keep the ball (no noise margin to hide a rule that claims too much).
+fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
     let mut rng = SplitMix64::new(seed);
     let mut failures = Vec::new();
     let (mut checked, mut placements) = (0, [0usize; 3]);
     for n in 0..scenes {
         let base = random_scene(&mut rng);
         let cameras = 2 + rng.below(3);
-        let rig = kinect_rig(&mut rng, cameras)
-            .with_detection_capability(c, std::path::Path::new("<ball rig>"))
-            .expect("valid capability");
+        let source = std::path::Path::new("<ball rig>");
+        let mut rig = kinect_rig(&mut rng, cameras).with_detection_capability(c, source).expect("valid capability");
+        if !noisy {
+            for name in rig.cameras.iter().map(|c| c.name.clone()).collect::<Vec<_>>() {
+                rig = rig.with_noise(&name, DepthNoise { k: 0.0, ..DepthNoise::default() }, source).expect("valid noise");
+            }
+        }
         let radius = c / 2.0;
         // Where the ball goes: anywhere free, against a solid (a depth edge in some view), or
         // behind a solid from the principal camera.
@@ -777,7 +784,9 @@ fn run_balls(seed: u64, c: f64, scenes: usize) {
         let names: Vec<String> = rig.cameras.iter().map(|c| c.name.clone()).collect();
         let frame = scene.frame(&rig, |cam, r| {
             let k = names.iter().position(|m| *m == cam.name).expect("a rig camera");
-            NoiseModel::kinect().apply(&mut r.depth, r.width, r.height, noise_seed(seed, n, k));
+            if noisy {
+                NoiseModel::kinect().apply(&mut r.depth, r.width, r.height, noise_seed(seed, n, k));
+            }
             let (chance, scale) = holes[k];
             if chance < 0.75 {
                 let (u, v, z) = project(cam, centre);
@@ -808,17 +817,19 @@ fn run_balls(seed: u64, c: f64, scenes: usize) {
             }
         }
     }
-    println!("c = {c} m: {checked} points near balls (placements free/against a solid/hidden: {placements:?})");
+    println!("c = {c} m, noisy {noisy}: {checked} points near balls (placements free/against a solid/hidden: {placements:?})");
     assert!(checked >= 10 * scenes / 3, "only {checked} points checked");
     assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
 }
 
 #[test]
 fn an_object_of_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12);
+    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, true);
+    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, false);
 }
 
 #[test]
 fn an_object_of_twice_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12);
+    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, true);
+    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, false);
 }
