@@ -10,7 +10,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
-use depthgrid::frame::holes::{HoleScratch, hole_fill};
+use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
@@ -111,14 +111,21 @@ fn cpu_and_gpu(c: &mut Criterion) {
 /// dropouts, five black spots).
 fn holes_vga(c: &mut Criterion) {
     let (rig, frame, _) = bundled_inputs();
-    let depth = &frame.cameras[0].depth.metres;
-    let intrinsics = rig.principal().intrinsics;
-    let noise = rig.noise_of(0);
+    let camera = &frame.cameras[0];
+    let input = HoleInput {
+        depth: &camera.depth.metres,
+        robot: camera.robot.as_ref().map(|r| r.metres.as_slice()),
+        intrinsics: &rig.principal().intrinsics,
+        noise: &rig.noise[0],
+        tolerance: &rig.robot_tolerance,
+        detection_capability: rig.detection_capability,
+        d_max: depthgrid::grid::DepthGrid::new(rig.grid).d_max(),
+    };
     let mut scratch = HoleScratch::default();
     let mut group = c.benchmark_group("holes_vga_one_camera");
     group.throughput(Throughput::Elements(1));
     group.bench_function("label_and_fill", |b| {
-        b.iter(|| black_box(hole_fill(depth, &intrinsics, &noise, rig.detection_capability, &mut scratch)))
+        b.iter(|| black_box(hole_fill(&input, &mut scratch)))
     });
     group.finish();
 }

@@ -13,7 +13,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
-use crate::frame::holes::{HoleScratch, hole_fill};
+use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
 use crate::rig::{Rig, RobotTolerance};
 
 /// What lies behind a robot pixel (errata item 8).
@@ -73,15 +73,44 @@ impl PartialEq for Evidence {
 /// Evidence ids: unique within the process, so a cache keyed by one is never stale.
 static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
-/// Per camera of `frame`, the hole rule's fill depths ([`hole_fill`]; `0` where none).
-pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<f32>> {
+/// Per camera of `frame`, what the hole rule makes of each pixel ([`hole_fill`]).
+pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
     let mut scratch = HoleScratch::default();
+    let d_max = crate::grid::DepthGrid::new(rig.grid).d_max();
     rig.cameras
         .iter()
         .zip(&frame.cameras)
         .enumerate()
-        .map(|(k, (c, f))| hole_fill(&f.depth.metres, &c.intrinsics, &rig.noise_of(k), rig.detection_capability, &mut scratch))
+        .map(|(k, (c, f))| {
+            let input = HoleInput {
+                depth: &f.depth.metres,
+                robot: f.robot.as_ref().map(|r| r.metres.as_slice()),
+                intrinsics: &c.intrinsics,
+                noise: &rig.noise[k],
+                tolerance: &rig.robot_tolerance,
+                detection_capability: rig.detection_capability,
+                d_max,
+            };
+            hole_fill(&input, &mut scratch)
+        })
         .collect()
+}
+
+/// Camera `k`'s measured depth at pixel `i` after the hole rule: the robot's depth where it
+/// filled a hole with the robot ([`Fill::Robot`]), else as measured.
+fn measured(frame: &Frame, fills: &[Vec<Fill>], k: usize, i: usize) -> f32 {
+    match fills[k][i] {
+        Fill::Robot => frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]),
+        _ => frame.cameras[k].depth.metres[i],
+    }
+}
+
+/// The free depth the hole rule gives invalid pixel `i` of camera `k`, `0` if none.
+fn free_fill(fills: &[Vec<Fill>], k: usize, i: usize) -> f32 {
+    match fills[k][i] {
+        Fill::Free(f) => f,
+        _ => 0.0,
+    }
 }
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
@@ -103,29 +132,27 @@ impl Evidence {
             RobotShadow::Free => None,
             RobotShadow::Thickness { metres } => Some(metres as f32),
         };
+        let fills = hole_fills(rig, frame);
         let kinds: Vec<Vec<PixelKind>> = frame
             .cameras
             .iter()
-            .map(|c| {
+            .enumerate()
+            .map(|(k, c)| {
                 let robot = c.robot.as_ref().map(|r| r.metres.as_slice());
-                c.depth
-                    .metres
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &m)| pixel_kind(m, robot.map_or(0.0, |r| r[i]), &rig.robot_tolerance))
+                (0..c.depth.metres.len())
+                    .map(|i| pixel_kind(measured(frame, &fills, k, i), robot.map_or(0.0, |r| r[i]), &rig.robot_tolerance))
                     .collect()
             })
             .collect();
         let robot_depth = |k: usize, i: usize| frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]);
-        let fills = hole_fills(rig, frame);
         let noise = |k: usize| rig.noise_of(k);
-        let principal = &frame.cameras[0].depth.metres;
-        let mut occupied_from = Vec::with_capacity(principal.len());
-        let mut observed = Vec::with_capacity(principal.len());
-        for (i, &m) in principal.iter().enumerate() {
+        let pixels = frame.cameras[0].depth.metres.len();
+        let mut occupied_from = Vec::with_capacity(pixels);
+        let mut observed = Vec::with_capacity(pixels);
+        for i in 0..pixels {
             let (from, seen) = match kinds[0][i] {
-                PixelKind::Invalid => (fills[0][i], false),
-                PixelKind::Surface => (noise(0).free_depth(m), true),
+                PixelKind::Invalid => (free_fill(&fills, 0, i), false),
+                PixelKind::Surface => (noise(0).free_depth(measured(frame, &fills, 0, i)), true),
                 // Case iv: free up to the robot, the robot's own extent, then gray.
                 PixelKind::Robot => (robot_depth(0, i) + thickness.unwrap_or(0.0), false),
             };
@@ -134,14 +161,10 @@ impl Evidence {
         }
         let free_until = (1..frame.cameras.len())
             .map(|k| {
-                frame.cameras[k]
-                    .depth
-                    .metres
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &m)| match kinds[k][i] {
-                        PixelKind::Invalid => fills[k][i],
-                        PixelKind::Surface => noise(k).free_depth(m),
+                (0..frame.cameras[k].depth.metres.len())
+                    .map(|i| match kinds[k][i] {
+                        PixelKind::Invalid => free_fill(&fills, k, i),
+                        PixelKind::Surface => noise(k).free_depth(measured(frame, &fills, k, i)),
                         PixelKind::Robot => thickness.map_or(f32::INFINITY, |t| robot_depth(k, i) + t),
                     })
                     .collect()

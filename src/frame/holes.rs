@@ -35,28 +35,59 @@
 //!
 //! The rule is the same for the principal and the secondary cameras. A depth edge changes
 //! nothing: `f_b` is the border's nearest free depth, whichever side of the edge it lies on.
+//!
+//! # Holes in the robot
+//!
+//! A region every pixel of which has a robot depth, whose valid 8-neighbours are all robot
+//! pixels, and so small that no ball of diameter `c` fits in it nearer than the grid's far depth
+//! (`Z_min - c/2 >= d_max`), takes the robot's own depth instead ([`Fill::Robot`]): the pixels
+//! around it see the robot, and what could hide in it is either behind the grid or within the
+//! robot tolerance of the robot's surface, the risk every robot pixel already carries. Filled
+//! from the free depth `f` instead, the robot's own body behind such a dropout would be gray and
+//! every control point on a link would read a few millimetres.
 
 use crate::camera::Intrinsics;
-use crate::rig::DepthNoise;
+use crate::frame::evidence::{PixelKind, pixel_kind};
+use crate::rig::{DepthNoise, RobotTolerance};
 
-/// Per pixel of one camera's depth image (metres, `0` = invalid, row-major), the free depth the
-/// hole rule gives it: `f > 0` for a pixel of a filled region, `0` for every other pixel.
-/// `scratch` is reused between calls.
-pub fn hole_fill(
-    depth: &[f32],
-    intrinsics: &Intrinsics,
-    noise: &DepthNoise,
-    detection_capability: f64,
-    scratch: &mut HoleScratch,
-) -> Vec<f32> {
+/// What the hole rule does with one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fill {
+    /// Not a pixel of a filled region (valid, or an unknown region's).
+    None,
+    /// Free up to this depth (metres), unknown beyond.
+    Free(f32),
+    /// The robot, at the robot image's depth.
+    Robot,
+}
+
+/// One camera's image as the hole rule reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct HoleInput<'a> {
+    /// Measured depth (metres, `0` = invalid), row-major.
+    pub depth: &'a [f32],
+    /// The robot's depth (metres, `0` = no robot), if known.
+    pub robot: Option<&'a [f32]>,
+    pub intrinsics: &'a Intrinsics,
+    pub noise: &'a DepthNoise,
+    pub tolerance: &'a RobotTolerance,
+    /// The rig's detection capability `c` (metres).
+    pub detection_capability: f64,
+    /// The grid's far depth (metres).
+    pub d_max: f64,
+}
+
+/// Per pixel of one camera's image, what the hole rule makes of it. `scratch` is reused.
+pub fn hole_fill(input: &HoleInput, scratch: &mut HoleScratch) -> Vec<Fill> {
+    let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;
     let (width, height) = (intrinsics.width as usize, intrinsics.height as usize);
     debug_assert_eq!(depth.len(), width * height);
-    let mut fill = vec![0.0f32; depth.len()];
+    let robot_at = |i: usize| robot.map_or(0.0, |r| r[i]);
+    let mut fill = vec![Fill::None; depth.len()];
     let seen = &mut scratch.seen;
     seen.clear();
     seen.resize(depth.len(), false);
     let (stack, region) = (&mut scratch.stack, &mut scratch.region);
-    let c = detection_capability;
     let z_scale = 3f64.sqrt() / 2.0 * c;
     for start in 0..depth.len() {
         if depth[start] > 0.0 || seen[start] {
@@ -69,10 +100,11 @@ pub fn hole_fill(
         seen[start] = true;
         let (mut x0, mut x1, mut y0, mut y1) = (usize::MAX, 0, usize::MAX, 0);
         let mut f_b = f32::INFINITY;
-        let mut on_border = false;
+        let (mut on_border, mut all_robot) = (false, true);
         while let Some(i) = stack.pop() {
             let i = i as usize;
             region.push(i as u32);
+            all_robot &= robot_at(i) > 0.0;
             let (x, y) = (i % width, i / width);
             (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
             on_border |= x == 0 || y == 0 || x + 1 == width || y + 1 == height;
@@ -82,6 +114,7 @@ pub fn hole_fill(
                     let m = depth[n];
                     if m > 0.0 {
                         f_b = f_b.min(noise.free_depth(m));
+                        all_robot &= pixel_kind(m, robot_at(n), tolerance) == PixelKind::Robot;
                     } else if !seen[n] {
                         seen[n] = true;
                         stack.push(n as u32);
@@ -95,10 +128,15 @@ pub fn hole_fill(
         let (w, h) = ((x1 - x0 + 1) as f64, (y1 - y0 + 1) as f64);
         let z_min = z_scale * (intrinsics.fx / (w + 1.0)).max(intrinsics.fy / (h + 1.0));
         let f = f_b as f64 - c;
-        if f > 0.0 && f_b as f64 <= z_min + c / 2.0 {
-            for &i in region.iter() {
-                fill[i as usize] = f as f32;
-            }
+        let value = if all_robot && z_min - c / 2.0 >= d_max {
+            Fill::Robot
+        } else if f > 0.0 && f_b as f64 <= z_min + c / 2.0 {
+            Fill::Free(f as f32)
+        } else {
+            continue;
+        };
+        for &i in region.iter() {
+            fill[i as usize] = value;
         }
     }
     fill
@@ -116,8 +154,19 @@ pub struct HoleScratch {
 mod tests {
     use super::*;
 
-    fn kinect() -> Intrinsics {
-        Intrinsics { fx: 525.0, fy: 525.0, cx: 9.5, cy: 9.5, width: 20, height: 20 }
+    const KINECT: Intrinsics = Intrinsics { fx: 525.0, fy: 525.0, cx: 9.5, cy: 9.5, width: 20, height: 20 };
+
+    fn fill(depth: &[f32], robot: Option<&[f32]>) -> Vec<Fill> {
+        let input = HoleInput {
+            depth,
+            robot,
+            intrinsics: &KINECT,
+            noise: &DepthNoise::default(),
+            tolerance: &RobotTolerance::default(),
+            detection_capability: 0.05,
+            d_max: 3.7,
+        };
+        hole_fill(&input, &mut HoleScratch::default())
     }
 
     #[test]
@@ -125,11 +174,16 @@ mod tests {
         let mut depth = vec![2.0f32; 400];
         depth[5 * 20 + 5] = 0.0;
         depth[4 * 20 + 4] = 1.5;
-        let noise = DepthNoise::default();
-        let fill = hole_fill(&depth, &kinect(), &noise, 0.05, &mut HoleScratch::default());
-        let expect = noise.free_depth(1.5) as f64 - 0.05;
-        assert_eq!(fill[5 * 20 + 5], expect as f32);
-        assert_eq!(fill.iter().filter(|&&f| f > 0.0).count(), 1);
+        let filled = fill(&depth, None);
+        let expect = DepthNoise::default().free_depth(1.5) as f64 - 0.05;
+        assert_eq!(filled[5 * 20 + 5], Fill::Free(expect as f32));
+        assert_eq!(filled.iter().filter(|&&f| f != Fill::None).count(), 1);
+        // In the robot, among robot pixels: the robot; with one border pixel not the robot: free.
+        let mut robot = vec![2.0f32; 400];
+        depth[4 * 20 + 4] = 2.0;
+        assert_eq!(fill(&depth, Some(&robot))[5 * 20 + 5], Fill::Robot);
+        robot[4 * 20 + 4] = 0.0;
+        assert!(matches!(fill(&depth, Some(&robot))[5 * 20 + 5], Fill::Free(_)));
     }
 
     #[test]
@@ -143,8 +197,7 @@ mod tests {
                     depth[y * 20 + x] = 0.0;
                 }
             }
-            let fill = hole_fill(&depth, &kinect(), &DepthNoise::default(), 0.05, &mut HoleScratch::default());
-            assert_eq!(fill[10 * 20 + 10] > 0.0, filled, "border at {d} m");
+            assert_eq!(fill(&depth, None)[10 * 20 + 10] != Fill::None, filled, "border at {d} m");
         }
     }
 
@@ -152,7 +205,6 @@ mod tests {
     fn a_region_on_the_image_border_stays_unknown() {
         let mut depth = vec![2.0f32; 400];
         depth[0] = 0.0;
-        let fill = hole_fill(&depth, &kinect(), &DepthNoise::default(), 0.05, &mut HoleScratch::default());
-        assert!(fill.iter().all(|&f| f == 0.0));
+        assert!(fill(&depth, None).iter().all(|&f| f == Fill::None));
     }
 }

@@ -14,7 +14,7 @@ use crate::query::{
     Confirmation, ControlPoint, Mode, MonitoredVolume, PointResult, QueryOptions, Status, point_window, unmonitored_point,
 };
 
-use crate::frame::holes::{HoleScratch, hole_fill};
+use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
 
 use super::error::GpuError;
 use super::layout::*;
@@ -39,9 +39,12 @@ pub struct Plan {
     pub query: QueryParams,
     volume: MonitoredVolume,
     tolerance: (f32, f32),
-    /// What the hole rule needs per camera: its intrinsics and noise, and the rig's `c`.
+    /// What the hole rule needs per camera: its intrinsics and noise; the rig's robot tolerance,
+    /// `c` and the grid's far depth.
     holes: Vec<(Intrinsics, crate::rig::DepthNoise)>,
+    robot_tolerance: crate::rig::RobotTolerance,
     detection_capability: f64,
+    d_max: f64,
 }
 
 /// A frame packed for the evidence pass (`frame_evidence.wgsl`'s inputs); the vectors are reused
@@ -192,6 +195,7 @@ impl Plan {
             ..Default::default()
         };
         let tolerance = (rig.robot_tolerance.absolute as f32, rig.robot_tolerance.per_metre2 as f32);
+        let d_max = grid.d_max();
         Ok(Plan {
             principal: i,
             grid,
@@ -207,7 +211,9 @@ impl Plan {
             volume,
             tolerance,
             holes: rig.cameras.iter().enumerate().map(|(k, c)| (c.intrinsics, rig.noise_of(k))).collect(),
+            robot_tolerance: rig.robot_tolerance,
             detection_capability: rig.detection_capability,
+            d_max,
         })
     }
 
@@ -257,15 +263,11 @@ impl Plan {
         robot.resize(self.total_pixels as usize, 0);
         has_robot.clear();
         let mut scratch = HoleScratch::default();
-        for ((c, f), (intrinsics, noise)) in self.cameras.iter().zip(&frame.cameras).zip(&self.holes) {
-            let at = c.pixel_offset as usize;
-            // The hole rule on the host: a filled pixel goes up as its fill depth negated.
-            let fill = hole_fill(&f.depth.metres, intrinsics, noise, self.detection_capability, &mut scratch);
-            for ((w, m), fill) in depth[at..].iter_mut().zip(&f.depth.metres).zip(&fill) {
-                *w = if *fill > 0.0 { (-fill).to_bits() } else { m.to_bits() };
-            }
-            if let Some(r) = &f.robot {
-                for (w, m) in robot[at..].iter_mut().zip(&r.metres) {
+        for (k, (c, f)) in self.cameras.iter().zip(&frame.cameras).enumerate() {
+            let robot_metres = f.robot.as_ref().map(|r| r.metres.as_slice());
+            self.put_depth(k, &f.depth.metres, robot_metres, &mut depth[c.pixel_offset as usize..], &mut scratch);
+            if let Some(r) = robot_metres {
+                for (w, m) in robot[c.pixel_offset as usize..].iter_mut().zip(r) {
                     *w = m.to_bits();
                 }
             }
@@ -292,22 +294,44 @@ impl Plan {
         robot_words.resize(self.total_pixels as usize, 0);
         has_robot.clear();
         let mut scratch = HoleScratch::default();
-        for (k, (c, (intrinsics, noise))) in self.cameras.iter().zip(&self.holes).enumerate() {
+        for (k, c) in self.cameras.iter().enumerate() {
             let at = c.pixel_offset as usize;
             let metres: Vec<f32> = depth[k].iter().map(|&v| v as f32 * c.depth_scale).collect();
-            let fill = hole_fill(&metres, intrinsics, noise, self.detection_capability, &mut scratch);
-            for ((w, m), fill) in depth_words[at..].iter_mut().zip(&metres).zip(&fill) {
-                *w = if *fill > 0.0 { (-fill).to_bits() } else { m.to_bits() };
-            }
-            let r = robot.and_then(|r| r.get(k));
-            if let Some(r) = r {
-                for (w, &v) in robot_words[at..].iter_mut().zip(r.iter()) {
-                    *w = (v as f32 * c.depth_scale).to_bits();
+            let robot_metres: Option<Vec<f32>> =
+                robot.and_then(|r| r.get(k)).map(|r| r.iter().map(|&v| v as f32 * c.depth_scale).collect());
+            self.put_depth(k, &metres, robot_metres.as_deref(), &mut depth_words[at..], &mut scratch);
+            if let Some(r) = &robot_metres {
+                for (w, m) in robot_words[at..].iter_mut().zip(r) {
+                    *w = m.to_bits();
                 }
             }
-            has_robot.push(r.is_some());
+            has_robot.push(robot_metres.is_some());
         }
         Ok(())
+    }
+
+    /// Camera `k`'s depth words after the hole rule, run here on the host
+    /// ([`crate::frame::holes`]): a pixel filled with free depth `f` goes up as the metres word
+    /// `-f`, one filled with the robot as the robot's depth, the rest as measured.
+    fn put_depth(&self, k: usize, metres: &[f32], robot: Option<&[f32]>, words: &mut [u32], scratch: &mut HoleScratch) {
+        let (intrinsics, noise) = &self.holes[k];
+        let input = HoleInput {
+            depth: metres,
+            robot,
+            intrinsics,
+            noise,
+            tolerance: &self.robot_tolerance,
+            detection_capability: self.detection_capability,
+            d_max: self.d_max,
+        };
+        let fill = hole_fill(&input, scratch);
+        for (i, (w, m)) in words.iter_mut().zip(metres).enumerate() {
+            *w = match fill[i] {
+                Fill::None => m.to_bits(),
+                Fill::Free(f) => (-f).to_bits(),
+                Fill::Robot => robot.map_or(0.0, |r| r[i]).to_bits(),
+            };
+        }
     }
 
     fn check_frame(
