@@ -83,6 +83,9 @@ impl Default for DepthNoise {
 }
 
 impl DepthNoise {
+    /// An ideal sensor: exact depth, no margin (synthetic renders).
+    pub const EXACT: DepthNoise = DepthNoise { a: 0.0, b: 0.0, k: 0.0 };
+
     /// `sigma(z)` (metres).
     pub fn sigma(&self, z: f64) -> f64 {
         self.a + self.b * z * z

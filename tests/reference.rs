@@ -597,7 +597,7 @@ fn kinect_rig(rng: &mut SplitMix64, count: usize) -> Rig {
         let target = DVec3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(0.5, 0.7));
         cameras.push(camera(&format!("c{k}"), intrinsics(640, 480, 525.0), look_at(eye, target)));
     }
-    rig(cameras, uniform_grid(0.5, 0.01, 450))
+    noisy_rig(cameras, uniform_grid(0.5, 0.01, 450))
 }
 
 /// Camera `k`'s Kinect noise seed in scene `n`.
@@ -748,9 +748,7 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
         let source = std::path::Path::new("<ball rig>");
         let mut rig = kinect_rig(&mut rng, cameras).with_detection_capability(c, source).expect("valid capability");
         if !noisy {
-            for name in rig.cameras.iter().map(|c| c.name.clone()).collect::<Vec<_>>() {
-                rig = rig.with_noise(&name, DepthNoise { k: 0.0, ..DepthNoise::default() }, source).expect("valid noise");
-            }
+            rig = with_noise(rig, DepthNoise::EXACT);
         }
         let radius = c / 2.0;
         // Where the ball goes: anywhere free, against a solid (a depth edge in some view), or

@@ -14,7 +14,7 @@ use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::grid::{GridParams, Quantization};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, PointResult, Query, QueryOptions};
-use depthgrid::rig::{Rig, RobotTolerance};
+use depthgrid::rig::{DepthNoise, Rig, RobotTolerance};
 use depthgrid::scene::Scene;
 use glam::{DMat3, DVec3};
 
@@ -36,9 +36,23 @@ pub fn uniform_grid(d_min: f64, delta_d: f64, cells: u32) -> GridParams {
     GridParams { d_min, delta_d, cells, quantization: Quantization::Uniform }
 }
 
-/// A rig without workspace, with the default robot tolerance.
+/// A rig without workspace, with the default robot tolerance and an exact sensor
+/// ([`DepthNoise::EXACT`]): the images of these tests are exact renders.
 pub fn rig(cameras: Vec<Camera>, grid: GridParams) -> Rig {
+    with_noise(noisy_rig(cameras, grid), DepthNoise::EXACT)
+}
+
+/// [`rig`] with the rig's default (Kinect-like) sensor model on every camera.
+pub fn noisy_rig(cameras: Vec<Camera>, grid: GridParams) -> Rig {
     Rig::new(cameras, grid, None, RobotTolerance::default(), Path::new("<test rig>")).expect("valid test rig")
+}
+
+/// `rig` with `noise` on every camera.
+pub fn with_noise(mut rig: Rig, noise: DepthNoise) -> Rig {
+    for name in rig.cameras.iter().map(|c| c.name.clone()).collect::<Vec<_>>() {
+        rig = rig.with_noise(&name, noise, Path::new("<test rig>")).expect("valid noise");
+    }
+    rig
 }
 
 /// Rendered depth (and robot depth) images of a scene, one per rig camera, in metres.
