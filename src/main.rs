@@ -372,8 +372,12 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
     let removed = RobotShadow::Thickness { metres: f64::INFINITY };
     let shadows = [RobotShadow::default(), RobotShadow::Free];
+    // Figs. 8-9 on the scene as an ideal sensor sees it; the bundled frame's Kinect noise,
+    // dropouts and black spots come after.
+    let (_, scene_model, _) = depthgrid::scene::bundled::scene();
+    let clean_frame = scene_model.frame(l.rig(), |_, _| {});
     let mut run = |shadow: RobotShadow, o: &QueryOptions| {
-        engine.new_frame(&l.frame, shadow)?;
+        engine.new_frame(&clean_frame, shadow)?;
         engine.evaluate(&l.points, o)
     };
     let (one, free, both) = (run(removed, &principal)?, run(shadows[1], &all)?, run(shadows[0], &all)?);
@@ -381,6 +385,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
         RobotShadow::Thickness { metres } => metres,
         RobotShadow::Free => 0.0,
     };
+    println!("The scene rendered without noise:\n");
     println!(
         "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction",
         "", "rho", "principal only,", "all cameras,", "all cameras,"
@@ -411,27 +416,28 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
          default keeps {thickness} m behind each robot pixel as robot and the rest as unknown; `free` (the paper's\n\
          practice) would also clear an obstacle hidden behind the robot from every camera."
     );
-    // The bundled frame has Kinect noise, dropouts and black spots; the same scene rendered
-    // without noise shows what they cost.
-    let (_, scene_model, _) = depthgrid::scene::bundled::scene();
-    let clean_frame = scene_model.frame(l.rig(), |_, _| {});
-    engine.new_frame(&clean_frame, shadows[0])?;
-    let clean = engine.evaluate(&l.points, &all)?;
+    engine.new_frame(&l.frame, shadows[0])?;
+    let noisy = engine.evaluate(&l.points, &all)?;
     let c = l.rig().detection_capability;
     let n = l.rig().noise_of(0);
     println!(
-        "\nNoise (all cameras, robot thickness {thickness} m): the frame without noise beside the bundled one\n\
-         (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m)",
+        "\nThe bundled frame (Kinect noise, dropouts, black spots) beside the render without noise, all\n\
+         cameras, robot thickness {thickness} m (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m):\n",
         n.a, n.b, n.k
     );
     println!("{:<6} | {:<24} | {:<24} | noisy - clean", "id", "without noise", "Kinect noise");
     for (i, p) in l.points.iter().enumerate() {
-        let diff = match (clean[i].status, both[i].status) {
-            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", both[i].distance - clean[i].distance),
+        let diff = match (both[i].status, noisy[i].status) {
+            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", noisy[i].distance - both[i].distance),
             _ => "-".into(),
         };
-        println!("{:<6} | {} | {} | {diff}", p.id, cell(&clean[i]), cell(&both[i]));
+        println!("{:<6} | {} | {} | {diff}", p.id, cell(&both[i]), cell(&noisy[i]));
     }
+    println!(
+        "\nWith noise the nearest obstacles lie next to the links: unknown space beside the robot, such as\n\
+         a dropout ray along a link's silhouette that the other camera sees only behind the robot, where\n\
+         an object of {c} m could be."
+    );
     let t = Instant::now();
     engine.new_frame(&l.frame, shadows[0])?;
     let first = engine.evaluate(&l.points, &all)?;
