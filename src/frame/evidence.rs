@@ -96,21 +96,44 @@ pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
         .collect()
 }
 
-/// Camera `k`'s measured depth at pixel `i` after the hole rule: the robot's depth where it
-/// filled a hole with the robot ([`Fill::Robot`]), else as measured.
-fn measured(frame: &Frame, fills: &[Vec<Fill>], k: usize, i: usize) -> f32 {
-    match fills[k][i] {
-        Fill::Robot => frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]),
-        _ => frame.cameras[k].depth.metres[i],
+/// Camera `k`'s pixels after the hole rule's `fill`: their kinds, their depth (the principal's
+/// `occupied_from`, a secondary's `free_until`) and, for the principal, whether it is observed.
+/// `thickness` is the robot's extent behind a robot pixel (`None`: [`RobotShadow::Free`]).
+fn camera_evidence(
+    rig: &Rig,
+    frame: &Frame,
+    k: usize,
+    fill: &[Fill],
+    thickness: Option<f32>,
+) -> (Vec<PixelKind>, Vec<f32>, Vec<bool>) {
+    let camera = &frame.cameras[k];
+    let noise = rig.noise_of(k);
+    let n = camera.depth.metres.len();
+    let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    for (i, (&m, f)) in camera.depth.metres.iter().zip(fill).enumerate() {
+        let r = camera.robot.as_ref().map_or(0.0, |r| r.metres[i]);
+        // A hole filled with the robot reads as the robot's depth; one filled with free depth
+        // stays invalid, free up to that depth.
+        let (m, free) = match *f {
+            Fill::None => (m, 0.0),
+            Fill::Free(free) => (m, free),
+            Fill::Robot => (r, 0.0),
+        };
+        let kind = pixel_kind(m, r, &rig.robot_tolerance);
+        let (d, observed) = match kind {
+            PixelKind::Invalid => (free, false),
+            PixelKind::Surface => (noise.free_depth(m), true),
+            // Principal, case iv: free up to the robot, the robot's own extent, then gray.
+            PixelKind::Robot if k == 0 => (r + thickness.unwrap_or(0.0), false),
+            PixelKind::Robot => (thickness.map_or(f32::INFINITY, |t| r + t), false),
+        };
+        kinds.push(kind);
+        depth.push(d);
+        if k == 0 {
+            seen.push(observed);
+        }
     }
-}
-
-/// The free depth the hole rule gives invalid pixel `i` of camera `k`, `0` if none.
-fn free_fill(fills: &[Vec<Fill>], k: usize, i: usize) -> f32 {
-    match fills[k][i] {
-        Fill::Free(f) => f,
-        _ => 0.0,
-    }
+    (kinds, depth, seen)
 }
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
@@ -133,47 +156,25 @@ impl Evidence {
             RobotShadow::Thickness { metres } => Some(metres as f32),
         };
         let fills = hole_fills(rig, frame);
-        let kinds: Vec<Vec<PixelKind>> = frame
-            .cameras
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let robot = c.robot.as_ref().map(|r| r.metres.as_slice());
-                (0..c.depth.metres.len())
-                    .map(|i| pixel_kind(measured(frame, &fills, k, i), robot.map_or(0.0, |r| r[i]), &rig.robot_tolerance))
-                    .collect()
-            })
-            .collect();
-        let robot_depth = |k: usize, i: usize| frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]);
-        let noise = |k: usize| rig.noise_of(k);
-        let pixels = frame.cameras[0].depth.metres.len();
-        let mut occupied_from = Vec::with_capacity(pixels);
-        let mut observed = Vec::with_capacity(pixels);
-        for i in 0..pixels {
-            let (from, seen) = match kinds[0][i] {
-                PixelKind::Invalid => (free_fill(&fills, 0, i), false),
-                PixelKind::Surface => (noise(0).free_depth(measured(frame, &fills, 0, i)), true),
-                // Case iv: free up to the robot, the robot's own extent, then gray.
-                PixelKind::Robot => (robot_depth(0, i) + thickness.unwrap_or(0.0), false),
-            };
-            occupied_from.push(from);
-            observed.push(seen);
+        let mut kinds = Vec::with_capacity(frame.cameras.len());
+        let mut depths = Vec::with_capacity(frame.cameras.len());
+        let mut observed = Vec::new();
+        for (k, fill) in fills.iter().enumerate() {
+            let (kind, depth, seen) = camera_evidence(rig, frame, k, fill, thickness);
+            kinds.push(kind);
+            depths.push(depth);
+            if k == 0 {
+                observed = seen;
+            }
         }
-        let free_until = (1..frame.cameras.len())
-            .map(|k| {
-                (0..frame.cameras[k].depth.metres.len())
-                    .map(|i| match kinds[k][i] {
-                        PixelKind::Invalid => free_fill(&fills, k, i),
-                        PixelKind::Surface => noise(k).free_depth(measured(frame, &fills, k, i)),
-                        PixelKind::Robot => thickness.map_or(f32::INFINITY, |t| robot_depth(k, i) + t),
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut depths = depths.into_iter();
+        let occupied_from = depths.next().unwrap_or_default();
+        let free_until: Vec<Vec<f32>> = depths.collect();
+        let robot = frame.cameras[0].robot.as_ref().map(|r| r.metres.as_slice());
         let principal_robot_depth = kinds[0]
             .iter()
             .enumerate()
-            .map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 })
+            .map(|(i, k)| if *k == PixelKind::Robot { robot.map_or(0.0, |r| r[i]) } else { 0.0 })
             .collect();
         let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
         Evidence { id, occupied_from, observed, free_until, kinds, principal_robot_depth }
