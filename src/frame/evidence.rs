@@ -110,8 +110,9 @@ fn camera_evidence(
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-    for (i, (&m, f)) in camera.depth.metres.iter().zip(fill).enumerate() {
-        let r = camera.robot.as_ref().map_or(0.0, |r| r.metres[i]);
+    let robot = camera.robot.as_ref().map(|r| r.metres.as_slice());
+    let robot = robot.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
+    for ((&m, f), r) in camera.depth.metres.iter().zip(fill).zip(robot) {
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
         let (m, free) = match *f {
