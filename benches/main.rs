@@ -124,9 +124,7 @@ fn holes_vga(c: &mut Criterion) {
     let mut scratch = HoleScratch::default();
     let mut group = c.benchmark_group("holes_vga_one_camera");
     group.throughput(Throughput::Elements(1));
-    group.bench_function("label_and_fill", |b| {
-        b.iter(|| black_box(hole_fill(&input, &mut scratch)))
-    });
+    group.bench_function("label_and_fill", |b| b.iter(|| black_box(hole_fill(&input, &mut scratch))));
     group.finish();
 }
 

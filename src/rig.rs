@@ -400,7 +400,9 @@ impl Rig {
                 return Err(err("rotation", "must be finite".into()));
             }
             let noise = &self.noise[n];
-            for (field, v, unit) in [("noise.a", noise.a, "m"), ("noise.b", noise.b, "m per m^2"), ("noise.k", noise.k, "sigmas")] {
+            for (field, v, unit) in
+                [("noise.a", noise.a, "m"), ("noise.b", noise.b, "m per m^2"), ("noise.k", noise.k, "sigmas")]
+            {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(err(field, format!("must be finite and >= 0 {unit}, got {v}")));
                 }

@@ -309,7 +309,10 @@ fn rig_noise_and_detection_capability_default_and_read() {
     let rig = parse(&base_toml()).unwrap();
     assert_eq!(rig.noise, vec![DepthNoise::default(); 3]);
     assert_eq!(rig.detection_capability, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY);
-    let text = format!("detection_capability = 0.1\n{}", edit("name = \"left\"", "name = \"left\"\nnoise = { a = 0.002, k = 2.5 }"));
+    let text = format!(
+        "detection_capability = 0.1\n{}",
+        edit("name = \"left\"", "name = \"left\"\nnoise = { a = 0.002, k = 2.5 }")
+    );
     let rig = parse(&text).unwrap();
     assert_eq!(rig.detection_capability, 0.1);
     assert_eq!(rig.noise[1], DepthNoise { a: 0.002, b: DepthNoise::default().b, k: 2.5 });

@@ -710,7 +710,11 @@ fn run_noisy_scenes(seed: u64, scenes: &[usize], per_kind: usize) {
     );
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
     assert!(errors.len() >= 20, "too few points with an obstacle: {}", errors.len());
-    assert!(share <= NEARER_SHARE, "nearer by > {NEARER_BY} m at {:.1} % of the points outside black spots", 100.0 * share);
+    assert!(
+        share <= NEARER_SHARE,
+        "nearer by > {NEARER_BY} m at {:.1} % of the points outside black spots",
+        100.0 * share
+    );
     assert!(median <= MEDIAN_ERROR, "median error {median:.4} m");
 }
 
@@ -815,7 +819,9 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
             }
         }
     }
-    println!("c = {c} m, noisy {noisy}: {checked} points near balls (placements free/against a solid/hidden: {placements:?})");
+    println!(
+        "c = {c} m, noisy {noisy}: {checked} points near balls (placements free/against a solid/hidden: {placements:?})"
+    );
     assert!(checked >= 10 * scenes / 3, "only {checked} points checked");
     assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
 }
