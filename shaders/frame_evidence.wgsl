@@ -11,20 +11,9 @@
 @group(0) @binding(3) var<storage, read_write> evidence_depth: array<f32>;
 @group(0) @binding(4) var<storage, read_write> observed: array<u32>;
 
-// The word holding global pixel `g`: one f32 each, or two u16 (low half first).
-fn word_index(g: u32) -> u32 {
-    if params.units == UNITS_U16 {
-        return g >> 1u;
-    }
-    return g;
-}
-
-// Metres of pixel `g` from its word; 0 for invalid (0, NaN, inf, negative).
-fn to_metres(word: u32, g: u32, depth_scale: f32) -> f32 {
-    if params.units == UNITS_U16 {
-        let units = (word >> ((g & 1u) * 16u)) & 0xffffu;
-        return f32(units) * depth_scale;
-    }
+// Metres of a depth word; 0 for invalid (0, NaN, inf, negative). The host converts 16-bit frames
+// (src/gpu/plan.rs, pack_frame_u16): the hole rule needs the metres there.
+fn to_metres(word: u32) -> f32 {
     let v = bitcast<f32>(word);
     if (word & INF_BITS) == INF_BITS || !(v > 0.0) {
         return 0.0;
@@ -36,7 +25,7 @@ fn to_metres(word: u32, g: u32, depth_scale: f32) -> f32 {
 // else 0.
 fn hole_fill(word: u32) -> f32 {
     let v = bitcast<f32>(word);
-    if params.units == UNITS_U16 || (word & INF_BITS) == INF_BITS || !(v < 0.0) {
+    if (word & INF_BITS) == INF_BITS || !(v < 0.0) {
         return 0.0;
     }
     return -v;
@@ -72,11 +61,11 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     if g - camera.pixel_offset >= camera.pixel_count {
         return;
     }
-    let word = depth_in[word_index(g)];
-    let m = to_metres(word, g, camera.depth_scale);
+    let word = depth_in[g];
+    let m = to_metres(word);
     var r = 0.0;
     if camera.has_robot != 0u {
-        r = to_metres(robot_in[word_index(g)], g, camera.depth_scale);
+        r = to_metres(robot_in[g]);
     }
     let kind = pixel_kind(m, r);
     if k == 0u {

@@ -58,8 +58,8 @@ struct EvidenceParams {
     shadow_free: u32,
     camera_count: u32,
     total_pixels: u32,
-    units: u32,
     pad0: u32,
+    pad1: u32,
 }
 
 // The query's constants for one cycle (uniform). Principal camera frame, metres.

@@ -163,8 +163,8 @@ fn struct_layouts_match_naga() {
             shadow_free,
             camera_count,
             total_pixels,
-            units,
-            pad0
+            pad0,
+            pad1
         }
     );
     check_layout!(

@@ -27,8 +27,6 @@ pub const NO_HIT: u32 = u32::MAX;
 pub const NO_CELL: u32 = u32::MAX;
 /// Bits of `+inf` in f32; distances compare as their bits (positive floats are ordered so).
 pub const INF_BITS: u32 = 0x7f80_0000;
-pub const UNITS_METRES: u32 = 0;
-pub const UNITS_U16: u32 = 1;
 pub const KIND_INVALID: u32 = 0;
 pub const KIND_SURFACE: u32 = 1;
 pub const KIND_ROBOT: u32 = 2;
@@ -53,8 +51,6 @@ const CONSTANTS: &[(&str, Value)] = &[
     ("NO_HIT", Value::U32(NO_HIT)),
     ("NO_CELL", Value::U32(NO_CELL)),
     ("INF_BITS", Value::U32(INF_BITS)),
-    ("UNITS_METRES", Value::U32(UNITS_METRES)),
-    ("UNITS_U16", Value::U32(UNITS_U16)),
     ("KIND_INVALID", Value::U32(KIND_INVALID)),
     ("KIND_SURFACE", Value::U32(KIND_SURFACE)),
     ("KIND_ROBOT", Value::U32(KIND_ROBOT)),
@@ -129,6 +125,7 @@ pub struct Secondary {
 pub struct EvidenceCamera {
     pub pixel_offset: u32,
     pub pixel_count: u32,
+    /// Metres per unit of a 16-bit frame: the host converts those before the upload.
     pub depth_scale: f32,
     pub has_robot: u32,
     pub noise_a: f32,
@@ -148,8 +145,8 @@ pub struct EvidenceParams {
     pub shadow_free: u32,
     pub camera_count: u32,
     pub total_pixels: u32,
-    pub units: u32,
     pub pad0: u32,
+    pub pad1: u32,
 }
 
 /// WGSL `QueryParams`.

@@ -54,27 +54,22 @@ pub struct FrameWords {
     pub depth: Vec<u32>,
     pub robot: Vec<u32>,
     pub has_robot: Vec<bool>,
-    /// [`UNITS_METRES`] (16-bit frames are converted on the host: [`Plan::pack_frame_u16`]) or
-    /// [`UNITS_U16`].
-    pub units: u32,
 }
 
 impl FrameWords {
     /// A frame in metres.
     pub fn pack(&mut self, plan: &Plan, frame: &Frame) -> Result<(), GpuError> {
-        self.units = UNITS_METRES;
         plan.pack_frame(frame, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
     /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
-    /// rig order.
+    /// rig order, converted to metres here ([`Plan::pack_frame_u16`]).
     pub fn pack_u16(&mut self, plan: &Plan, depth: &[&[u16]], robot: Option<&[&[u16]]>) -> Result<(), GpuError> {
-        self.units = UNITS_METRES;
         plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
     pub fn params(&self, plan: &Plan, shadow: RobotShadow) -> EvidenceParams {
-        plan.evidence_params(shadow, self.units, &self.has_robot)
+        plan.evidence_params(shadow, &self.has_robot)
     }
 
     /// The robot words, when some camera has a robot image.
@@ -120,8 +115,7 @@ impl Plan {
                 noise_k: noise.k as f32,
                 pad0: 0,
             });
-            // Even offsets: a camera's u16 pixels start a word.
-            offset += count + (count & 1);
+            offset += count;
         }
         let (mut map_params, mut secondaries) = (Vec::new(), Vec::new());
         for (s, camera) in rig.secondaries().iter().enumerate() {
@@ -221,8 +215,8 @@ impl Plan {
         self.principal.width * self.principal.height
     }
 
-    /// The evidence pass's parameters for a frame in `units`, `has_robot[k]` per camera.
-    pub fn evidence_params(&self, shadow: RobotShadow, units: u32, has_robot: &[bool]) -> EvidenceParams {
+    /// The evidence pass's parameters for a frame with `has_robot[k]` per camera.
+    pub fn evidence_params(&self, shadow: RobotShadow, has_robot: &[bool]) -> EvidenceParams {
         let mut cameras = [EvidenceCamera::default(); MAX_CAMERAS];
         for (k, c) in self.cameras.iter().enumerate() {
             cameras[k] = EvidenceCamera { has_robot: u32::from(has_robot.get(k).copied().unwrap_or(false)), ..*c };
@@ -239,8 +233,8 @@ impl Plan {
             shadow_free,
             camera_count: self.cameras.len() as u32,
             total_pixels: self.total_pixels,
-            units,
             pad0: 0,
+            pad1: 0,
         }
     }
 
@@ -327,7 +321,9 @@ impl Plan {
         let fill = hole_fill(&input, scratch);
         for (i, (w, m)) in words.iter_mut().zip(metres).enumerate() {
             *w = match fill[i] {
-                Fill::None => m.to_bits(),
+                // Any invalid value goes up as 0, so that no negative word reads as a fill.
+                Fill::None if *m > 0.0 => m.to_bits(),
+                Fill::None => 0,
                 Fill::Free(f) => (-f).to_bits(),
                 Fill::Robot => robot.map_or(0.0, |r| r[i]).to_bits(),
             };

@@ -1,19 +1,8 @@
 //! CPU twin of `shaders/frame_evidence.wgsl`, line for line in f32.
 
-use crate::gpu::layout::{EvidenceCamera, EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE, UNITS_U16};
+use crate::gpu::layout::{EvidenceCamera, EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE};
 
-fn word_index(params: &EvidenceParams, g: u32) -> u32 {
-    if params.units == UNITS_U16 {
-        return g >> 1;
-    }
-    g
-}
-
-fn to_metres(params: &EvidenceParams, word: u32, g: u32, depth_scale: f32) -> f32 {
-    if params.units == UNITS_U16 {
-        let units = (word >> ((g & 1) * 16)) & 0xffff;
-        return units as f32 * depth_scale;
-    }
+fn to_metres(word: u32) -> f32 {
     let v = f32::from_bits(word);
     if (word & INF_BITS) == INF_BITS || !(v > 0.0) {
         return 0.0;
@@ -22,9 +11,9 @@ fn to_metres(params: &EvidenceParams, word: u32, g: u32, depth_scale: f32) -> f3
 }
 
 /// Twin of `hole_fill`.
-fn hole_fill(params: &EvidenceParams, word: u32) -> f32 {
+fn hole_fill(word: u32) -> f32 {
     let v = f32::from_bits(word);
-    if params.units == UNITS_U16 || (word & INF_BITS) == INF_BITS || !(v < 0.0) {
+    if (word & INF_BITS) == INF_BITS || !(v < 0.0) {
         return 0.0;
     }
     -v
@@ -64,18 +53,18 @@ pub fn frame_evidence(
         if g - camera.pixel_offset >= camera.pixel_count {
             continue;
         }
-        let word = depth_in[word_index(params, g) as usize];
-        let m = to_metres(params, word, g, camera.depth_scale);
+        let word = depth_in[g as usize];
+        let m = to_metres(word);
         let mut r = 0.0;
         if camera.has_robot != 0 {
-            r = to_metres(params, robot_in[word_index(params, g) as usize], g, camera.depth_scale);
+            r = to_metres(robot_in[g as usize]);
         }
         let kind = pixel_kind(params, m, r);
         if k == 0 {
             let mut occupied = 0.0;
             let mut seen = 0;
             if kind == KIND_INVALID {
-                occupied = hole_fill(params, word);
+                occupied = hole_fill(word);
             } else if kind == KIND_SURFACE {
                 occupied = free_depth(m, &camera);
                 seen = 1;
@@ -87,7 +76,7 @@ pub fn frame_evidence(
         } else {
             let mut free = 0.0;
             if kind == KIND_INVALID {
-                free = hole_fill(params, word);
+                free = hole_fill(word);
             } else if kind == KIND_SURFACE {
                 free = free_depth(m, &camera);
             } else if kind == KIND_ROBOT {
