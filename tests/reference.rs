@@ -634,7 +634,11 @@ struct NoiseStats {
 
 fn run_noisy_scenes(seed: u64, scenes: &[usize], per_kind: usize) {
     let mut rng = SplitMix64::new(seed);
-    let mut stats = NoiseStats { worst_excess: f64::NEG_INFINITY, ..NoiseStats::default() };
+    let mut stats = NoiseStats {
+        worst_excess: f64::NEG_INFINITY,
+        worst_excess_of_margin: f64::NEG_INFINITY,
+        ..NoiseStats::default()
+    };
     let mut failures = Vec::new();
     for (n, &cameras) in scenes.iter().enumerate() {
         let scene = random_scene(&mut rng);
