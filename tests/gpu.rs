@@ -343,11 +343,26 @@ fn gpu_map_equals_cpu_map() {
 
 #[test]
 fn gpu_evidence_equals_core_and_twin() {
-    for seed in 0..4u64 {
+    // Pixels the hole rule filled with free depth, and with the robot, over all seeds.
+    let (mut free_fills, mut robot_fills) = (0, 0);
+    for seed in 0..6u64 {
         let mut rng = Rng::new(0x6576_6964 + seed);
-        let rig = random_rig(&mut rng);
+        let mut rig = random_rig(&mut rng);
+        if seed >= 4 {
+            // These small images resolve a 5 cm object only near the cameras: a coarser
+            // capability makes the hole rule fill their dropouts too.
+            rig = rig.with_detection_capability(0.5, std::path::Path::new("<gpu test rig>")).expect("valid");
+        }
         let scene = random_scene(&mut rng);
         let frame = render_frame(&rig, &scene, &mut rng, 0.05, seed % 2 == 0);
+        let fills = depthgrid::frame::evidence::hole_fills(&rig, &frame);
+        for f in fills.iter().flatten() {
+            match f {
+                depthgrid::frame::holes::Fill::Free(_) => free_fills += 1,
+                depthgrid::frame::holes::Fill::Robot => robot_fills += 1,
+                depthgrid::frame::holes::Fill::None => {}
+            }
+        }
         let map = DepthGridMap::build(&rig, &mut |_| {});
         let mut gpu_query = engine(&map);
         let mut twin = CpuTwin::new(&map).expect("twin");
@@ -378,6 +393,8 @@ fn gpu_evidence_equals_core_and_twin() {
             }
         }
     }
+    eprintln!("hole rule: {free_fills} pixels filled with free depth, {robot_fills} with the robot");
+    assert!(free_fills > 0 && robot_fills > 0, "the seeds must exercise both fills");
 }
 
 #[test]
