@@ -750,6 +750,8 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
     let mut rng = SplitMix64::new(seed);
     let mut failures = Vec::new();
     let (mut checked, mut placements) = (0, [0usize; 3]);
+    // The ball's centre pixel per camera: valid, in a filled hole, in an unknown one.
+    let mut centre_pixels = [0usize; 3];
     for n in 0..scenes {
         let base = random_scene(&mut rng);
         let cameras = 2 + rng.below(3);
@@ -803,6 +805,20 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
             }
         });
         let evidence = Evidence::new(&rig, &frame, RobotShadow::default());
+        // Per camera, what the hole rule made of the pixel at the ball's centre.
+        let fills = depthgrid::frame::evidence::hole_fills(&rig, &frame);
+        for (k, cam) in rig.cameras.iter().enumerate() {
+            let (u, v, _) = project(cam, centre);
+            if let Some((x, y)) = pixel_of(&cam.intrinsics, u, v) {
+                let i = y * cam.intrinsics.width as usize + x;
+                let slot = match (frame.cameras[k].depth.metres[i] > 0.0, fills[k][i]) {
+                    (true, _) => 0,
+                    (false, depthgrid::frame::holes::Fill::None) => 2,
+                    (false, _) => 1,
+                };
+                centre_pixels[slot] += 1;
+            }
+        }
         let map = map(&rig);
         let query = Query::new(&map);
         for _ in 0..6 {
@@ -824,20 +840,25 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
         }
     }
     println!(
-        "c = {c} m, noisy {noisy}: {checked} points near balls (placements free/against a solid/hidden: {placements:?})"
+        "c = {c} m, noisy {noisy}: {checked} points near balls (placements free/against a solid/hidden: \
+         {placements:?}; the ball's centre pixel valid/filled/unknown: {centre_pixels:?})"
     );
     assert!(checked >= 10 * scenes / 3, "only {checked} points checked");
+    assert!(
+        centre_pixels[1] > 0 && centre_pixels[2] > 0,
+        "no ball in a filled or in an unknown hole: {centre_pixels:?}"
+    );
     assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
 }
 
 #[test]
 fn an_object_of_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, true);
-    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, false);
+    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true);
+    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false);
 }
 
 #[test]
 fn an_object_of_twice_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, true);
-    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 12, false);
+    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true);
+    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false);
 }
