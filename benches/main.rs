@@ -1,6 +1,6 @@
 //! The on-line phase on the bundled scene (the paper's setup: 2 cameras at 640x480, 343 cells,
-//! 9 control points, rho 0.4 m), the offline map build, and the remap of a distorted camera's
-//! frame. Inputs are loaded before timing.
+//! 9 control points, rho 0.4 m), the offline map build, the remap of a distorted camera's
+//! frame and the hole rule. Inputs are loaded before timing.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -10,6 +10,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
+use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
@@ -114,6 +115,27 @@ fn cpu_and_gpu(c: &mut Criterion) {
     group.finish();
 }
 
+/// The hole rule on one VGA camera's frame: the bundled principal frame (Kinect noise, 2 %
+/// dropouts, five black spots).
+fn holes_vga(c: &mut Criterion) {
+    let (rig, frame, _) = bundled_inputs();
+    let camera = &frame.cameras[0];
+    let input = HoleInput {
+        depth: &camera.depth.metres,
+        robot: camera.robot.as_ref().map(|r| r.metres.as_slice()),
+        intrinsics: &rig.principal().intrinsics,
+        noise: &rig.noise[0],
+        tolerance: &rig.robot_tolerance,
+        detection_capability: rig.detection_capability,
+        d_max: depthgrid::grid::DepthGrid::new(rig.grid).d_max(),
+    };
+    let mut scratch = HoleScratch::default();
+    let mut group = c.benchmark_group("holes_vga_one_camera");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("label_and_fill", |b| b.iter(|| black_box(hole_fill(&input, &mut scratch))));
+    group.finish();
+}
+
 /// The per-frame remap of one raw 640x480 camera onto its virtual pinhole camera (a Kinect v1
 /// `plumb_bob` lens, the bundled principal frame as the raw image), and its table's build.
 fn remap_vga(c: &mut Criterion) {
@@ -145,5 +167,5 @@ fn remap_vga(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bundled, cpu_and_gpu, remap_vga);
+criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga);
 criterion_main!(benches);

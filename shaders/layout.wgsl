@@ -46,12 +46,17 @@ struct Secondary {
     pad2: u32,
 }
 
-// One camera's slice of the frame buffers (global pixel index space).
+// One camera's slice of the frame buffers (global pixel index space) and its depth noise
+// sigma(z) = noise_a + noise_b z^2, noise_k sigmas allowed.
 struct EvidenceCamera {
     pixel_offset: u32,
     pixel_count: u32,
     depth_scale: f32,
     has_robot: u32,
+    noise_a: f32,
+    noise_b: f32,
+    noise_k: f32,
+    pad0: u32,
 }
 
 struct EvidenceParams {
@@ -62,8 +67,8 @@ struct EvidenceParams {
     shadow_free: u32,
     camera_count: u32,
     total_pixels: u32,
-    units: u32,
     pad0: u32,
+    pad1: u32,
 }
 
 // The query's constants for one cycle (uniform). Principal camera frame, metres.

@@ -469,8 +469,12 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
     let removed = RobotShadow::Thickness { metres: f64::INFINITY };
     let shadows = [RobotShadow::default(), RobotShadow::Free];
+    // Figs. 8-9 on the scene as an ideal sensor sees it; the bundled frame's Kinect noise,
+    // dropouts and black spots come after.
+    let (_, scene_model, _) = depthgrid::scene::bundled::scene();
+    let clean_frame = scene_model.frame(l.rig(), |_, _| {});
     let mut run = |shadow: RobotShadow, o: &QueryOptions| {
-        engine.new_frame(&l.frame, shadow)?;
+        engine.new_frame(&clean_frame, shadow)?;
         engine.evaluate(&l.points, o)
     };
     let (one, free, both) = (run(removed, &principal)?, run(shadows[1], &all)?, run(shadows[0], &all)?);
@@ -478,6 +482,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
         RobotShadow::Thickness { metres } => metres,
         RobotShadow::Free => 0.0,
     };
+    println!("The scene rendered without noise:\n");
     println!(
         "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction",
         "", "rho", "principal only,", "all cameras,", "all cameras,"
@@ -507,6 +512,28 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
          the robot hides (Fig. 9); with both cameras the shadow is cleared and the hidden hand found. The\n\
          default keeps {thickness} m behind each robot pixel as robot and the rest as unknown; `free` (the paper's\n\
          practice) would also clear an obstacle hidden behind the robot from every camera."
+    );
+    engine.new_frame(&l.frame, shadows[0])?;
+    let noisy = engine.evaluate(&l.points, &all)?;
+    let c = l.rig().detection_capability;
+    let n = l.rig().noise_of(0);
+    println!(
+        "\nThe bundled frame (Kinect noise, dropouts, black spots) beside the render without noise, all\n\
+         cameras, robot thickness {thickness} m (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m):\n",
+        n.a, n.b, n.k
+    );
+    println!("{:<6} | {:<24} | {:<24} | noisy - clean", "id", "without noise", "Kinect noise");
+    for (i, p) in l.points.iter().enumerate() {
+        let diff = match (both[i].status, noisy[i].status) {
+            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", noisy[i].distance - both[i].distance),
+            _ => "-".into(),
+        };
+        println!("{:<6} | {} | {} | {diff}", p.id, cell(&both[i]), cell(&noisy[i]));
+    }
+    println!(
+        "\nWith noise the nearest obstacles lie next to the links: unknown space beside the robot, such as\n\
+         a dropout ray along a link's silhouette that the other camera sees only behind the robot, where\n\
+         an object of {c} m could be."
     );
     let t = Instant::now();
     engine.new_frame(&l.frame, shadows[0])?;

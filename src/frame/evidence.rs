@@ -4,10 +4,16 @@
 //! (an obstacle, eq. (7) case ii) or gray area that secondary cameras must confirm (case iii).
 //! A secondary camera: free of obstacles up to `free_until` (metres); a cell is cleared by it when
 //! the whole cell lies in front of that depth (errata item 3).
+//!
+//! Both sides allow for the camera's depth noise ([`crate::rig::DepthNoise`]): a measurement `m`
+//! shows free space up to `m - k sigma(m)` only. An invalid pixel of a region the hole rule fills
+//! ([`crate::frame::holes`]) shows free space up to its fill depth and, in the principal camera,
+//! gray area beyond; other invalid pixels are unknown from the sensor on.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
+use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
 use crate::rig::{Rig, RobotTolerance};
 
 /// What lies behind a robot pixel (errata item 8).
@@ -67,6 +73,70 @@ impl PartialEq for Evidence {
 /// Evidence ids: unique within the process, so a cache keyed by one is never stale.
 static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
+/// Per camera of `frame`, what the hole rule makes of each pixel ([`hole_fill`]).
+pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
+    let mut scratch = HoleScratch::default();
+    let d_max = crate::grid::DepthGrid::new(rig.grid).d_max();
+    rig.cameras
+        .iter()
+        .zip(&frame.cameras)
+        .enumerate()
+        .map(|(k, (c, f))| {
+            let input = HoleInput {
+                depth: &f.depth.metres,
+                robot: f.robot.as_ref().map(|r| r.metres.as_slice()),
+                intrinsics: &c.intrinsics,
+                noise: &rig.noise[k],
+                tolerance: &rig.robot_tolerance,
+                detection_capability: rig.detection_capability,
+                d_max,
+            };
+            hole_fill(&input, &mut scratch)
+        })
+        .collect()
+}
+
+/// Camera `k`'s pixels after the hole rule's `fill`: their kinds, their depth (the principal's
+/// `occupied_from`, a secondary's `free_until`) and, for the principal, whether it is observed.
+/// `thickness` is the robot's extent behind a robot pixel (`None`: [`RobotShadow::Free`]).
+fn camera_evidence(
+    rig: &Rig,
+    frame: &Frame,
+    k: usize,
+    fill: &[Fill],
+    thickness: Option<f32>,
+) -> (Vec<PixelKind>, Vec<f32>, Vec<bool>) {
+    let camera = &frame.cameras[k];
+    let noise = rig.noise_of(k);
+    let n = camera.depth.metres.len();
+    let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let robot = camera.robot.as_ref().map(|r| r.metres.as_slice());
+    let robot = robot.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
+    for ((&m, f), r) in camera.depth.metres.iter().zip(fill).zip(robot) {
+        // A hole filled with the robot reads as the robot's depth; one filled with free depth
+        // stays invalid, free up to that depth.
+        let (m, free) = match *f {
+            Fill::None => (m, 0.0),
+            Fill::Free(free) => (m, free),
+            Fill::Robot => (r, 0.0),
+        };
+        let kind = pixel_kind(m, r, &rig.robot_tolerance);
+        let (d, observed) = match kind {
+            PixelKind::Invalid => (free, false),
+            PixelKind::Surface => (noise.free_depth(m), true),
+            // Principal, case iv: free up to the robot, the robot's own extent, then gray.
+            PixelKind::Robot if k == 0 => (r + thickness.unwrap_or(0.0), false),
+            PixelKind::Robot => (thickness.map_or(f32::INFINITY, |t| r + t), false),
+        };
+        kinds.push(kind);
+        depth.push(d);
+        if k == 0 {
+            seen.push(observed);
+        }
+    }
+    (kinds, depth, seen)
+}
+
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
 pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
     if m <= 0.0 {
@@ -86,52 +156,26 @@ impl Evidence {
             RobotShadow::Free => None,
             RobotShadow::Thickness { metres } => Some(metres as f32),
         };
-        let kinds: Vec<Vec<PixelKind>> = frame
-            .cameras
-            .iter()
-            .map(|c| {
-                let robot = c.robot.as_ref().map(|r| r.metres.as_slice());
-                c.depth
-                    .metres
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &m)| pixel_kind(m, robot.map_or(0.0, |r| r[i]), &rig.robot_tolerance))
-                    .collect()
-            })
-            .collect();
-        let robot_depth = |k: usize, i: usize| frame.cameras[k].robot.as_ref().map_or(0.0, |r| r.metres[i]);
-        let principal = &frame.cameras[0].depth.metres;
-        let mut occupied_from = Vec::with_capacity(principal.len());
-        let mut observed = Vec::with_capacity(principal.len());
-        for (i, &m) in principal.iter().enumerate() {
-            let (from, seen) = match kinds[0][i] {
-                PixelKind::Invalid => (0.0, false),
-                PixelKind::Surface => (m, true),
-                // Case iv: free up to the robot, the robot's own extent, then gray.
-                PixelKind::Robot => (robot_depth(0, i) + thickness.unwrap_or(0.0), false),
-            };
-            occupied_from.push(from);
-            observed.push(seen);
+        let fills = hole_fills(rig, frame);
+        let mut kinds = Vec::with_capacity(frame.cameras.len());
+        let mut depths = Vec::with_capacity(frame.cameras.len());
+        let mut observed = Vec::new();
+        for (k, fill) in fills.iter().enumerate() {
+            let (kind, depth, seen) = camera_evidence(rig, frame, k, fill, thickness);
+            kinds.push(kind);
+            depths.push(depth);
+            if k == 0 {
+                observed = seen;
+            }
         }
-        let free_until = (1..frame.cameras.len())
-            .map(|k| {
-                frame.cameras[k]
-                    .depth
-                    .metres
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &m)| match kinds[k][i] {
-                        PixelKind::Invalid => 0.0,
-                        PixelKind::Surface => m,
-                        PixelKind::Robot => thickness.map_or(f32::INFINITY, |t| robot_depth(k, i) + t),
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut depths = depths.into_iter();
+        let occupied_from = depths.next().unwrap_or_default();
+        let free_until: Vec<Vec<f32>> = depths.collect();
+        let robot = frame.cameras[0].robot.as_ref().map(|r| r.metres.as_slice());
         let principal_robot_depth = kinds[0]
             .iter()
             .enumerate()
-            .map(|(i, k)| if *k == PixelKind::Robot { robot_depth(0, i) } else { 0.0 })
+            .map(|(i, k)| if *k == PixelKind::Robot { robot.map_or(0.0, |r| r[i]) } else { 0.0 })
             .collect();
         let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
         Evidence { id, occupied_from, observed, free_until, kinds, principal_robot_depth }
@@ -142,7 +186,8 @@ impl Evidence {
         self.id
     }
 
-    /// Principal camera: depth where non-free space starts (metres); `0` for invalid pixels.
+    /// Principal camera: depth where non-free space starts (metres): `m - k sigma(m)` for a
+    /// surface, the fill depth for an invalid pixel of a filled region, else `0` for invalid pixels.
     pub fn occupied_from(&self) -> &[f32] {
         &self.occupied_from
     }
@@ -154,7 +199,8 @@ impl Evidence {
     }
 
     /// Per secondary camera (rig order, principal excluded): depth up to which the pixel shows
-    /// no obstacle (metres); `0` for invalid pixels, `inf` under [`RobotShadow::Free`].
+    /// no obstacle (metres): `m - k sigma(m)` for a surface, the fill depth for an invalid pixel
+    /// of a filled region, `0` for other invalid pixels, `inf` under [`RobotShadow::Free`].
     pub fn free_until(&self) -> &[Vec<f32>] {
         &self.free_until
     }

@@ -15,6 +15,8 @@ use crate::query::{
     unmonitored_point,
 };
 
+use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
+
 use super::error::GpuError;
 use super::layout::*;
 
@@ -38,6 +40,12 @@ pub struct Plan {
     pub query: QueryParams,
     volume: MonitoredVolume,
     tolerance: (f32, f32),
+    /// What the hole rule needs per camera: its intrinsics and noise; the rig's robot tolerance,
+    /// `c` and the grid's far depth.
+    holes: Vec<(Intrinsics, crate::rig::DepthNoise)>,
+    robot_tolerance: crate::rig::RobotTolerance,
+    detection_capability: f64,
+    d_max: f64,
 }
 
 /// 16-bit frames as drivers deliver them: per camera in rig order, units of its `depth_scale`
@@ -55,26 +63,22 @@ pub struct FrameWords {
     pub depth: Vec<u32>,
     pub robot: Vec<u32>,
     pub has_robot: Vec<bool>,
-    /// [`UNITS_METRES`] or [`UNITS_U16`].
-    pub units: u32,
 }
 
 impl FrameWords {
     /// A frame in metres.
     pub fn pack(&mut self, plan: &Plan, frame: &Frame) -> Result<(), GpuError> {
-        self.units = UNITS_METRES;
         plan.pack_frame(frame, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
     /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
-    /// rig order.
+    /// rig order, converted to metres here ([`Plan::pack_frame_u16`]).
     pub fn pack_u16(&mut self, plan: &Plan, FrameU16 { depth, robot }: FrameU16) -> Result<(), GpuError> {
-        self.units = UNITS_U16;
         plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
     pub fn params(&self, plan: &Plan, shadow: RobotShadow) -> EvidenceParams {
-        plan.evidence_params(shadow, self.units, &self.has_robot)
+        plan.evidence_params(shadow, &self.has_robot)
     }
 
     /// The robot words, when some camera has a robot image.
@@ -107,16 +111,20 @@ impl Plan {
         let pixels = i.width * i.height;
         let mut cameras = Vec::with_capacity(rig.cameras.len());
         let mut offset = 0u32;
-        for c in &rig.cameras {
+        for (k, c) in rig.cameras.iter().enumerate() {
             let count = c.intrinsics.width * c.intrinsics.height;
+            let noise = rig.noise_of(k);
             cameras.push(EvidenceCamera {
                 pixel_offset: offset,
                 pixel_count: count,
                 depth_scale: c.depth_scale as f32,
                 has_robot: 0,
+                noise_a: noise.a as f32,
+                noise_b: noise.b as f32,
+                noise_k: noise.k as f32,
+                pad0: 0,
             });
-            // Even offsets: a camera's u16 pixels start a word.
-            offset += count + (count & 1);
+            offset += count;
         }
         let (mut map_params, mut secondaries) = (Vec::new(), Vec::new());
         for (s, camera) in rig.secondaries().iter().enumerate() {
@@ -181,6 +189,7 @@ impl Plan {
             ..Default::default()
         };
         let tolerance = (rig.robot_tolerance.absolute as f32, rig.robot_tolerance.per_metre2 as f32);
+        let d_max = grid.d_max();
         Ok(Plan {
             principal: i,
             grid,
@@ -195,6 +204,10 @@ impl Plan {
             query,
             volume,
             tolerance,
+            holes: rig.cameras.iter().enumerate().map(|(k, c)| (c.intrinsics, rig.noise_of(k))).collect(),
+            robot_tolerance: rig.robot_tolerance,
+            detection_capability: rig.detection_capability,
+            d_max,
         })
     }
 
@@ -202,8 +215,8 @@ impl Plan {
         self.principal.width * self.principal.height
     }
 
-    /// The evidence pass's parameters for a frame in `units`, `has_robot[k]` per camera.
-    pub fn evidence_params(&self, shadow: RobotShadow, units: u32, has_robot: &[bool]) -> EvidenceParams {
+    /// The evidence pass's parameters for a frame with `has_robot[k]` per camera.
+    pub fn evidence_params(&self, shadow: RobotShadow, has_robot: &[bool]) -> EvidenceParams {
         let mut cameras = [EvidenceCamera::default(); MAX_CAMERAS];
         for (k, c) in self.cameras.iter().enumerate() {
             cameras[k] = EvidenceCamera { has_robot: u32::from(has_robot.get(k).copied().unwrap_or(false)), ..*c };
@@ -220,8 +233,8 @@ impl Plan {
             shadow_free,
             camera_count: self.cameras.len() as u32,
             total_pixels: self.total_pixels,
-            units,
             pad0: 0,
+            pad1: 0,
         }
     }
 
@@ -243,13 +256,12 @@ impl Plan {
         robot.clear();
         robot.resize(self.total_pixels as usize, 0);
         has_robot.clear();
-        for (c, f) in self.cameras.iter().zip(&frame.cameras) {
-            let at = c.pixel_offset as usize;
-            for (w, m) in depth[at..].iter_mut().zip(&f.depth.metres) {
-                *w = m.to_bits();
-            }
-            if let Some(r) = &f.robot {
-                for (w, m) in robot[at..].iter_mut().zip(&r.metres) {
+        let mut scratch = HoleScratch::default();
+        for (k, (c, f)) in self.cameras.iter().zip(&frame.cameras).enumerate() {
+            let robot_metres = f.robot.as_ref().map(|r| r.metres.as_slice());
+            self.put_depth(k, &f.depth.metres, robot_metres, &mut depth[c.pixel_offset as usize..], &mut scratch);
+            if let Some(r) = robot_metres {
+                for (w, m) in robot[c.pixel_offset as usize..].iter_mut().zip(r) {
                     *w = m.to_bits();
                 }
             }
@@ -258,7 +270,9 @@ impl Plan {
         Ok(())
     }
 
-    /// Packs 16-bit frames (units of each camera's `depth_scale`), two pixels a word.
+    /// Packs 16-bit frames (units of each camera's `depth_scale`) as metres words, converted as
+    /// the pass's `to_metres` converts 16-bit words (`f32(units) * depth_scale`): the hole rule
+    /// needs the metres on the host, so the upload is in metres.
     pub fn pack_frame_u16(
         &self,
         depth: &[&[u16]],
@@ -268,27 +282,52 @@ impl Plan {
         has_robot: &mut Vec<bool>,
     ) -> Result<(), GpuError> {
         self.check_frame(depth.len(), |k| depth[k].len(), |k| robot.and_then(|r| r.get(k)).map(|r| r.len()))?;
-        let words = (self.total_pixels as usize).div_ceil(2);
         depth_words.clear();
-        depth_words.resize(words, 0);
+        depth_words.resize(self.total_pixels as usize, 0);
         robot_words.clear();
-        robot_words.resize(words, 0);
+        robot_words.resize(self.total_pixels as usize, 0);
         has_robot.clear();
-        let put = |words: &mut [u32], at: usize, values: &[u16]| {
-            for (n, &v) in values.iter().enumerate() {
-                let g = at + n;
-                words[g / 2] |= (v as u32) << ((g & 1) * 16);
-            }
-        };
+        let mut scratch = HoleScratch::default();
         for (k, c) in self.cameras.iter().enumerate() {
-            put(depth_words, c.pixel_offset as usize, depth[k]);
-            let r = robot.and_then(|r| r.get(k));
-            if let Some(r) = r {
-                put(robot_words, c.pixel_offset as usize, r);
+            let at = c.pixel_offset as usize;
+            let metres: Vec<f32> = depth[k].iter().map(|&v| v as f32 * c.depth_scale).collect();
+            let robot_metres: Option<Vec<f32>> =
+                robot.and_then(|r| r.get(k)).map(|r| r.iter().map(|&v| v as f32 * c.depth_scale).collect());
+            self.put_depth(k, &metres, robot_metres.as_deref(), &mut depth_words[at..], &mut scratch);
+            if let Some(r) = &robot_metres {
+                for (w, m) in robot_words[at..].iter_mut().zip(r) {
+                    *w = m.to_bits();
+                }
             }
-            has_robot.push(r.is_some());
+            has_robot.push(robot_metres.is_some());
         }
         Ok(())
+    }
+
+    /// Camera `k`'s depth words after the hole rule, run here on the host
+    /// ([`crate::frame::holes`]): a pixel filled with free depth `f` goes up as the metres word
+    /// `-f`, one filled with the robot as the robot's depth, the rest as measured.
+    fn put_depth(&self, k: usize, metres: &[f32], robot: Option<&[f32]>, words: &mut [u32], scratch: &mut HoleScratch) {
+        let (intrinsics, noise) = &self.holes[k];
+        let input = HoleInput {
+            depth: metres,
+            robot,
+            intrinsics,
+            noise,
+            tolerance: &self.robot_tolerance,
+            detection_capability: self.detection_capability,
+            d_max: self.d_max,
+        };
+        let fill = hole_fill(&input, scratch);
+        for (i, (w, m)) in words.iter_mut().zip(metres).enumerate() {
+            *w = match fill[i] {
+                // Any invalid value goes up as 0, so that no negative word reads as a fill.
+                Fill::None if *m > 0.0 => m.to_bits(),
+                Fill::None => 0,
+                Fill::Free(f) => (-f).to_bits(),
+                Fill::Robot => robot.map_or(0.0, |r| r[i]).to_bits(),
+            };
+        }
     }
 
     fn check_frame(
