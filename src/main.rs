@@ -333,6 +333,18 @@ struct OptionsJson {
     confirmation: Confirmation,
     principal_only: bool,
     robot_shadow: RobotShadow,
+    /// Per camera, its depth noise `sigma(z) = a + b z^2` and the margin `k sigma`.
+    sensors: Vec<SensorJson>,
+    /// The smallest object the rig must detect (metres).
+    detection_capability: f64,
+}
+
+#[derive(serde::Serialize)]
+struct SensorJson {
+    camera: String,
+    a: f64,
+    b: f64,
+    k: f64,
 }
 
 #[derive(serde::Serialize)]
@@ -398,6 +410,14 @@ fn eval(args: &EvalArgs) -> Result<()> {
                 confirmation: options.confirmation,
                 principal_only: options.principal_only,
                 robot_shadow: shadow,
+                sensors: l
+                    .rig()
+                    .cameras
+                    .iter()
+                    .zip(&l.rig().noise)
+                    .map(|(c, n)| SensorJson { camera: c.name.clone(), a: n.a, b: n.b, k: n.k })
+                    .collect(),
+                detection_capability: l.rig().detection_capability,
             },
             timing_ms: TimingJson {
                 map: l.map_ms,

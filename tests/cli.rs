@@ -44,8 +44,13 @@ fn eval_json_keeps_its_keys() {
     for key in ["rig", "frames", "backend", "options", "timing_ms", "points"] {
         assert!(json.get(key).is_some(), "no `{key}` in {out}");
     }
-    for key in ["mode", "confirmation", "principal_only", "robot_shadow"] {
+    for key in ["mode", "confirmation", "principal_only", "robot_shadow", "detection_capability"] {
         assert!(json["options"].get(key).is_some(), "no options.{key}");
+    }
+    let sensors = json["options"]["sensors"].as_array().expect("options.sensors");
+    assert_eq!(sensors.len(), 2);
+    for key in ["camera", "a", "b", "k"] {
+        assert!(sensors.iter().all(|s| s.get(key).is_some()), "no options.sensors[].{key}");
     }
     for key in ["map", "map_source", "frame_decode", "frame_evidence", "query"] {
         assert!(json["timing_ms"].get(key).is_some(), "no timing_ms.{key}");
