@@ -108,86 +108,12 @@ impl Plan {
         let world_from_principal = principal.world_from_camera;
         let principal_from_world = world_from_principal.inverse();
         let corners = (i.width + 1) * (i.height + 1);
-        let pixels = i.width * i.height;
-        let mut cameras = Vec::with_capacity(rig.cameras.len());
-        let mut offset = 0u32;
-        for (k, c) in rig.cameras.iter().enumerate() {
-            let count = c.intrinsics.width * c.intrinsics.height;
-            let noise = rig.noise_of(k);
-            cameras.push(EvidenceCamera {
-                pixel_offset: offset,
-                pixel_count: count,
-                depth_scale: c.depth_scale as f32,
-                has_robot: 0,
-                noise_a: noise.a as f32,
-                noise_b: noise.b as f32,
-                noise_k: noise.k as f32,
-                pad0: 0,
-            });
-            offset += count;
-        }
-        let (mut map_params, mut secondaries) = (Vec::new(), Vec::new());
-        for (s, camera) in rig.secondaries().iter().enumerate() {
-            let k = camera.intrinsics;
-            let k_from_p = camera.world_from_camera.inverse().compose(&world_from_principal);
-            let homogeneous = |v: DVec3| DVec3::new(k.fx * v.x + k.cx * v.z, k.fy * v.y + k.cy * v.z, v.z);
-            let m = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| homogeneous(k_from_p.rotation * e));
-            let origin = homogeneous(k_from_p.translation);
-            let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
-            map_params.push(MapParams {
-                m0: v4(m[0]),
-                m1: v4(m[1]),
-                m2: v4(m[2]),
-                origin: v4(origin),
-                principal: Pinhole::from(&i),
-                k_width: k.width,
-                k_height: k.height,
-                d_min: grid.d_min() as f32,
-                d_max: grid.d_max() as f32,
-                corner_offset: s as u32 * corners,
-                visible_offset: s as u32 * pixels,
-                ..Default::default()
-            });
-            secondaries.push(Secondary {
-                origin: v4(origin),
-                width: k.width,
-                height: k.height,
-                corner_offset: s as u32 * corners,
-                visible_offset: s as u32 * pixels,
-                free_offset: cameras[s + 1].pixel_offset,
-                ..Default::default()
-            });
-        }
+        let (cameras, offset) = evidence_cameras(rig);
+        let (map_params, secondaries) = secondary_tables(rig, &grid, &cameras);
         let boundaries: Vec<f32> =
             (0..=grid.cells()).map(|g| if g < grid.cells() { grid.near(g) } else { grid.d_max() } as f32).collect();
-        let r = world_from_principal.rotation;
-        let t = world_from_principal.translation;
-        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
         let volume = MonitoredVolume::new(map);
-        let workspace_grown = volume.workspace_grown;
-        let p = grid.params();
-        let query = QueryParams {
-            rot0: v4(r.x_axis),
-            rot1: v4(r.y_axis),
-            rot2: v4(r.z_axis),
-            trans: v4(t),
-            ws_min: workspace_grown.map_or([0.0; 4], |w| v4(w.0)),
-            ws_max: workspace_grown.map_or([0.0; 4], |w| v4(w.1)),
-            principal: Pinhole::from(&i),
-            cells: grid.cells(),
-            secondary_count: secondaries.len() as u32,
-            d_min: p.d_min as f32,
-            d_max: grid.d_max() as f32,
-            delta_d: p.delta_d as f32,
-            log_q: (1.0 + p.delta_d / p.d_min).ln() as f32,
-            quantization: match p.quantization {
-                Quantization::Uniform => QUANTIZATION_UNIFORM,
-                Quantization::Proportional => QUANTIZATION_PROPORTIONAL,
-            },
-            workspace: u32::from(workspace_grown.is_some()),
-            tiles_x: i.width.div_ceil(TILE),
-            ..Default::default()
-        };
+        let query = query_constants(&i, &grid, &world_from_principal, &volume, secondaries.len());
         let tolerance = (rig.robot_tolerance.absolute as f32, rig.robot_tolerance.per_metre2 as f32);
         let d_max = grid.d_max();
         Ok(Plan {
@@ -445,5 +371,110 @@ impl Plan {
         let nearest = DVec3::from(accum.nearest.map(f64::from));
         let sum = DVec3::from(accum.sum.map(f64::from));
         self.volume.finish(&self.world_from_principal, prepared.p, point.rho, best, nearest, sum, accum.count, mode)
+    }
+}
+
+/// Per camera, its slice of the frame buffers and its sensor model; the total pixel count.
+fn evidence_cameras(rig: &crate::rig::Rig) -> (Vec<EvidenceCamera>, u32) {
+    let mut cameras = Vec::with_capacity(rig.cameras.len());
+    let mut offset = 0u32;
+    for (k, c) in rig.cameras.iter().enumerate() {
+        let count = c.intrinsics.width * c.intrinsics.height;
+        let noise = rig.noise_of(k);
+        cameras.push(EvidenceCamera {
+            pixel_offset: offset,
+            pixel_count: count,
+            depth_scale: c.depth_scale as f32,
+            has_robot: 0,
+            noise_a: noise.a as f32,
+            noise_b: noise.b as f32,
+            noise_k: noise.k as f32,
+            pad0: 0,
+        });
+        offset += count;
+    }
+    (cameras, offset)
+}
+
+/// Per secondary camera, its map build's parameters and what the query reads of it.
+fn secondary_tables(
+    rig: &crate::rig::Rig,
+    grid: &DepthGrid,
+    cameras: &[EvidenceCamera],
+) -> (Vec<MapParams>, Vec<Secondary>) {
+    let principal = rig.principal();
+    let i = principal.intrinsics;
+    let world_from_principal = principal.world_from_camera;
+    let corners = (i.width + 1) * (i.height + 1);
+    let pixels = i.width * i.height;
+    let (mut map_params, mut secondaries) = (Vec::new(), Vec::new());
+    for (s, camera) in rig.secondaries().iter().enumerate() {
+        let k = camera.intrinsics;
+        let k_from_p = camera.world_from_camera.inverse().compose(&world_from_principal);
+        let homogeneous = |v: DVec3| DVec3::new(k.fx * v.x + k.cx * v.z, k.fy * v.y + k.cy * v.z, v.z);
+        let m = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| homogeneous(k_from_p.rotation * e));
+        let origin = homogeneous(k_from_p.translation);
+        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+        map_params.push(MapParams {
+            m0: v4(m[0]),
+            m1: v4(m[1]),
+            m2: v4(m[2]),
+            origin: v4(origin),
+            principal: Pinhole::from(&i),
+            k_width: k.width,
+            k_height: k.height,
+            d_min: grid.d_min() as f32,
+            d_max: grid.d_max() as f32,
+            corner_offset: s as u32 * corners,
+            visible_offset: s as u32 * pixels,
+            ..Default::default()
+        });
+        secondaries.push(Secondary {
+            origin: v4(origin),
+            width: k.width,
+            height: k.height,
+            corner_offset: s as u32 * corners,
+            visible_offset: s as u32 * pixels,
+            free_offset: cameras[s + 1].pixel_offset,
+            ..Default::default()
+        });
+    }
+    (map_params, secondaries)
+}
+
+/// The query's constants that do not change from cycle to cycle.
+fn query_constants(
+    i: &Intrinsics,
+    grid: &DepthGrid,
+    world_from_principal: &Pose,
+    volume: &MonitoredVolume,
+    secondary_count: usize,
+) -> QueryParams {
+    let r = world_from_principal.rotation;
+    let t = world_from_principal.translation;
+    let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+    let workspace_grown = volume.workspace_grown;
+    let p = grid.params();
+    QueryParams {
+        rot0: v4(r.x_axis),
+        rot1: v4(r.y_axis),
+        rot2: v4(r.z_axis),
+        trans: v4(t),
+        ws_min: workspace_grown.map_or([0.0; 4], |w| v4(w.0)),
+        ws_max: workspace_grown.map_or([0.0; 4], |w| v4(w.1)),
+        principal: Pinhole::from(i),
+        cells: grid.cells(),
+        secondary_count: secondary_count as u32,
+        d_min: p.d_min as f32,
+        d_max: grid.d_max() as f32,
+        delta_d: p.delta_d as f32,
+        log_q: (1.0 + p.delta_d / p.d_min).ln() as f32,
+        quantization: match p.quantization {
+            Quantization::Uniform => QUANTIZATION_UNIFORM,
+            Quantization::Proportional => QUANTIZATION_PROPORTIONAL,
+        },
+        workspace: u32::from(workspace_grown.is_some()),
+        tiles_x: i.width.div_ceil(TILE),
+        ..Default::default()
     }
 }
