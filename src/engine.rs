@@ -79,10 +79,10 @@ impl Target {
             Backend::Cpu => Choice { target: Target::Cpu, reason: "backend cpu (asked for)".into() },
             Backend::Gpu => {
                 let target = gpu(AdapterPreference::PreferHardware)?;
-                Choice { reason: format!("backend gpu on {} (asked for)", target.describe()), target }
+                Choice { reason: format!("backend {} (asked for)", target.describe()), target }
             }
             Backend::Auto => match gpu(AdapterPreference::HardwareOnly) {
-                Ok(target) => Choice { reason: format!("backend auto: gpu on {}", target.describe()), target },
+                Ok(target) => Choice { reason: format!("backend auto: {}", target.describe()), target },
                 Err(e) => Choice { target: Target::Cpu, reason: format!("backend auto: cpu, {e}") },
             },
         })

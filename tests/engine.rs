@@ -40,6 +40,7 @@ fn auto_uses_a_hardware_gpu_and_says_why_it_skips_a_software_one() {
     }
     let gpu = Target::choose(Backend::Gpu).expect("lavapipe is installed for the tests");
     assert!(matches!(gpu.target, Target::Gpu(_)), "{}", gpu.reason);
+    assert_eq!(gpu.reason, format!("backend {} (asked for)", gpu.target.describe()));
 }
 
 #[test]
