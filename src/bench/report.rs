@@ -132,7 +132,7 @@ impl RigResult {
 
 /// A performance goal (`BENCHMARKS.md`): reported, never asserted.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct Target {
+pub struct Goal {
     pub name: String,
     pub target: String,
     pub measured: String,
@@ -146,7 +146,7 @@ pub struct Report {
     pub machine: Machine,
     pub cases: Vec<CaseResult>,
     pub rigs: Vec<RigResult>,
-    pub targets: Vec<Target>,
+    pub targets: Vec<Goal>,
 }
 
 fn ms(v: f64) -> String {
@@ -175,7 +175,7 @@ impl Report {
         let mut targets = Vec::new();
         let base = self.cases.iter().find(|c| c.is_base());
         let cpu = |c: &CaseResult| c.cycles.iter().position(|t| t.backend == "cpu");
-        let check = |name: &str, target: &str, value: Option<(f64, String)>, ok: &dyn Fn(f64) -> bool| Target {
+        let check = |name: &str, target: &str, value: Option<(f64, String)>, ok: &dyn Fn(f64) -> bool| Goal {
             name: name.into(),
             target: target.into(),
             measured: value.as_ref().map_or("not measured".into(), |v| v.1.clone()),
