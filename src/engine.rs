@@ -128,7 +128,7 @@ impl Target {
             Target::Twin => Path::Twin(Box::new(CpuTwin::new(&map)?)),
             Target::Gpu(d) => Path::Gpu(Box::new(GpuQuery::new(&d.device, &d.queue, &map)?)),
         };
-        Ok(Engine { target: self.clone(), path, map, frames: 0 })
+        Ok(Engine { target: self.clone(), path, map, frames: 0, ready: false })
     }
 }
 
@@ -145,6 +145,9 @@ pub struct Engine {
     path: Path,
     map: Arc<DepthGridMap>,
     frames: u64,
+    /// Whether the last `new_frame` succeeded: after a refused frame no answer comes from the
+    /// frame before it.
+    ready: bool,
 }
 
 impl std::fmt::Debug for Engine {
@@ -161,6 +164,7 @@ impl Engine {
             path: Path::Cpu { query: Query::shared(map.clone()), evidence: None },
             map,
             frames: 0,
+            ready: false,
         }
     }
 
@@ -178,8 +182,10 @@ impl Engine {
         self.frames
     }
 
-    /// Takes a new frame (metres, the map's rig): what its pixels say, once per frame.
+    /// Takes a new frame (metres, the map's rig): what its pixels say, once per frame. A frame
+    /// refused here leaves the engine with no frame: stale answers are never given.
     pub fn new_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<()> {
+        self.ready = false;
         frame.check(self.map.rig(), std::path::Path::new("<frame>"))?;
         match &mut self.path {
             Path::Cpu { evidence, .. } => *evidence = Some(Evidence::new(self.map.rig(), frame, shadow)),
@@ -187,12 +193,16 @@ impl Engine {
             Path::Twin(twin) => twin.upload_frame(frame, shadow)?,
         }
         self.frames += 1;
+        self.ready = true;
         Ok(())
     }
 
     /// One query cycle on the last frame: every control point (validated first), results in
     /// the order of `points`.
     pub fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>> {
+        if !self.ready {
+            return Err(Error::NoFrame);
+        }
         match &mut self.path {
             Path::Cpu { query, evidence } => query.evaluate(evidence.as_ref().ok_or(Error::NoFrame)?, points, options),
             Path::Gpu(gpu) => Ok(gpu.evaluate(points, options)?),
