@@ -393,44 +393,36 @@ fn rig_non_finite_translation() {
     expect_rig_field(&edit("[1.5, 0.25, 1.0]", "[inf, 0.25, 1.0]"), Some("left"), "translation");
 }
 
+/// `base_toml()` with camera `left`'s rotation rows replaced by `rows`.
+fn left_rotation(rows: &str) -> String {
+    edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", &format!("rotation = {rows}"))
+}
+
 #[test]
 fn rig_rotation_not_orthonormal() {
     // One entry off by 1e-3.
-    let bad = "rotation = [[0.0, 0.0, -1.0], [1.0, 0.001, 0.0], [0.0, -1.0, 0.0]]";
     let msg = expect_rig_field(
-        &edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", bad),
+        &left_rotation("[[0.0, 0.0, -1.0], [1.0, 0.001, 0.0], [0.0, -1.0, 0.0]]"),
         Some("left"),
         "rotation",
     );
     assert!(msg.contains("orthonormal"), "{msg}");
-    let bad = "rotation = [[0.0, 0.0, -1.001], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]";
-    expect_rig_field(
-        &edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", bad),
-        Some("left"),
-        "rotation",
-    );
-    // Scaled rotation.
-    let bad = "rotation = [[0.0, 0.0, -2.0], [2.0, 0.0, 0.0], [0.0, -2.0, 0.0]]";
-    expect_rig_field(
-        &edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", bad),
-        Some("left"),
-        "rotation",
-    );
-    // Non-finite.
-    let bad = "rotation = [[0.0, 0.0, nan], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]";
-    expect_rig_field(
-        &edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", bad),
-        Some("left"),
-        "rotation",
-    );
+    for rows in [
+        "[[0.0, 0.0, -1.001], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]",
+        // Scaled rotation.
+        "[[0.0, 0.0, -2.0], [2.0, 0.0, 0.0], [0.0, -2.0, 0.0]]",
+        // Non-finite.
+        "[[0.0, 0.0, nan], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]",
+    ] {
+        expect_rig_field(&left_rotation(rows), Some("left"), "rotation");
+    }
 }
 
 #[test]
 fn rig_rotation_is_a_reflection() {
     // Orthonormal, determinant -1.
-    let bad = "rotation = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]";
     let msg = expect_rig_field(
-        &edit("rotation = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]", bad),
+        &left_rotation("[[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]"),
         Some("left"),
         "rotation",
     );
