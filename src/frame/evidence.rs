@@ -13,7 +13,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::frame::Frame;
-use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
+use crate::frame::holes::{Fill, HoleRule, HoleScratch};
 use crate::rig::{Rig, RobotTolerance};
 
 /// What lies behind a robot pixel (errata item 8).
@@ -75,24 +75,10 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
 /// Per camera of `frame`, what the hole rule makes of each pixel ([`hole_fill`]).
 pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
-    let mut scratch = HoleScratch::default();
-    let d_max = crate::grid::DepthGrid::new(rig.grid).d_max();
-    rig.cameras
-        .iter()
-        .zip(&frame.cameras)
-        .enumerate()
-        .map(|(k, (c, f))| {
-            let input = HoleInput {
-                depth: &f.depth.metres,
-                robot: f.robot.as_ref().map(|r| r.metres.as_slice()),
-                intrinsics: &c.intrinsics,
-                noise: &rig.noise[k],
-                tolerance: &rig.robot_tolerance,
-                detection_capability: rig.detection_capability,
-                d_max,
-            };
-            hole_fill(&input, &mut scratch)
-        })
+    let (rule, mut scratch) = (HoleRule::new(rig), HoleScratch::default());
+    let images = frame.cameras.iter().enumerate();
+    images
+        .map(|(k, f)| rule.fill(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), &mut scratch))
         .collect()
 }
 

@@ -77,6 +77,42 @@ pub struct HoleInput<'a> {
     pub d_max: f64,
 }
 
+/// The hole rule of one rig: per camera what [`hole_fill`] needs besides the image, made once
+/// from the rig and shared by the CPU evidence and the GPU path's upload.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HoleRule {
+    cameras: Vec<(Intrinsics, DepthNoise)>,
+    tolerance: RobotTolerance,
+    detection_capability: f64,
+    d_max: f64,
+}
+
+impl HoleRule {
+    pub fn new(rig: &crate::rig::Rig) -> Self {
+        HoleRule {
+            cameras: rig.cameras.iter().enumerate().map(|(k, c)| (c.intrinsics, rig.noise_of(k))).collect(),
+            tolerance: rig.robot_tolerance,
+            detection_capability: rig.detection_capability,
+            d_max: crate::grid::DepthGrid::new(rig.grid).d_max(),
+        }
+    }
+
+    /// [`hole_fill`] of camera `k`'s `depth` and `robot` images (metres).
+    pub fn fill(&self, k: usize, depth: &[f32], robot: Option<&[f32]>, scratch: &mut HoleScratch) -> Vec<Fill> {
+        let (intrinsics, noise) = &self.cameras[k];
+        let input = HoleInput {
+            depth,
+            robot,
+            intrinsics,
+            noise,
+            tolerance: &self.tolerance,
+            detection_capability: self.detection_capability,
+            d_max: self.d_max,
+        };
+        hole_fill(&input, scratch)
+    }
+}
+
 /// Per pixel of one camera's image, what the hole rule makes of it. `scratch` is reused.
 pub fn hole_fill(input: &HoleInput, scratch: &mut HoleScratch) -> Vec<Fill> {
     let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;

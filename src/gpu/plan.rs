@@ -3,6 +3,8 @@
 //! the per-point jobs (window and status as [`crate::query::Query::evaluate_point`] decides
 //! them) and the last step, [`Plan::finish`], which mirrors `Query::finish`.
 
+use std::borrow::Cow;
+
 use glam::DVec3;
 
 use crate::camera::Intrinsics;
@@ -15,7 +17,7 @@ use crate::query::{
     unmonitored_point,
 };
 
-use crate::frame::holes::{Fill, HoleInput, HoleScratch, hole_fill};
+use crate::frame::holes::{Fill, HoleRule, HoleScratch};
 
 use super::error::GpuError;
 use super::layout::*;
@@ -40,12 +42,8 @@ pub struct Plan {
     pub query: QueryParams,
     volume: MonitoredVolume,
     tolerance: (f32, f32),
-    /// What the hole rule needs per camera: its intrinsics and noise; the rig's robot tolerance,
-    /// `c` and the grid's far depth.
-    holes: Vec<(Intrinsics, crate::rig::DepthNoise)>,
-    robot_tolerance: crate::rig::RobotTolerance,
-    detection_capability: f64,
-    d_max: f64,
+    /// The rig's hole rule, applied on the host before upload.
+    holes: HoleRule,
 }
 
 /// 16-bit frames as drivers deliver them: per camera in rig order, units of its `depth_scale`
@@ -115,7 +113,6 @@ impl Plan {
         let volume = MonitoredVolume::new(map);
         let query = query_constants(&i, &grid, &world_from_principal, &volume, secondaries.len());
         let tolerance = (rig.robot_tolerance.absolute as f32, rig.robot_tolerance.per_metre2 as f32);
-        let d_max = grid.d_max();
         Ok(Plan {
             principal: i,
             grid,
@@ -130,10 +127,7 @@ impl Plan {
             query,
             volume,
             tolerance,
-            holes: rig.cameras.iter().enumerate().map(|(k, c)| (c.intrinsics, rig.noise_of(k))).collect(),
-            robot_tolerance: rig.robot_tolerance,
-            detection_capability: rig.detection_capability,
-            d_max,
+            holes: HoleRule::new(rig),
         })
     }
 
@@ -177,22 +171,10 @@ impl Plan {
             |k| frame.cameras[k].depth.metres.len(),
             |k| frame.cameras[k].robot.as_ref().map(|r| r.metres.len()),
         )?;
-        depth.clear();
-        depth.resize(self.total_pixels as usize, 0);
-        robot.clear();
-        robot.resize(self.total_pixels as usize, 0);
-        has_robot.clear();
-        let mut scratch = HoleScratch::default();
-        for (k, (c, f)) in self.cameras.iter().zip(&frame.cameras).enumerate() {
-            let robot_metres = f.robot.as_ref().map(|r| r.metres.as_slice());
-            self.put_depth(k, &f.depth.metres, robot_metres, &mut depth[c.pixel_offset as usize..], &mut scratch);
-            if let Some(r) = robot_metres {
-                for (w, m) in robot[c.pixel_offset as usize..].iter_mut().zip(r) {
-                    *w = m.to_bits();
-                }
-            }
-            has_robot.push(f.robot.is_some());
-        }
+        let cameras = frame.cameras.iter().map(|f| {
+            (Cow::Borrowed(f.depth.metres.as_slice()), f.robot.as_ref().map(|r| Cow::Borrowed(r.metres.as_slice())))
+        });
+        self.pack_metres(cameras, depth, robot, has_robot);
         Ok(())
     }
 
@@ -208,43 +190,47 @@ impl Plan {
         has_robot: &mut Vec<bool>,
     ) -> Result<(), GpuError> {
         self.check_frame(depth.len(), |k| depth[k].len(), |k| robot.and_then(|r| r.get(k)).map(|r| r.len()))?;
+        let metres = |k: usize, units: &[u16]| -> Cow<'_, [f32]> {
+            let scale = self.cameras[k].depth_scale;
+            Cow::Owned(units.iter().map(|&v| v as f32 * scale).collect())
+        };
+        let cameras =
+            (0..self.cameras.len()).map(|k| (metres(k, depth[k]), robot.and_then(|r| r.get(k)).map(|r| metres(k, r))));
+        self.pack_metres(cameras, depth_words, robot_words, has_robot);
+        Ok(())
+    }
+
+    /// Packs each camera's depth and robot images (metres, rig order) after the hole rule.
+    fn pack_metres<'a>(
+        &self,
+        cameras: impl Iterator<Item = (Cow<'a, [f32]>, Option<Cow<'a, [f32]>>)>,
+        depth_words: &mut Vec<u32>,
+        robot_words: &mut Vec<u32>,
+        has_robot: &mut Vec<bool>,
+    ) {
         depth_words.clear();
         depth_words.resize(self.total_pixels as usize, 0);
         robot_words.clear();
         robot_words.resize(self.total_pixels as usize, 0);
         has_robot.clear();
         let mut scratch = HoleScratch::default();
-        for (k, c) in self.cameras.iter().enumerate() {
+        for (k, (c, (metres, robot_metres))) in self.cameras.iter().zip(cameras).enumerate() {
             let at = c.pixel_offset as usize;
-            let metres: Vec<f32> = depth[k].iter().map(|&v| v as f32 * c.depth_scale).collect();
-            let robot_metres: Option<Vec<f32>> =
-                robot.and_then(|r| r.get(k)).map(|r| r.iter().map(|&v| v as f32 * c.depth_scale).collect());
             self.put_depth(k, &metres, robot_metres.as_deref(), &mut depth_words[at..], &mut scratch);
             if let Some(r) = &robot_metres {
-                for (w, m) in robot_words[at..].iter_mut().zip(r) {
+                for (w, m) in robot_words[at..].iter_mut().zip(r.iter()) {
                     *w = m.to_bits();
                 }
             }
             has_robot.push(robot_metres.is_some());
         }
-        Ok(())
     }
 
     /// Camera `k`'s depth words after the hole rule, run here on the host
     /// ([`crate::frame::holes`]): a pixel filled with free depth `f` goes up as the metres word
     /// `-f`, one filled with the robot as the robot's depth, the rest as measured.
     fn put_depth(&self, k: usize, metres: &[f32], robot: Option<&[f32]>, words: &mut [u32], scratch: &mut HoleScratch) {
-        let (intrinsics, noise) = &self.holes[k];
-        let input = HoleInput {
-            depth: metres,
-            robot,
-            intrinsics,
-            noise,
-            tolerance: &self.robot_tolerance,
-            detection_capability: self.detection_capability,
-            d_max: self.d_max,
-        };
-        let fill = hole_fill(&input, scratch);
+        let fill = self.holes.fill(k, metres, robot, scratch);
         for (i, (w, m)) in words.iter_mut().zip(metres).enumerate() {
             *w = match fill[i] {
                 // Any invalid value goes up as 0, so that no negative word reads as a fill.
