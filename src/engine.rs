@@ -134,7 +134,7 @@ impl Target {
 
 #[expect(clippy::large_enum_variant, reason = "one engine per map, never moved in a loop")]
 enum Path {
-    Cpu { query: Query<'static>, evidence: Option<Evidence> },
+    Cpu { query: Query<'static>, evidence: Option<Arc<Evidence>> },
     Gpu(Box<GpuQuery>),
     Twin(Box<CpuTwin>),
 }
@@ -177,6 +177,15 @@ impl Engine {
         &self.map
     }
 
+    /// The CPU path's evidence of the current frame, shared, for a host that also shows it (the
+    /// GPU paths keep theirs on the device: `None`).
+    pub fn evidence(&self) -> Option<Arc<Evidence>> {
+        match &self.path {
+            Path::Cpu { evidence, .. } if self.ready => evidence.clone(),
+            _ => None,
+        }
+    }
+
     /// Frames given so far.
     pub fn frames(&self) -> u64 {
         self.frames
@@ -188,7 +197,7 @@ impl Engine {
         self.ready = false;
         frame.check(self.map.rig(), std::path::Path::new("<frame>"))?;
         match &mut self.path {
-            Path::Cpu { evidence, .. } => *evidence = Some(Evidence::new(self.map.rig(), frame, shadow)),
+            Path::Cpu { evidence, .. } => *evidence = Some(Arc::new(Evidence::new(self.map.rig(), frame, shadow))),
             Path::Gpu(gpu) => gpu.upload_frame(frame, shadow)?,
             Path::Twin(twin) => twin.upload_frame(frame, shadow)?,
         }

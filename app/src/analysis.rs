@@ -202,7 +202,13 @@ impl Analysis {
         generation: u64,
         clock: &dyn Clock,
     ) -> depthgrid::Result<Self> {
-        let evidence = Arc::new(Evidence::new(evaluator.map().rig(), &frame, RobotShadow::default()));
+        evaluator.engine.new_frame(&frame, RobotShadow::default())?;
+        evaluator.generation = Some(generation);
+        // The CPU engine's evidence is the one shown; a GPU engine keeps its own on the device.
+        let evidence = match evaluator.engine.evidence() {
+            Some(evidence) => evidence,
+            None => Arc::new(Evidence::new(evaluator.map().rig(), &frame, RobotShadow::default())),
+        };
         let mut analysis = Analysis {
             generation,
             frame,
