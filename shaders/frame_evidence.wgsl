@@ -3,7 +3,7 @@
 // Output `evidence_depth`: the principal's occupied_from, then each secondary's free_until, in the
 // global pixel index space of EvidenceParams.cameras. The host has applied the hole rule
 // (src/frame/holes.rs): an invalid pixel of a filled region arrives as the metres word -f, its
-// fill depth negated.
+// fill depth negated. `robot_in` holds two words a pixel: the robot's entry and exit depths.
 
 @group(0) @binding(0) var<uniform> params: EvidenceParams;
 @group(0) @binding(1) var<storage, read> depth_in: array<u32>;
@@ -64,9 +64,15 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     let word = depth_in[g];
     let m = to_metres(word);
     var r = 0.0;
-    if camera.has_robot != 0u {
-        r = to_metres(robot_in[g]);
+    var exit = 0.0;
+    if camera.has_robot != ROBOT_NONE {
+        r = to_metres(robot_in[2u * g]);
     }
+    if camera.has_robot == ROBOT_ENTRY_EXIT {
+        exit = to_metres(robot_in[2u * g + 1u]);
+    }
+    // Where the robot ends along the ray (RobotShadow::robot_end).
+    let robot_end = max(exit, r + params.thickness);
     let kind = pixel_kind(m, r);
     if k == 0u {
         var occupied = 0.0;
@@ -78,7 +84,7 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
             seen = 1u;
         } else if kind == KIND_ROBOT {
             // Case iv: free up to the robot, the robot's own extent, then gray.
-            occupied = r + params.thickness;
+            occupied = robot_end;
         }
         evidence_depth[g] = occupied;
         observed[g] = seen;
@@ -92,7 +98,7 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
             if params.shadow_free != 0u {
                 free = infinity();
             } else {
-                free = r + params.thickness;
+                free = robot_end;
             }
         }
         evidence_depth[g] = free;

@@ -92,7 +92,9 @@ struct EvalArgs {
     mode: ModeArg,
     #[arg(long, value_enum, default_value_t = ConfirmationArg::Conservative)]
     confirmation: ConfirmationArg,
-    #[arg(long, value_enum, default_value_t = ShadowArg::Thickness)]
+    /// What lies behind a robot pixel: the robot's geometry (its URDF; with robot images only,
+    /// nothing behind their surface), nothing (`surface`), a `thickness`, or free space (`free`).
+    #[arg(long, value_enum, default_value_t = ShadowArg::Geometry)]
     robot_shadow: ShadowArg,
     /// Robot thickness behind a robot pixel for `--robot-shadow thickness` (metres).
     #[arg(long, default_value_t = 0.15)]
@@ -167,8 +169,10 @@ enum ConfirmationArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum ShadowArg {
-    Free,
+    Geometry,
+    Surface,
     Thickness,
+    Free,
 }
 
 fn bundled_dir() -> PathBuf {
@@ -369,6 +373,8 @@ struct PointJson<'a> {
 fn eval(args: &EvalArgs) -> Result<()> {
     let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
     let shadow = match args.robot_shadow {
+        ShadowArg::Geometry => RobotShadow::Geometry,
+        ShadowArg::Surface => RobotShadow::Surface,
         ShadowArg::Free => RobotShadow::Free,
         ShadowArg::Thickness => {
             if !(args.thickness.is_finite() && args.thickness >= 0.0) {
@@ -488,7 +494,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
     let principal = QueryOptions { principal_only: true, ..all };
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
     let removed = RobotShadow::Thickness { metres: f64::INFINITY };
-    let shadows = [RobotShadow::default(), RobotShadow::Free];
+    let shadows = [RobotShadow::Thickness { metres: 0.15 }, RobotShadow::Free];
     // Figs. 8-9 on the scene as an ideal sensor sees it; the bundled frame's Kinect noise,
     // dropouts and black spots come after.
     let (_, scene_model, _) = depthgrid::scene::bundled::scene();
@@ -500,7 +506,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
     let (one, free, both) = (run(removed, &principal)?, run(shadows[1], &all)?, run(shadows[0], &all)?);
     let thickness = match shadows[0] {
         RobotShadow::Thickness { metres } => metres,
-        RobotShadow::Free => 0.0,
+        _ => 0.0,
     };
     println!("The scene rendered without noise:\n");
     println!(

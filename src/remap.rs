@@ -99,8 +99,11 @@ impl RawCamera {
                 self.table.intrinsics
             ));
         }
+        if frame.robot_exit.is_some() {
+            return Err("a robot exit depth is made on the virtual camera (crate::robot), not remapped".into());
+        }
         let (depth, robot) = self.table.remap(&frame.depth, frame.robot.as_ref())?;
-        Ok(CameraFrame { depth, robot })
+        Ok(CameraFrame { depth, robot, robot_exit: None })
     }
 }
 

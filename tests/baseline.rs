@@ -55,6 +55,7 @@ fn frame(rig: &Rig, scene: &Scene) -> Frame {
             CameraFrame {
                 depth: DepthImage::from_metres(WIDTH, HEIGHT, r.depth).unwrap(),
                 robot: Some(DepthImage::from_metres(WIDTH, HEIGHT, r.robot).unwrap()),
+                robot_exit: None,
             }
         })
         .collect();

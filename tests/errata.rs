@@ -724,7 +724,7 @@ fn item7_point_at_k_plus_0_6_lies_in_pixel_k_plus_1() {
 // Item 8: the robot's own hidden volume.
 
 #[test]
-fn item8_obstacle_hidden_behind_the_robot_from_every_camera_found_with_thickness_missed_with_free() {
+fn item8_obstacle_hidden_behind_the_robot_from_every_camera_found_by_default_and_thickness_missed_with_free() {
     let i = intrinsics(128, 128, 60.0);
     let principal = identity_camera("p", i);
     let secondary = posed_camera("s", i, DVec3::new(0.3, 0.0, 0.0), DMat3::IDENTITY);
@@ -760,8 +760,14 @@ fn item8_obstacle_hidden_behind_the_robot_from_every_camera_found_with_thickness
     println!("free: {rf:?}");
     // The risk of the paper's practice, documented: the sphere within rho is reported free.
     assert_eq!(rf.status, Status::Clear, "RobotShadow::Free should (riskily) clear the hidden sphere: {rf:?}");
-    // The default policy is the safe one.
-    assert_eq!(RobotShadow::default(), RobotShadow::Thickness { metres: t });
+    // The default policy is the safe one: with robot images and no geometry, nothing behind the
+    // robot's surface is assumed, and the hidden sphere is within reach.
+    let default = images.evidence(&rig, true, RobotShadow::default());
+    assert_eq!(default, images.evidence(&rig, true, RobotShadow::Surface));
+    let rd = eval(&map, &default, p, rho, opts());
+    println!("default: {rd:?}");
+    assert_eq!(rd.status, Status::Obstacle);
+    assert!(rd.distance <= truth, "the hidden sphere at {truth} must be covered, got {}", rd.distance);
 }
 
 #[test]

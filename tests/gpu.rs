@@ -16,7 +16,7 @@ mod gpu_common;
 use std::mem::{offset_of, size_of};
 use std::time::Instant;
 
-use depthgrid::frame::{Evidence, RobotShadow};
+use depthgrid::frame::{DepthImage, Evidence, RobotShadow};
 use depthgrid::gpu::layout::*;
 use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, bindings, layout};
 use depthgrid::map::DepthGridMap;
@@ -352,7 +352,15 @@ fn gpu_evidence_equals_core_and_twin() {
             rig = rig.with_detection_capability(0.5, std::path::Path::new("<gpu test rig>")).expect("valid");
         }
         let scene = random_scene(&mut rng);
-        let frame = render_frame(&rig, &scene, &mut rng, 0.05, seed % 2 == 0);
+        let mut frame = render_frame(&rig, &scene, &mut rng, 0.05, seed % 2 == 0);
+        if seed % 4 == 0 {
+            // The robot's exit depth, as its geometry would give it: some way behind the entry.
+            for f in &mut frame.cameras {
+                let entry = f.robot.as_ref().expect("robot images");
+                let metres = entry.metres.iter().map(|&e| if e > 0.0 { e + rng.range(0.0, 0.2) as f32 } else { 0.0 });
+                f.robot_exit = DepthImage::from_metres(entry.width, entry.height, metres.collect());
+            }
+        }
         let fills = depthgrid::frame::evidence::hole_fills(&rig, &frame);
         for f in fills.iter().flatten() {
             match f {
@@ -364,7 +372,9 @@ fn gpu_evidence_equals_core_and_twin() {
         let map = DepthGridMap::build(&rig, &mut |_| {});
         let mut gpu_query = engine(&map);
         let mut twin = CpuTwin::new(&map).expect("twin");
-        for shadow in [RobotShadow::default(), RobotShadow::Free] {
+        let shadows =
+            [RobotShadow::Geometry, RobotShadow::Surface, RobotShadow::Thickness { metres: 0.15 }, RobotShadow::Free];
+        for shadow in shadows {
             gpu_query.upload_frame(&frame, shadow).expect("upload");
             twin.upload_frame(&frame, shadow).expect("twin upload");
             let got = gpu_query.read_evidence().expect("evidence readback");
@@ -419,7 +429,7 @@ fn gpu_evidence_from_u16_equals_twin_and_core_within_an_ulp() {
     let mut gpu_query = engine(&map);
     let mut twin = CpuTwin::new(&map).expect("twin");
     let shadow = RobotShadow::default();
-    let frame = depthgrid::gpu::FrameU16 { depth: &depth, robot: Some(&robot) };
+    let frame = depthgrid::gpu::FrameU16 { depth: &depth, robot: Some(&robot), robot_exit: None };
     gpu_query.upload_frame_u16(frame, shadow).expect("upload");
     twin.upload_frame_u16(frame, shadow).expect("twin upload");
     let got = gpu_query.read_evidence().expect("readback");

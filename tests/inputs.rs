@@ -885,15 +885,15 @@ fn frame_new_robot_image_wrong_size() {
     let (a, b) = slices();
     let good = |w, h, v: Vec<f32>| DepthImage::from_metres(w, h, v).unwrap();
     let cams = vec![
-        CameraFrame { depth: good(8, 6, a.clone()), robot: Some(good(6, 8, vec![1.0; 48])) },
-        CameraFrame { depth: good(6, 4, b.clone()), robot: None },
+        CameraFrame { depth: good(8, 6, a.clone()), robot: Some(good(6, 8, vec![1.0; 48])), robot_exit: None },
+        CameraFrame { depth: good(6, 4, b.clone()), robot: None, robot_exit: None },
     ];
     let src = Path::new("frame-7");
     expect_frame_err(Frame::new(&rig, cams, src), src, "right", &["robot", "6x8", "8x6"]);
     // Inconsistent image (len does not match width x height) built by hand.
     let cams = vec![
-        CameraFrame { depth: DepthImage { width: 8, height: 6, metres: vec![1.0; 47] }, robot: None },
-        CameraFrame { depth: good(6, 4, b), robot: None },
+        CameraFrame { depth: DepthImage { width: 8, height: 6, metres: vec![1.0; 47] }, robot: None, robot_exit: None },
+        CameraFrame { depth: good(6, 4, b), robot: None, robot_exit: None },
     ];
     expect_frame_err(Frame::new(&rig, cams, src), src, "right", &[]);
 }

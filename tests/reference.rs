@@ -485,7 +485,7 @@ fn fig8_bundled_control_points_see_their_own_link_shadow_with_the_principal_alon
     // T - r (r = link radius 0.04-0.07 m, T = 0.15 m), which masks the arm's shadow of Fig. 8 at
     // those points. With both cameras the distances are larger.
     let b = bundled();
-    let evidence = b.images.evidence(&b.rig, true, RobotShadow::default());
+    let evidence = b.images.evidence(&b.rig, true, RobotShadow::Thickness { metres: 0.15 });
     let query = Query::new(&b.map);
     for cp in &b.points {
         let only = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &options(Mode::All, true));
@@ -518,7 +518,7 @@ fn fig9_hidden_hand_found_with_both_cameras_missed_by_the_principal_alone() {
         pixels += 1;
     }
     assert!(pixels > 0);
-    let evidence = b.images.evidence(&b.rig, true, RobotShadow::default());
+    let evidence = b.images.evidence(&b.rig, true, RobotShadow::Thickness { metres: 0.15 });
     // The paper's single-camera practice: the removed robot leaves free space behind it.
     let removed = b.images.evidence(&b.rig, true, RobotShadow::Thickness { metres: 10.0 });
     let query = Query::new(&b.map);

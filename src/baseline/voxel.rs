@@ -140,6 +140,7 @@ impl VoxelGrid {
             let origin_grid = (camera.world_from_camera.translation - self.origin) / self.voxel;
             let depth = &images.depth.metres;
             let robot = images.robot.as_ref().map(|r| r.metres.as_slice());
+            let exit = images.robot_exit.as_ref().map(|r| r.metres.as_slice());
             // Past the grid from anywhere inside the room: used for a ray with no end.
             let beyond = self.dims.iter().map(|&n| n as f64).sum::<f64>() + origin_grid.length();
             let rows = |y0: usize, y1: usize| {
@@ -153,9 +154,11 @@ impl VoxelGrid {
                             PixelKind::Invalid => {}
                             PixelKind::Surface => self.cast(origin_grid, origin_grid + dir_grid * m as f64, true),
                             PixelKind::Robot => {
-                                let end = match shadow {
-                                    RobotShadow::Thickness { metres } => (r as f64 + metres) * dir_grid,
-                                    RobotShadow::Free => dir_grid.normalize() * beyond,
+                                let robot_end = shadow.robot_end(r, exit.map_or(0.0, |e| e[pixel]), false);
+                                let end = if robot_end.is_finite() {
+                                    robot_end as f64 * dir_grid
+                                } else {
+                                    dir_grid.normalize() * beyond
                                 };
                                 self.cast(origin_grid, origin_grid + end, false);
                             }

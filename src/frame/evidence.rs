@@ -16,22 +16,52 @@ use crate::frame::Frame;
 use crate::frame::holes::{Fill, HoleRule, HoleScratch};
 use crate::rig::{Rig, RobotTolerance};
 
-/// What lies behind a robot pixel (errata item 8).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+/// What lies behind a robot pixel (errata item 8, corrected): the space between where a pixel's
+/// ray enters the robot and where it leaves it again is the robot, never an obstacle, in every
+/// camera; beyond is unknown unless a camera shows it free.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case", tag = "policy")]
 pub enum RobotShadow {
-    /// The paper's practice: a robot pixel of a secondary camera never confirms, as if it saw
-    /// free space to infinity. Risk: an obstacle hidden behind the robot from every camera is
-    /// reported free.
-    Free,
+    /// The robot's own extent along each ray, from its geometry (the frame's `robot_exit`,
+    /// [`crate::robot`]). Where a camera has a robot depth image but no exit depth, nothing is
+    /// assumed behind the robot's surface ([`RobotShadow::Surface`]).
+    #[default]
+    Geometry,
+    /// Nothing is assumed behind the robot's surface: a robot pixel shows free space up to the
+    /// robot and unknown space from there on. Safe; a control point on the robot reads near 0
+    /// wherever no other camera shows the space behind the robot free.
+    Surface,
     /// Depths `[d_r, d_r + metres]` behind a robot pixel hold the robot; beyond is unknown.
-    /// Safe wherever `metres` covers the robot's real extent along the ray.
+    /// Risk: unsafe wherever the robot is thinner than `metres` along the ray (near a link's
+    /// silhouette, or just behind its far side where a hand may be that no camera sees).
     Thickness { metres: f64 },
+    /// The paper's practice: a robot pixel of a secondary camera never confirms, as if it saw
+    /// free space to infinity, and the principal's gray area starts at the robot's surface.
+    /// Risk: an obstacle hidden behind the robot from every secondary camera is reported free.
+    Free,
 }
 
-impl Default for RobotShadow {
-    fn default() -> Self {
-        RobotShadow::Thickness { metres: 0.15 }
+impl RobotShadow {
+    /// Where the robot ends along a robot pixel's ray (metres), for the principal (`principal`)
+    /// or a secondary camera, from its entry depth `entry` and exit depth `exit` (`0` = unknown).
+    pub fn robot_end(self, entry: f32, exit: f32, principal: bool) -> f32 {
+        match self {
+            RobotShadow::Geometry => exit.max(entry),
+            RobotShadow::Surface => entry,
+            RobotShadow::Thickness { metres } => entry + metres as f32,
+            RobotShadow::Free if principal => entry,
+            RobotShadow::Free => f32::INFINITY,
+        }
+    }
+
+    /// The name the CLI and the JSON options give the policy.
+    pub fn name(self) -> &'static str {
+        match self {
+            RobotShadow::Geometry => "geometry",
+            RobotShadow::Surface => "surface",
+            RobotShadow::Thickness { .. } => "thickness",
+            RobotShadow::Free => "free",
+        }
     }
 }
 
@@ -84,13 +114,13 @@ pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
 
 /// Camera `k`'s pixels after the hole rule's `fill`: their kinds, their depth (the principal's
 /// `occupied_from`, a secondary's `free_until`) and, for the principal, whether it is observed.
-/// `thickness` is the robot's extent behind a robot pixel (`None`: [`RobotShadow::Free`]).
+/// `shadow` says where the robot ends behind a robot pixel.
 fn camera_evidence(
     rig: &Rig,
     frame: &Frame,
     k: usize,
     fill: &[Fill],
-    thickness: Option<f32>,
+    shadow: RobotShadow,
 ) -> (Vec<PixelKind>, Vec<f32>, Vec<bool>) {
     let camera = &frame.cameras[k];
     let noise = rig.noise_of(k);
@@ -98,7 +128,9 @@ fn camera_evidence(
     let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
     let robot = camera.robot.as_ref().map(|r| r.metres.as_slice());
     let robot = robot.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
-    for ((&m, f), r) in camera.depth.metres.iter().zip(fill).zip(robot) {
+    let exit = camera.robot_exit.as_ref().map(|r| r.metres.as_slice());
+    let exit = exit.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
+    for (((&m, f), r), e) in camera.depth.metres.iter().zip(fill).zip(robot).zip(exit) {
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
         let (m, free) = match *f {
@@ -110,9 +142,9 @@ fn camera_evidence(
         let (d, observed) = match kind {
             PixelKind::Invalid => (free, false),
             PixelKind::Surface => (noise.free_depth(m), true),
-            // Principal, case iv: free up to the robot, the robot's own extent, then gray.
-            PixelKind::Robot if k == 0 => (r + thickness.unwrap_or(0.0), false),
-            PixelKind::Robot => (thickness.map_or(f32::INFINITY, |t| r + t), false),
+            // Principal, case iv: free up to the robot, the robot's own extent, then gray; a
+            // secondary shows no obstacle up to where the robot ends.
+            PixelKind::Robot => (shadow.robot_end(r, e, k == 0), false),
         };
         kinds.push(kind);
         depth.push(d);
@@ -138,16 +170,12 @@ pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
 
 impl Evidence {
     pub fn new(rig: &Rig, frame: &Frame, shadow: RobotShadow) -> Self {
-        let thickness = match shadow {
-            RobotShadow::Free => None,
-            RobotShadow::Thickness { metres } => Some(metres as f32),
-        };
         let fills = hole_fills(rig, frame);
         let mut kinds = Vec::with_capacity(frame.cameras.len());
         let mut depths = Vec::with_capacity(frame.cameras.len());
         let mut observed = Vec::new();
         for (k, fill) in fills.iter().enumerate() {
-            let (kind, depth, seen) = camera_evidence(rig, frame, k, fill, thickness);
+            let (kind, depth, seen) = camera_evidence(rig, frame, k, fill, shadow);
             kinds.push(kind);
             depths.push(depth);
             if k == 0 {

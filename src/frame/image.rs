@@ -45,8 +45,13 @@ impl DepthImage {
 pub struct CameraFrame {
     /// Depth as measured, robot included.
     pub depth: DepthImage,
-    /// The robot's own depth as seen by this camera (`0.0` where no robot), if known.
+    /// The robot's own depth as seen by this camera (`0.0` where no robot), if known: where each
+    /// pixel's ray enters the robot.
     pub robot: Option<DepthImage>,
+    /// Where each pixel's ray leaves the robot again (metres, `0.0` where no robot), from the
+    /// robot's geometry ([`crate::robot`]), on the virtual pinhole camera. `None` for rendered robot
+    /// images: [`crate::frame::RobotShadow`] then says what lies behind the robot's surface.
+    pub robot_exit: Option<DepthImage>,
 }
 
 /// A frame: one [`CameraFrame`] per rig camera, in the rig's order.
@@ -78,7 +83,9 @@ impl Frame {
         }
         for (c, f) in rig.cameras.iter().zip(cameras) {
             let i = &c.intrinsics;
-            for (what, img) in [("depth", Some(&f.depth)), ("robot depth", f.robot.as_ref())] {
+            let images =
+                [("depth", Some(&f.depth)), ("robot depth", f.robot.as_ref()), ("robot exit", f.robot_exit.as_ref())];
+            for (what, img) in images {
                 if let Some(img) = img
                     && (img.width != i.width || img.height != i.height || img.metres.len() != i.pixel_count())
                 {
@@ -135,7 +142,12 @@ impl Frame {
                 Some(r) => Some(image(r, "robot depth")?),
                 None => None,
             };
-            cameras.push(to_virtual(rig, c, CameraFrame { depth: image(d, "depth")?, robot }, source)?);
+            cameras.push(to_virtual(
+                rig,
+                c,
+                CameraFrame { depth: image(d, "depth")?, robot, robot_exit: None },
+                source,
+            )?);
         }
         Frame::new(rig, cameras, source)
     }
@@ -159,7 +171,7 @@ impl Frame {
                 Some(path) => Some(load_depth(&path, &c.name, c.intrinsics.width, c.intrinsics.height, c.depth_scale)?),
                 None => None,
             };
-            cameras.push(to_virtual(rig, c, CameraFrame { depth, robot }, dir)?);
+            cameras.push(to_virtual(rig, c, CameraFrame { depth, robot, robot_exit: None }, dir)?);
         }
         Frame::new(rig, cameras, dir)
     }

@@ -30,6 +30,11 @@ pub const INF_BITS: u32 = 0x7f80_0000;
 pub const KIND_INVALID: u32 = 0;
 pub const KIND_SURFACE: u32 = 1;
 pub const KIND_ROBOT: u32 = 2;
+/// What a camera's robot words hold (`EvidenceCamera::has_robot`): nothing, the robot's entry
+/// depth only, or its entry and exit depths.
+pub const ROBOT_NONE: u32 = 0;
+pub const ROBOT_ENTRY: u32 = 1;
+pub const ROBOT_ENTRY_EXIT: u32 = 2;
 pub const QUANTIZATION_UNIFORM: u32 = 0;
 pub const QUANTIZATION_PROPORTIONAL: u32 = 1;
 pub const CONFIRMATION_CONSERVATIVE: u32 = 0;
@@ -54,6 +59,9 @@ const CONSTANTS: &[(&str, Value)] = &[
     ("KIND_INVALID", Value::U32(KIND_INVALID)),
     ("KIND_SURFACE", Value::U32(KIND_SURFACE)),
     ("KIND_ROBOT", Value::U32(KIND_ROBOT)),
+    ("ROBOT_NONE", Value::U32(ROBOT_NONE)),
+    ("ROBOT_ENTRY", Value::U32(ROBOT_ENTRY)),
+    ("ROBOT_ENTRY_EXIT", Value::U32(ROBOT_ENTRY_EXIT)),
     ("QUANTIZATION_UNIFORM", Value::U32(QUANTIZATION_UNIFORM)),
     ("QUANTIZATION_PROPORTIONAL", Value::U32(QUANTIZATION_PROPORTIONAL)),
     ("CONFIRMATION_CONSERVATIVE", Value::U32(CONFIRMATION_CONSERVATIVE)),

@@ -47,11 +47,13 @@ pub struct Plan {
 }
 
 /// 16-bit frames as drivers deliver them: per camera in rig order, units of its `depth_scale`
-/// (0 = invalid), and optionally the robot's own depth in the same units.
+/// (0 = invalid), optionally the robot's own depth in the same units and, from the robot's
+/// geometry, where each ray leaves the robot (metres, `CameraFrame::robot_exit`).
 #[derive(Clone, Copy, Debug)]
 pub struct FrameU16<'a> {
     pub depth: &'a [&'a [u16]],
     pub robot: Option<&'a [&'a [u16]]>,
+    pub robot_exit: Option<&'a [&'a [f32]]>,
 }
 
 /// A frame packed for the evidence pass (`frame_evidence.wgsl`'s inputs); the vectors are reused
@@ -59,8 +61,10 @@ pub struct FrameU16<'a> {
 #[derive(Clone, Debug, Default)]
 pub struct FrameWords {
     pub depth: Vec<u32>,
+    /// Two words a pixel: the robot's entry and exit depth (metres).
     pub robot: Vec<u32>,
-    pub has_robot: Vec<bool>,
+    /// Per camera, [`ROBOT_NONE`], [`ROBOT_ENTRY`] or [`ROBOT_ENTRY_EXIT`].
+    pub has_robot: Vec<u32>,
 }
 
 impl FrameWords {
@@ -71,8 +75,8 @@ impl FrameWords {
 
     /// 16-bit frames (units of each camera's `depth_scale`, 0 = invalid), one slice per camera in
     /// rig order, converted to metres here ([`Plan::pack_frame_u16`]).
-    pub fn pack_u16(&mut self, plan: &Plan, FrameU16 { depth, robot }: FrameU16) -> Result<(), GpuError> {
-        plan.pack_frame_u16(depth, robot, &mut self.depth, &mut self.robot, &mut self.has_robot)
+    pub fn pack_u16(&mut self, plan: &Plan, frame: FrameU16) -> Result<(), GpuError> {
+        plan.pack_frame_u16(frame, &mut self.depth, &mut self.robot, &mut self.has_robot)
     }
 
     pub fn params(&self, plan: &Plan, shadow: RobotShadow) -> EvidenceParams {
@@ -81,7 +85,7 @@ impl FrameWords {
 
     /// The robot words, when some camera has a robot image.
     pub fn robot(&self) -> Option<&[u32]> {
-        self.has_robot.iter().any(|&r| r).then_some(self.robot.as_slice())
+        self.has_robot.iter().any(|&r| r != ROBOT_NONE).then_some(self.robot.as_slice())
     }
 }
 
@@ -135,13 +139,21 @@ impl Plan {
         self.principal.width * self.principal.height
     }
 
-    /// The evidence pass's parameters for a frame with `has_robot[k]` per camera.
-    pub fn evidence_params(&self, shadow: RobotShadow, has_robot: &[bool]) -> EvidenceParams {
+    /// The evidence pass's parameters for a frame with `has_robot[k]` per camera: the exit
+    /// depths count under [`RobotShadow::Geometry`] only, so that the pass's robot end
+    /// `max(exit, entry + thickness)` (or infinity for a secondary under `Free`) is
+    /// [`RobotShadow::robot_end`].
+    pub fn evidence_params(&self, shadow: RobotShadow, has_robot: &[u32]) -> EvidenceParams {
         let mut cameras = [EvidenceCamera::default(); MAX_CAMERAS];
         for (k, c) in self.cameras.iter().enumerate() {
-            cameras[k] = EvidenceCamera { has_robot: u32::from(has_robot.get(k).copied().unwrap_or(false)), ..*c };
+            let mut robot = has_robot.get(k).copied().unwrap_or(ROBOT_NONE);
+            if robot == ROBOT_ENTRY_EXIT && shadow != RobotShadow::Geometry {
+                robot = ROBOT_ENTRY;
+            }
+            cameras[k] = EvidenceCamera { has_robot: robot, ..*c };
         }
         let (thickness, shadow_free) = match shadow {
+            RobotShadow::Geometry | RobotShadow::Surface => (0.0, 0),
             RobotShadow::Free => (0.0, 1),
             RobotShadow::Thickness { metres } => (metres as f32, 0),
         };
@@ -164,15 +176,19 @@ impl Plan {
         frame: &Frame,
         depth: &mut Vec<u32>,
         robot: &mut Vec<u32>,
-        has_robot: &mut Vec<bool>,
+        has_robot: &mut Vec<u32>,
     ) -> Result<(), GpuError> {
         self.check_frame(
             frame.cameras.len(),
             |k| frame.cameras[k].depth.metres.len(),
             |k| frame.cameras[k].robot.as_ref().map(|r| r.metres.len()),
+            |k| frame.cameras[k].robot_exit.as_ref().map(|r| r.metres.len()),
         )?;
         let cameras = frame.cameras.iter().map(|f| {
-            (Cow::Borrowed(f.depth.metres.as_slice()), f.robot.as_ref().map(|r| Cow::Borrowed(r.metres.as_slice())))
+            fn borrow(r: &crate::frame::DepthImage) -> Cow<'_, [f32]> {
+                Cow::Borrowed(r.metres.as_slice())
+            }
+            (borrow(&f.depth), f.robot.as_ref().map(borrow), f.robot_exit.as_ref().map(borrow))
         });
         self.pack_metres(cameras, depth, robot, has_robot);
         Ok(())
@@ -183,46 +199,64 @@ impl Plan {
     /// needs the metres on the host, so the upload is in metres.
     pub fn pack_frame_u16(
         &self,
-        depth: &[&[u16]],
-        robot: Option<&[&[u16]]>,
+        FrameU16 { depth, robot, robot_exit }: FrameU16,
         depth_words: &mut Vec<u32>,
         robot_words: &mut Vec<u32>,
-        has_robot: &mut Vec<bool>,
+        has_robot: &mut Vec<u32>,
     ) -> Result<(), GpuError> {
-        self.check_frame(depth.len(), |k| depth[k].len(), |k| robot.and_then(|r| r.get(k)).map(|r| r.len()))?;
+        let exit = |k: usize| robot_exit.and_then(|r| r.get(k).copied());
+        self.check_frame(
+            depth.len(),
+            |k| depth[k].len(),
+            |k| robot.and_then(|r| r.get(k)).map(|r| r.len()),
+            |k| exit(k).map(|r| r.len()),
+        )?;
         let metres = |k: usize, units: &[u16]| -> Cow<'_, [f32]> {
             let scale = self.cameras[k].depth_scale;
             Cow::Owned(units.iter().map(|&v| v as f32 * scale).collect())
         };
-        let cameras =
-            (0..self.cameras.len()).map(|k| (metres(k, depth[k]), robot.and_then(|r| r.get(k)).map(|r| metres(k, r))));
+        let cameras = (0..self.cameras.len()).map(|k| {
+            (metres(k, depth[k]), robot.and_then(|r| r.get(k)).map(|r| metres(k, r)), exit(k).map(Cow::Borrowed))
+        });
         self.pack_metres(cameras, depth_words, robot_words, has_robot);
         Ok(())
     }
 
-    /// Packs each camera's depth and robot images (metres, rig order) after the hole rule.
+    /// Packs each camera's depth, robot entry and robot exit images (metres, rig order) after
+    /// the hole rule. An exit without an entry image is ignored, as on the CPU path.
+    #[allow(clippy::type_complexity)]
     fn pack_metres<'a>(
         &self,
-        cameras: impl Iterator<Item = (Cow<'a, [f32]>, Option<Cow<'a, [f32]>>)>,
+        cameras: impl Iterator<Item = (Cow<'a, [f32]>, Option<Cow<'a, [f32]>>, Option<Cow<'a, [f32]>>)>,
         depth_words: &mut Vec<u32>,
         robot_words: &mut Vec<u32>,
-        has_robot: &mut Vec<bool>,
+        has_robot: &mut Vec<u32>,
     ) {
         depth_words.clear();
         depth_words.resize(self.total_pixels as usize, 0);
         robot_words.clear();
-        robot_words.resize(self.total_pixels as usize, 0);
+        robot_words.resize(2 * self.total_pixels as usize, 0);
         has_robot.clear();
         let mut scratch = HoleScratch::default();
-        for (k, (c, (metres, robot_metres))) in self.cameras.iter().zip(cameras).enumerate() {
+        for (k, (c, (metres, entry, exit))) in self.cameras.iter().zip(cameras).enumerate() {
             let at = c.pixel_offset as usize;
-            self.put_depth(k, &metres, robot_metres.as_deref(), &mut depth_words[at..], &mut scratch);
-            if let Some(r) = &robot_metres {
-                for (w, m) in robot_words[at..].iter_mut().zip(r.iter()) {
-                    *w = m.to_bits();
+            self.put_depth(k, &metres, entry.as_deref(), &mut depth_words[at..], &mut scratch);
+            let words = robot_words[2 * at..].chunks_exact_mut(2);
+            match (&entry, &exit) {
+                (Some(entry), Some(exit)) => {
+                    for (w, (n, x)) in words.zip(entry.iter().zip(exit.iter())) {
+                        w.copy_from_slice(&[n.to_bits(), x.to_bits()]);
+                    }
+                    has_robot.push(ROBOT_ENTRY_EXIT);
                 }
+                (Some(entry), None) => {
+                    for (w, n) in words.zip(entry.iter()) {
+                        w[0] = n.to_bits();
+                    }
+                    has_robot.push(ROBOT_ENTRY);
+                }
+                (None, _) => has_robot.push(ROBOT_NONE),
             }
-            has_robot.push(robot_metres.is_some());
         }
     }
 
@@ -247,6 +281,7 @@ impl Plan {
         cameras: usize,
         depth_len: impl Fn(usize) -> usize,
         robot_len: impl Fn(usize) -> Option<usize>,
+        exit_len: impl Fn(usize) -> Option<usize>,
     ) -> Result<(), GpuError> {
         if cameras != self.cameras.len() {
             return Err(GpuError::Frame {
@@ -255,7 +290,9 @@ impl Plan {
             });
         }
         for (k, c) in self.cameras.iter().enumerate() {
-            for (what, len) in [("depth", Some(depth_len(k))), ("robot depth", robot_len(k))] {
+            for (what, len) in
+                [("depth", Some(depth_len(k))), ("robot depth", robot_len(k)), ("robot exit", exit_len(k))]
+            {
                 if let Some(len) = len
                     && len != c.pixel_count as usize
                 {

@@ -75,7 +75,7 @@ impl Scene {
         let i = camera.intrinsics;
         let image =
             |m: Vec<f32>| DepthImage::from_metres(i.width, i.height, m).expect("a render has its camera's size");
-        CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)) }
+        CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)), robot_exit: None }
     }
 
     /// Every camera of `rig`, each measured by `measure` (see [`Scene::camera_frame`]).

@@ -1,6 +1,8 @@
 //! CPU twin of `shaders/frame_evidence.wgsl`, line for line in f32.
 
-use crate::gpu::layout::{EvidenceCamera, EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE};
+use crate::gpu::layout::{
+    EvidenceCamera, EvidenceParams, INF_BITS, KIND_INVALID, KIND_ROBOT, KIND_SURFACE, ROBOT_ENTRY_EXIT, ROBOT_NONE,
+};
 
 fn to_metres(word: u32) -> f32 {
     let v = f32::from_bits(word);
@@ -56,9 +58,14 @@ pub fn frame_evidence(
         let word = depth_in[g as usize];
         let m = to_metres(word);
         let mut r = 0.0;
-        if camera.has_robot != 0 {
-            r = to_metres(robot_in[g as usize]);
+        let mut exit = 0.0;
+        if camera.has_robot != ROBOT_NONE {
+            r = to_metres(robot_in[2 * g as usize]);
         }
+        if camera.has_robot == ROBOT_ENTRY_EXIT {
+            exit = to_metres(robot_in[2 * g as usize + 1]);
+        }
+        let robot_end = exit.max(r + params.thickness);
         let kind = pixel_kind(params, m, r);
         if k == 0 {
             let mut occupied = 0.0;
@@ -69,7 +76,7 @@ pub fn frame_evidence(
                 occupied = free_depth(m, &camera);
                 seen = 1;
             } else if kind == KIND_ROBOT {
-                occupied = r + params.thickness;
+                occupied = robot_end;
             }
             evidence_depth[g as usize] = occupied;
             observed[g as usize] = seen;
@@ -83,7 +90,7 @@ pub fn frame_evidence(
                 if params.shadow_free != 0 {
                     free = f32::INFINITY;
                 } else {
-                    free = r + params.thickness;
+                    free = robot_end;
                 }
             }
             evidence_depth[g as usize] = free;

@@ -27,7 +27,8 @@ impl FrameEvidencePass {
         let pipeline = ComputePipeline::new(device, &FRAME_EVIDENCE_ENTRY);
         let params = buffer(device, "evidence params", size_of::<EvidenceParams>() as u64, UNIFORM);
         let depth_in = buffer(device, "depth images", frame_size, STORAGE);
-        let robot_in = buffer(device, "robot depth images", frame_size, STORAGE);
+        let robot_size = check_binding(limits, "the frame's robot entry and exit depths", 2 * frame_size)?;
+        let robot_in = buffer(device, "robot depth images", robot_size, STORAGE);
         let evidence_depth = buffer(device, "evidence depth", frame_size, STORAGE);
         let observed = buffer(device, "principal observed", plan.pixels() as u64 * 4, STORAGE);
         let bind = pipeline.bind(
