@@ -25,6 +25,16 @@ pub enum Error {
     #[error("{}: line {line}: {message}", path.display())]
     Points { path: PathBuf, line: usize, message: String },
 
+    /// The robot's model: its URDF (`path`), the link or joint involved and, for geometry, the
+    /// mesh file in the message.
+    #[error("{}: {}{message}", path.display(), robot_prefix(link, joint))]
+    Robot { path: PathBuf, link: Option<String>, joint: Option<String>, message: String },
+
+    /// Joint positions: a `joints.csv` (`path`, `line` where one line is at fault) or, for
+    /// positions given through the API, the URDF they were checked against.
+    #[error("{}: {}{}{message}", path.display(), line_prefix(line), robot_prefix(&None, joint))]
+    Joints { path: PathBuf, line: Option<usize>, joint: Option<String>, message: String },
+
     /// The GPU path failed (boxed: a GPU error may carry an input error in turn).
     #[error(transparent)]
     Gpu(Box<crate::gpu::GpuError>),
@@ -60,6 +70,21 @@ fn camera_prefix(camera: &Option<String>) -> String {
         Some(name) => format!("camera `{name}`: "),
         None => String::new(),
     }
+}
+
+fn robot_prefix(link: &Option<String>, joint: &Option<String>) -> String {
+    let mut s = String::new();
+    if let Some(link) = link {
+        s += &format!("link `{link}`: ");
+    }
+    if let Some(joint) = joint {
+        s += &format!("joint `{joint}`: ");
+    }
+    s
+}
+
+fn line_prefix(line: &Option<usize>) -> String {
+    line.map_or(String::new(), |l| format!("line {l}: "))
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

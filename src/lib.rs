@@ -19,6 +19,7 @@ pub mod map;
 pub mod query;
 pub mod remap;
 pub mod rig;
+pub mod robot;
 
 #[cfg(feature = "bench")]
 pub mod baseline;
