@@ -9,9 +9,11 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand, ValueEnum};
 use depthgrid::bench::timing::{Repeat, measure};
 use depthgrid::engine::{Backend, Engine, Target};
+use depthgrid::frame::load_robot_pose;
 use depthgrid::frame::{Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, QueryOptions, Status, load_points_csv};
+use depthgrid::points::{Anchor, PointSet, PointSpec};
+use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, QueryOptions, Status};
 use depthgrid::rig::Rig;
 use depthgrid::{Error, Result};
 
@@ -75,10 +77,12 @@ enum Command {
 struct EvalArgs {
     #[arg(long)]
     rig: PathBuf,
-    /// Folder with `<camera>.png|exr` and optional `<camera>.robot.png|exr`.
+    /// Folder with `<camera>.png|exr`, and `joints.csv` when the rig names a robot URDF (else
+    /// optional `<camera>.robot.png|exr`).
     #[arg(long)]
     frames: PathBuf,
-    /// CSV with header `id,x,y,z,rho` (world frame, metres).
+    /// CSV with header `id,x,y,z,rho` (world frame, metres), optionally with `link` (then x,y,z
+    /// is the offset in that link's frame) and `radius` (results add `clearance`).
     #[arg(long)]
     points: PathBuf,
     /// A saved map (`depthgrid map build`); built from the rig when absent.
@@ -290,6 +294,9 @@ struct Loaded {
     map_loaded: bool,
     frame: Frame,
     decode_ms: f64,
+    /// Posing the robot and rendering its body in every camera.
+    robot_ms: Option<f64>,
+    point_set: PointSet,
     points: Vec<ControlPoint>,
 }
 
@@ -308,10 +315,17 @@ fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<
     };
     let map_ms = ms(t.elapsed());
     let t = Instant::now();
-    let frame = Frame::load_dir(&rig, frames)?;
+    let frame = Frame::load_images(&rig, frames)?;
     let decode_ms = ms(t.elapsed());
-    let points = load_points_csv(points)?;
-    Ok(Loaded { map: Arc::new(map), map_ms, map_loaded, frame, decode_ms, points })
+    let point_set = PointSet::load(points)?;
+    let t = Instant::now();
+    let robot = load_robot_pose(&rig, frames)?;
+    let (frame, robot_ms) = match &robot {
+        Some(posed) => (frame.with_robot_body(&rig, posed), Some(ms(t.elapsed()))),
+        None => (frame, None),
+    };
+    let points = point_set.resolve(robot.as_ref())?;
+    Ok(Loaded { map: Arc::new(map), map_ms, map_loaded, frame, decode_ms, robot_ms, point_set, points })
 }
 
 /// An engine on the device `backend` picks, saying on stderr which and why.
@@ -357,6 +371,9 @@ struct TimingJson {
     map_source: &'static str,
     /// Reading and decoding the image files.
     frame_decode: f64,
+    /// Posing the robot from its URDF and rendering its body in every camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robot_body: Option<f64>,
     /// Classifying pixels, once per frame.
     frame_evidence: f64,
     /// Evaluating every control point.
@@ -366,8 +383,28 @@ struct TimingJson {
 #[derive(serde::Serialize)]
 struct PointJson<'a> {
     id: &'a str,
+    /// The link the point is on, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    link: Option<&'a str>,
+    /// The point's own radius (metres), if given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    radius: Option<f64>,
+    /// `distance - radius` (metres), when a radius is given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    clearance: Option<f64>,
     #[serde(flatten)]
     result: &'a PointResult,
+}
+
+impl<'a> PointJson<'a> {
+    fn new(spec: &'a PointSpec, result: &'a PointResult) -> Self {
+        let link = match &spec.anchor {
+            Anchor::Link { link, .. } => Some(link.as_str()),
+            Anchor::World(_) => None,
+        };
+        let clearance = spec.radius.map(|r| result.distance - r);
+        PointJson { id: &spec.id, link, radius: spec.radius, clearance, result }
+    }
 }
 
 fn eval(args: &EvalArgs) -> Result<()> {
@@ -429,20 +466,26 @@ fn eval(args: &EvalArgs) -> Result<()> {
                 map: l.map_ms,
                 map_source: if l.map_loaded { "loaded" } else { "built" },
                 frame_decode: l.decode_ms,
+                robot_body: l.robot_ms,
                 frame_evidence: evidence_ms,
                 query: query_ms,
             },
-            points: l.points.iter().zip(&results).map(|(p, result)| PointJson { id: &p.id, result }).collect(),
+            points: l.point_set.points.iter().zip(&results).map(|(p, result)| PointJson::new(p, result)).collect(),
         };
         println!("{}", serde_json::to_string_pretty(&out).expect("plain data serializes"));
     } else {
-        println!("{:<8} {:<13} {:>10} {:>6}  direction", "id", "status", "distance", "count");
-        for (p, r) in l.points.iter().zip(&results) {
+        println!("{:<8} {:<13} {:>10} {:>10} {:>6}  direction", "id", "status", "distance", "clearance", "count");
+        for (p, r) in l.point_set.points.iter().zip(&results) {
+            let clearance = match p.radius {
+                Some(radius) if r.distance.is_finite() => format!("{:.3} m", r.distance - radius),
+                _ => "-".into(),
+            };
             println!(
-                "{:<8} {:<13} {:>10} {:>6}  {}",
+                "{:<8} {:<13} {:>10} {:>10} {:>6}  {}",
                 p.id,
                 status_name(r.status),
                 distance_text(r),
+                clearance,
                 r.count,
                 vec_text(r.direction)
             );
@@ -474,8 +517,12 @@ fn vec_text(v: glam::DVec3) -> String {
 fn demo(scene: &Path, backend: Backend) -> Result<()> {
     let l = load(&scene.join("rig.toml"), &scene.join("frame"), &scene.join("points.csv"), None)?;
     let mut engine = engine(&l.map, backend)?;
+    let robot = match &l.rig().robot {
+        Some(r) => format!("robot {} ({} triangles) at frame/joints.csv", r.urdf.display(), r.model.triangle_count()),
+        None => "robot images".into(),
+    };
     println!(
-        "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}), backend: {}",
+        "depthgrid demo: {} ({} cameras, principal `{}`, grid {}x{}x{}, {robot}), backend: {}",
         scene.display(),
         l.rig().cameras.len(),
         l.rig().principal().name,
@@ -485,16 +532,18 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
         engine.target().describe()
     );
     println!(
-        "map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms\n",
+        "map built in {:.1} ms ({:.1} MB), frame decoded in {:.1} ms, robot body in {:.1} ms\n",
         l.map_ms,
         l.map.memory_bytes() as f64 / 1e6,
-        l.decode_ms
+        l.decode_ms,
+        l.robot_ms.unwrap_or(0.0)
     );
     let all = QueryOptions::default();
     let principal = QueryOptions { principal_only: true, ..all };
     // The paper's single-camera practice (Sec. VII): robot pixels removed, the rest of the ray free.
     let removed = RobotShadow::Thickness { metres: f64::INFINITY };
-    let shadows = [RobotShadow::Thickness { metres: 0.15 }, RobotShadow::Free];
+    let thickness = RobotShadow::Thickness { metres: 0.15 };
+    let policies = [RobotShadow::Geometry, RobotShadow::Surface, thickness, RobotShadow::Free];
     // Figs. 8-9 on the scene as an ideal sensor sees it; the bundled frame's Kinect noise,
     // dropouts and black spots come after.
     let (_, scene_model, _) = depthgrid::scene::bundled::scene();
@@ -503,66 +552,61 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
         engine.new_frame(&clean_frame, shadow)?;
         engine.evaluate(&l.points, o)
     };
-    let (one, free, both) = (run(removed, &principal)?, run(shadows[1], &all)?, run(shadows[0], &all)?);
-    let thickness = match shadows[0] {
-        RobotShadow::Thickness { metres } => metres,
-        _ => 0.0,
-    };
-    println!("The scene rendered without noise:\n");
+    let one = run(removed, &principal)?;
+    let by_policy = policies.map(|p| run(p, &all));
+    let [geometry, surface, thick, free] = by_policy;
+    let (geometry, surface, thick, free) = (geometry?, surface?, thick?, free?);
+    println!("The scene rendered without noise; distance (m) and count per policy for what lies behind the robot:\n");
     println!(
-        "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | direction",
-        "", "rho", "principal only,", "all cameras,", "all cameras,"
+        "{:<5} {:>6} | {:<16} | {:<16} | {:<16} | {:<16} | {:<16}",
+        "", "radius", "principal only,", "geometry (URDF,", "surface", "thickness", "free"
     );
     println!(
-        "{:<6} {:>5} | {:<24} | {:<24} | {:<24} | (all cameras)",
-        "id",
-        "m",
-        "robot removed (Sec. VII)",
-        format!("robot thickness {thickness} m"),
-        "robot shadow free"
+        "{:<5} {:>6} | {:<16} | {:<16} | {:<16} | {:<16} | {:<16}",
+        "id", "m", "robot removed", "default)", "(nothing behind)", "0.15 m", "(the paper's)"
     );
-    let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r.status), r.count);
-    for (i, p) in l.points.iter().enumerate() {
+    let cell = |r: &PointResult| format!("{:>9} {:>6}", distance_text(r), r.count);
+    for (i, p) in l.point_set.points.iter().enumerate() {
         println!(
-            "{:<6} {:>5.2} | {} | {} | {} | {}",
+            "{:<5} {:>6} | {} | {} | {} | {} | {}",
             p.id,
-            p.rho,
+            p.radius.map_or("-".into(), |r| format!("{r:.3}")),
             cell(&one[i]),
-            cell(&both[i]),
+            cell(&geometry[i]),
+            cell(&surface[i]),
+            cell(&thick[i]),
             cell(&free[i]),
-            vec_text(both[i].direction)
         );
     }
     println!(
         "\nOne camera with the robot removed sees the person's shadow as an obstacle (Fig. 8) and misses what\n\
          the robot hides (Fig. 9); with both cameras the shadow is cleared and the hidden hand found. The\n\
-         default keeps {thickness} m behind each robot pixel as robot and the rest as unknown; `free` (the paper's\n\
-         practice) would also clear an obstacle hidden behind the robot from every camera."
+         default takes the robot's extent along every ray from its URDF: the points on the links read the\n\
+         nearest space no camera shows free, a few centimetres away. `surface` assumes nothing behind the\n\
+         robot (safe, but a point on a link reads its own shadow); a `thickness` claims space the link does\n\
+         not fill (unsafe near its silhouette and just behind it); `free` (the paper's practice) also clears\n\
+         an obstacle hidden behind the robot from every camera."
     );
-    engine.new_frame(&l.frame, shadows[0])?;
+    engine.new_frame(&l.frame, RobotShadow::Geometry)?;
     let noisy = engine.evaluate(&l.points, &all)?;
     let c = l.rig().detection_capability;
     let n = l.rig().noise_of(0);
     println!(
         "\nThe bundled frame (Kinect noise, dropouts, black spots) beside the render without noise, all\n\
-         cameras, robot thickness {thickness} m (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m):\n",
+         cameras, the robot's geometry (sigma(z) = {} + {} z^2 m, k = {}, detection capability {c} m):\n",
         n.a, n.b, n.k
     );
-    println!("{:<6} | {:<24} | {:<24} | noisy - clean", "id", "without noise", "Kinect noise");
+    let cell = |r: &PointResult| format!("{:>9} {:<10} {:>4}", distance_text(r), status_name(r.status), r.count);
+    println!("{:<6} | {:<25} | {:<25} | noisy - clean", "id", "without noise", "Kinect noise");
     for (i, p) in l.points.iter().enumerate() {
-        let diff = match (both[i].status, noisy[i].status) {
-            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", noisy[i].distance - both[i].distance),
+        let diff = match (geometry[i].status, noisy[i].status) {
+            (Status::Obstacle, Status::Obstacle) => format!("{:+.3} m", noisy[i].distance - geometry[i].distance),
             _ => "-".into(),
         };
-        println!("{:<6} | {} | {} | {diff}", p.id, cell(&both[i]), cell(&noisy[i]));
+        println!("{:<6} | {} | {} | {diff}", p.id, cell(&geometry[i]), cell(&noisy[i]));
     }
-    println!(
-        "\nWith noise the nearest obstacles lie next to the links: unknown space beside the robot, such as\n\
-         a dropout ray along a link's silhouette that the other camera sees only behind the robot, where\n\
-         an object of {c} m could be."
-    );
     let t = Instant::now();
-    engine.new_frame(&l.frame, shadows[0])?;
+    engine.new_frame(&l.frame, RobotShadow::Geometry)?;
     let first = engine.evaluate(&l.points, &all)?;
     let first_ms = ms(t.elapsed());
     let mut same = true;

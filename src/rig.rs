@@ -1,8 +1,10 @@
 //! A camera rig: the cameras in order (the first is the principal), the depth grid's parameters,
-//! the robot-pixel tolerance and an optional workspace box. Loaded from TOML and validated here,
-//! so that everything downstream can trust it.
+//! the robot-pixel tolerance, the robot's URDF model and pose, and an optional workspace box.
+//! Loaded from TOML and validated here, so that everything downstream can trust it.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use glam::{DMat3, DQuat, DVec3};
 use serde::Deserialize;
@@ -11,6 +13,7 @@ use crate::camera::{Camera, Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::grid::{GridParams, Quantization};
 use crate::remap::{DepthKind, RawCamera};
+use crate::robot::{GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel};
 
 /// An axis-aligned box in the world frame (metres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,6 +131,41 @@ pub struct Rig {
     /// The cameras whose images are remapped onto their virtual pinhole camera (lens
     /// distortion, range depth) as frames are built; the others deliver pinhole `z` already.
     pub raw_cameras: Vec<RawCamera>,
+    /// The robot's model, when `[robot]` names a URDF: its body along every camera ray is then
+    /// known from the joint positions ([`crate::frame::Frame::with_robot_body`]).
+    pub robot: Option<RigRobot>,
+}
+
+/// The rig's robot: its URDF model and where its base stands.
+#[derive(Clone, Debug)]
+pub struct RigRobot {
+    pub model: Arc<RobotModel>,
+    /// Maps base-frame points to world-frame points (metres).
+    pub world_from_base: Pose,
+    /// The URDF file, as loaded (the rig file's directory joined with its `urdf`).
+    pub urdf: PathBuf,
+    /// Geometry and `package://` directories, as loaded.
+    pub options: LoadOptions,
+}
+
+impl PartialEq for RigRobot {
+    /// The same file, options and pose: the same robot.
+    fn eq(&self, o: &Self) -> bool {
+        self.urdf == o.urdf && self.options == o.options && self.world_from_base == o.world_from_base
+    }
+}
+
+impl RigRobot {
+    /// Loads the URDF at `urdf` with `options`, the base at `world_from_base`.
+    pub fn load(urdf: &Path, options: LoadOptions, world_from_base: Pose) -> Result<Self> {
+        let model = Arc::new(RobotModel::load(urdf, &options)?);
+        Ok(RigRobot { model, world_from_base, urdf: urdf.into(), options })
+    }
+
+    /// The robot at joint positions `joints` (radians or metres per joint).
+    pub fn pose(&self, joints: &JointPositions) -> Result<PosedRobot> {
+        self.model.pose(&self.world_from_base, joints)
+    }
 }
 
 impl Rig {
@@ -148,6 +186,7 @@ impl Rig {
             noise,
             detection_capability: DEFAULT_DETECTION_CAPABILITY,
             raw_cameras: Vec::new(),
+            robot: None,
         };
         rig.validate(source)?;
         Ok(rig)
@@ -240,6 +279,12 @@ impl Rig {
 
     /// The rig as TOML that [`Rig::from_toml`] reads back to the same values.
     pub fn to_toml(&self) -> String {
+        self.to_toml_in(Path::new(""))
+    }
+
+    /// [`Rig::to_toml`] for a rig file in `dir`: the robot's files under `dir` are named
+    /// relative to it, as a rig file names them.
+    pub fn to_toml_in(&self, dir: &Path) -> String {
         use std::fmt::Write;
         let g = &self.grid;
         let mut s = format!("detection_capability = {:?}\n\n", self.detection_capability);
@@ -256,7 +301,34 @@ impl Rig {
             let _ = writeln!(s, "[workspace]\nmin = {}\nmax = {}\n", vec3(w.min), vec3(w.max));
         }
         let t = &self.robot_tolerance;
-        let _ = writeln!(s, "[robot]\ntolerance = {:?}\ntolerance_per_m2 = {:?}\n", t.absolute, t.per_metre2);
+        let _ = writeln!(s, "[robot]\ntolerance = {:?}\ntolerance_per_m2 = {:?}", t.absolute, t.per_metre2);
+        if let Some(robot) = &self.robot {
+            let geometry = match robot.options.geometry {
+                GeometrySource::Visual => "visual",
+                GeometrySource::Collision => "collision",
+            };
+            let r = robot.world_from_base.rotation.transpose();
+            let relative = |p: &Path| p.strip_prefix(dir).unwrap_or(p).display().to_string();
+            let _ = writeln!(
+                s,
+                "urdf = {:?}\ngeometry = \"{geometry}\"\ntranslation = {}\nrotation = [{}, {}, {}]",
+                relative(&robot.urdf),
+                vec3(robot.world_from_base.translation),
+                vec3(r.x_axis),
+                vec3(r.y_axis),
+                vec3(r.z_axis)
+            );
+            if !robot.options.packages.is_empty() {
+                let packages: Vec<String> = robot
+                    .options
+                    .packages
+                    .iter()
+                    .map(|(name, package)| format!("{name:?} = {:?}", relative(package)))
+                    .collect();
+                let _ = writeln!(s, "packages = {{ {} }}", packages.join(", "));
+            }
+        }
+        s.push('\n');
         for (c, noise) in self.cameras.iter().zip(&self.noise) {
             let i = &c.intrinsics;
             let r = c.world_from_camera.rotation.transpose();
@@ -468,6 +540,38 @@ struct WorkspaceFile {
 struct RobotFile {
     tolerance: Option<f64>,
     tolerance_per_m2: Option<f64>,
+    /// The robot's URDF, relative to the rig file.
+    urdf: Option<PathBuf>,
+    #[serde(default)]
+    geometry: GeometrySource,
+    /// `package://NAME/...` resolves to `packages.NAME/...` (relative to the rig file).
+    #[serde(default)]
+    packages: BTreeMap<String, PathBuf>,
+    /// `world_from_base` (metres); the identity when absent.
+    translation: Option<[f64; 3]>,
+    rotation: Option<[[f64; 3]; 3]>,
+    quaternion: Option<[f64; 4]>,
+}
+
+/// `world_from_x`'s rotation from rows or a `[w, x, y, z]` quaternion (normalized); `None` when
+/// neither is given. On error, the field at fault and the message.
+fn rotation_from(
+    rows: Option<[[f64; 3]; 3]>,
+    quaternion: Option<[f64; 4]>,
+) -> std::result::Result<Option<DMat3>, (&'static str, &'static str)> {
+    match (rows, quaternion) {
+        (Some(rows), None) => Ok(Some(DMat3::from_cols_array_2d(&rows).transpose())),
+        (None, Some([w, x, y, z])) => {
+            let q = DQuat::from_xyzw(x, y, z, w);
+            let len = q.length();
+            if !(len.is_finite() && len > 1e-9) {
+                return Err(("quaternion", "must be finite and non-zero"));
+            }
+            Ok(Some(DMat3::from_quat(q / len)))
+        }
+        (Some(_), Some(_)) => Err(("rotation", "give either `rotation` or `quaternion`, not both")),
+        (None, None) => Ok(None),
+    }
 }
 
 #[derive(Deserialize)]
@@ -542,25 +646,15 @@ impl RigFile {
                 field: field.into(),
                 message: message.into(),
             };
-            let rotation = match (c.rotation, c.quaternion) {
-                (Some(rows), None) => DMat3::from_cols_array_2d(&rows).transpose(),
-                (None, Some([w, x, y, z])) => {
-                    let q = DQuat::from_xyzw(x, y, z, w);
-                    let len = q.length();
-                    if !(len.is_finite() && len > 1e-9) {
-                        return Err(field_err("quaternion", "must be finite and non-zero"));
-                    }
-                    DMat3::from_quat(q / len)
-                }
-                (Some(_), Some(_)) => {
-                    return Err(field_err("rotation", "give either `rotation` or `quaternion`, not both"));
-                }
-                (None, None) => {
+            let rotation = match rotation_from(c.rotation, c.quaternion) {
+                Ok(Some(rotation)) => rotation,
+                Ok(None) => {
                     return Err(field_err(
                         "rotation",
                         "missing: give `rotation` (rows) or `quaternion` ([w, x, y, z])",
                     ));
                 }
+                Err((field, message)) => return Err(field_err(field, message)),
             };
             let (distortion, depth_kind) = crate::remap::parse_raw_keys(c.distortion.as_ref(), c.depth_kind.as_deref())
                 .map_err(|(field, message)| field_err(&field, &message))?;
@@ -586,15 +680,52 @@ impl RigFile {
         };
         let workspace = self.workspace.map(|w| Aabb { min: DVec3::from_array(w.min), max: DVec3::from_array(w.max) });
         let default = RobotTolerance::default();
-        let robot_tolerance = self.robot.map_or(default, |r| RobotTolerance {
+        let robot_tolerance = self.robot.as_ref().map_or(default, |r| RobotTolerance {
             absolute: r.tolerance.unwrap_or(default.absolute),
             per_metre2: r.tolerance_per_m2.unwrap_or(default.per_metre2),
         });
         let mut rig = Rig::new(cameras, grid, workspace, robot_tolerance, path)?;
         rig.noise = noise;
+        if let Some(r) = self.robot {
+            rig.robot = robot_of(r, path)?;
+        }
         rig.detection_capability = self.detection_capability.unwrap_or(DEFAULT_DETECTION_CAPABILITY);
         rig.validate(path)?;
         raw.into_iter()
             .try_fold(rig, |rig, (name, distortion, kind)| rig.with_raw_camera(&name, distortion, kind, path))
     }
+}
+
+/// The `[robot]` table's model, if it names a URDF; paths relative to the rig file `path`.
+fn robot_of(r: RobotFile, path: &Path) -> Result<Option<RigRobot>> {
+    let field_err = |field: &str, message: String| Error::RigField {
+        path: path.into(),
+        camera: None,
+        field: format!("robot.{field}"),
+        message,
+    };
+    let Some(urdf) = r.urdf else {
+        let pose_given = r.translation.is_some() || r.rotation.is_some() || r.quaternion.is_some();
+        if pose_given || !r.packages.is_empty() {
+            return Err(field_err("urdf", "missing: the robot's pose and packages belong to its URDF".into()));
+        }
+        return Ok(None);
+    };
+    let rotation = rotation_from(r.rotation, r.quaternion)
+        .map_err(|(field, message)| field_err(field, message.into()))?
+        .unwrap_or(DMat3::IDENTITY);
+    let translation = DVec3::from_array(r.translation.unwrap_or_default());
+    if !translation.is_finite() {
+        return Err(field_err("translation", format!("must be finite, got {translation}")));
+    }
+    if !rotation.is_finite() || !(rotation.transpose() * rotation).abs_diff_eq(DMat3::IDENTITY, 1e-6) {
+        return Err(field_err("rotation", "must be a rotation (orthonormal rows)".into()));
+    }
+    if rotation.determinant() < 0.0 {
+        return Err(field_err("rotation", "is a reflection (determinant -1), not a rotation".into()));
+    }
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let packages = r.packages.into_iter().map(|(name, p)| (name, dir.join(p))).collect();
+    let options = LoadOptions { geometry: r.geometry, packages };
+    RigRobot::load(&dir.join(urdf), options, Pose { rotation, translation }).map(Some)
 }

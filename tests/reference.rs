@@ -862,3 +862,145 @@ fn an_object_of_twice_the_detection_capability_is_never_missed() {
     run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true);
     run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The robot's body from its URDF (issue 9): the bundled arm in random poses, 2-4 cameras.
+//
+// The reference's robot is the exact solids of the URDF (the scene's primitives, not the
+// library's tessellated body): a voxel centre inside them is the robot, never possibly occupied;
+// so is one whose pixel-centre ray in some camera is inside them at its depth there (a pixel's
+// measurement holds across its cross-section, as for free space above). Everything else follows
+// the reference of the module doc. The bounds are the module doc's, plus one principal pixel
+// diagonal `w(D)` for the silhouette: a column whose centre ray grazes a link holds the link's
+// body where half its cross-section does not.
+
+/// Whether `x` is the robot's, for the reference (see above).
+fn reference_robot(scene: &Scene, cameras: &[Camera], x: DVec3) -> bool {
+    if scene.distance_to_robot(x) == 0.0 {
+        return true;
+    }
+    cameras.iter().any(|c| {
+        let (u, v, d) = project(c, x);
+        let Some((px, py)) = pixel_of(&c.intrinsics, u, v) else { return false };
+        d > 0.0 && scene.distance_to_robot(world_at(c, px as f64, py as f64, d)) == 0.0
+    })
+}
+
+/// The arm of the bundled scene at random joint positions about its static pose (within about
+/// 0.8 rad), standing at the world origin.
+fn random_arm(rng: &mut SplitMix64) -> [f64; 7] {
+    let mut q = depthgrid::scene::bundled::STATIC_JOINTS;
+    for qi in &mut q {
+        *qi += rng.range(-0.8, 0.8);
+    }
+    q
+}
+
+fn run_robot_scenes(seed: u64, cameras: &[usize], per_scene: usize) {
+    use depthgrid::scene::bundled::{ARM_URDF, arm_urdf_path, posed_arm};
+    use depthgrid::scene::robot::robot_primitives;
+    let mut rng = SplitMix64::new(seed);
+    let (mut checked, mut on_robot, mut failures, mut nearer) = (0, 0, Vec::new(), Vec::new());
+    let (mut worst_farther, mut worst_nearer, mut robot_distance_sum) = (0.0f64, 0.0f64, 0.0);
+    for (n, &count) in cameras.iter().enumerate() {
+        let q = random_arm(&mut rng);
+        let posed = std::sync::Arc::new(posed_arm(q));
+        let mut primitives = random_scene(&mut rng).primitives;
+        // No obstacle inside the arm: a solid that overlaps the robot is part of neither.
+        let robot = robot_primitives(ARM_URDF, &arm_urdf_path(), Default::default(), &posed).unwrap();
+        let robot_scene = Scene::new(robot.clone());
+        primitives.retain(|p| {
+            let Some(b) = p.shape.bounding_sphere() else { return true };
+            robot_scene.distance_to_robot(b.centre) > b.radius + 0.02
+        });
+        primitives.extend(robot);
+        let scene = Scene { primitives, robot: Some(posed.clone()) };
+        let rig = random_rig(&mut rng, count);
+        let frame = scene.frame(&rig, |_, _| {});
+        let depth: Vec<Vec<f32>> = frame.cameras.iter().map(|c| c.depth.metres.clone()).collect();
+        let map = map(&rig);
+        let evidence = Evidence::new(&rig, &frame, RobotShadow::Geometry);
+        let query = Query::new(&map);
+        let reference = Reference::new(&rig.cameras, &depth, RHO + 0.3);
+        let occupied = |x: DVec3| !reference.free(x) && !reference_robot(&scene, &rig.cameras, x);
+        let nearest = |p: DVec3, radius: f64| {
+            reference.offsets.iter().take_while(|(_, l)| *l <= radius).find(|(v, _)| occupied(p + *v)).map(|(_, l)| *l)
+        };
+        // Points on the links' axes and surfaces, and around the arm.
+        let links = ["link1", "link3", "link5", "link7"];
+        let mut points = Vec::new();
+        for _ in 0..50 * per_scene {
+            if points.len() >= per_scene {
+                break;
+            }
+            let link = links[rng.below(links.len())];
+            let pose = posed.link_pose(link).unwrap();
+            let along = rng.range(0.0, if link == "link7" { 0.17 } else { 0.38 });
+            let radial = match rng.below(3) {
+                0 => 0.0,
+                1 => 0.035,
+                _ => rng.range(0.08, 0.2),
+            };
+            let phi = rng.range(0.0, std::f64::consts::TAU);
+            let p = pose.transform_point(DVec3::new(radial * phi.cos(), radial * phi.sin(), along));
+            let half = RHO + VIEW_MARGIN;
+            let grid = &rig.grid;
+            let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
+            let (principal, rest) = rig.cameras.split_first().unwrap();
+            let in_view = cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05)
+                && rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0));
+            if in_view && scene.distance_to_obstacles(p) > 0.0 {
+                points.push((p, scene.distance_to_robot(p) == 0.0));
+            }
+        }
+        assert!(points.len() >= per_scene / 2, "scene {n}: only {} usable points", points.len());
+        for (p, inside) in points {
+            let (b_safe, b_useful) = bounds(&rig, p, RHO);
+            let w = b_safe;
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            let d_ref = nearest(p, RHO + b_useful + w);
+            checked += 1;
+            if let Some(d) = d_ref.filter(|&d| d + b_safe + w < RHO)
+                && !(r.status == Status::Obstacle && r.distance <= d + b_safe + w)
+            {
+                failures
+                    .push(format!("SAFETY scene {n} point {p} (on robot {inside}): reference {d:.4}, library {r:?}"));
+            }
+            if r.status == Status::Obstacle {
+                match d_ref {
+                    Some(d) if d <= r.distance + b_useful => {}
+                    _ => nearer.push(format!(
+                        "scene {n} point {p}: reference {d_ref:?}, library {r:?}; nearest {:?} from the robot, {:?} from obstacles",
+                        r.nearest.map(|x| scene.distance_to_robot(x)),
+                        r.nearest.map(|x| scene.distance_to_obstacles(x))
+                    )),
+                }
+                if let Some(d) = d_ref {
+                    worst_farther = worst_farther.max(r.distance - d);
+                    worst_nearer = worst_nearer.max(d - r.distance);
+                }
+            }
+            if inside {
+                on_robot += 1;
+                robot_distance_sum += r.distance.min(RHO);
+            }
+        }
+    }
+    println!(
+        "{checked} points ({on_robot} on the robot, mean distance {:.3} m): library farther than the reference by at most {worst_farther:.4} m, nearer by at most {worst_nearer:.4} m",
+        robot_distance_sum / on_robot.max(1) as f64
+    );
+    assert!(on_robot > 0, "the draw must put points on the robot");
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    // Usefulness: nearer than the reference by more than b_useful on at most 1 point in 20. Seen
+    // on 2 of these 96 points (by up to 0.2 m, README "The robot's body"): a gray cell right
+    // behind a link, in front of which the robot's exit stops the secondary's conservative
+    // footprint test (errata item 3) although the reference sees the cell's centre free.
+    println!("{} points nearer than the reference by more than b_useful:\n{}", nearer.len(), nearer.join("\n"));
+    assert!(nearer.len() * 20 <= checked, "{} of {checked} points much nearer than the reference", nearer.len());
+}
+
+#[test]
+fn robot_body_from_the_urdf_safe_and_useful_in_random_poses() {
+    run_robot_scenes(0x0009_a7a1_0001, &[2, 3, 4, 2, 3, 4], 16);
+}

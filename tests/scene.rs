@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use depthgrid::camera::{Camera, Intrinsics, Pose};
-use depthgrid::query::{ControlPoint, parse_points_csv};
+use depthgrid::frame::{Frame, load_robot_pose};
+use depthgrid::points::{PointSet, PointSpec};
+use depthgrid::query::ControlPoint;
 use depthgrid::rig::Rig;
 use depthgrid::scene::bundled;
 use depthgrid::scene::depth_png::depth_units;
@@ -468,7 +470,7 @@ fn unique_temp_dir(tag: &str) -> PathBuf {
 }
 
 const ASSET_FILES: [&str; 6] =
-    ["rig.toml", "points.csv", "frame/right.png", "frame/right.robot.png", "frame/left.png", "frame/left.robot.png"];
+    ["rig.toml", "points.csv", "robot/arm.urdf", "frame/right.png", "frame/left.png", "frame/joints.csv"];
 
 /// Checks that the generator still produces the committed assets byte for byte; with
 /// `UPDATE_ASSETS=1` it rewrites those that differ instead (only those, so that tests reading the
@@ -514,16 +516,40 @@ fn bundled_assets_hold_the_scene() {
     assert_eq!(Rig::load(&dir.join("rig.toml")).unwrap(), rig);
 
     let csv = std::fs::read_to_string(dir.join("points.csv")).unwrap();
-    assert!(csv.starts_with("id,x,y,z,rho\n"));
-    // The project's own reader gets the exact values back.
-    assert_eq!(parse_points_csv(&csv, Path::new("points.csv")).unwrap(), points);
+    assert!(csv.starts_with("id,link,x,y,z,rho,radius\n"));
+    // The project's own readers get the exact values back: the points on their links, at the
+    // joint positions of frame/joints.csv.
+    let posed = load_robot_pose(&rig, &dir.join("frame")).unwrap().expect("the bundled rig has a robot");
+    let set = PointSet::parse(&csv, Path::new("points.csv")).unwrap();
+    let without_lines = |s: &PointSet| s.points.iter().map(|p| PointSpec { line: 0, ..p.clone() }).collect::<Vec<_>>();
+    assert_eq!(without_lines(&set), without_lines(&bundled::point_set()));
+    for (got, want) in set.resolve(Some(&posed)).unwrap().iter().zip(&points) {
+        assert_eq!(got.id, want.id);
+        assert!((got.position - want.position).length() < 1e-12, "{}: {} vs {}", got.id, got.position, want.position);
+    }
     assert_eq!(csv.lines().count(), 1 + points.len());
 
-    for camera in &rig.cameras {
+    let frame = Frame::load_dir(&rig, &dir.join("frame")).unwrap();
+    for (camera, f) in rig.cameras.iter().zip(&frame.cameras) {
         let render = scene.render(camera);
-        let (w, h, robot) = read_png16(&dir.join("frame").join(format!("{}.robot.png", camera.name)));
-        assert_eq!((w, h), (640, 480));
-        assert_eq!(robot, depth_units(&render.robot, camera.depth_scale), "{}: robot image is exact", camera.name);
+        // The robot's body from its URDF enters where the ray caster meets the robot's exact
+        // solids: never in front of them (the tessellation is inscribed) and at most its 0.5 mm
+        // radial error behind, 2.5 mm along a ray at up to 78 degrees from the normal; a ray that
+        // grazes the silhouette (at most 1 % of the pixels) may meet one and miss the other.
+        let entry = &f.robot.as_ref().expect("the body from the URDF").metres;
+        let (mut both, mut off) = (0, 0);
+        for (&e, &r) in entry.iter().zip(&render.robot) {
+            if e > 0.0 && r > 0.0 {
+                both += 1;
+                let ok = e >= r - 1e-5 && e - r <= 2.5e-3;
+                off += usize::from(!ok);
+            }
+        }
+        assert!(
+            both > 10_000 && off * 100 < both,
+            "{}: {off} of {both} robot pixels off the exact solids",
+            camera.name
+        );
         let (_, _, measured) = read_png16(&dir.join("frame").join(format!("{}.png", camera.name)));
         let exact = depth_units(&render.depth, camera.depth_scale);
         // `bundled_noise` invents no measurement, and drops about its 2 % of pixels plus its five

@@ -152,9 +152,20 @@ impl Frame {
         Frame::new(rig, cameras, source)
     }
 
+    /// Loads a frames folder: the images ([`Frame::load_images`]) and, when the rig has a robot
+    /// URDF, the robot's body at the joint positions of `<dir>/joints.csv`
+    /// ([`Frame::with_robot_body`]), which takes the place of robot images.
+    pub fn load_dir(rig: &Rig, dir: &Path) -> Result<Self> {
+        let frame = Frame::load_images(rig, dir)?;
+        Ok(match crate::frame::robot_body::load_robot_pose(rig, dir)? {
+            Some(robot) => frame.with_robot_body(rig, &robot),
+            None => frame,
+        })
+    }
+
     /// Loads `<camera>.png` or `<camera>.exr` per camera from `dir`, and `<camera>.robot.png` /
     /// `.exr` where present; remapped like [`Frame::from_slices`].
-    pub fn load_dir(rig: &Rig, dir: &Path) -> Result<Self> {
+    pub fn load_images(rig: &Rig, dir: &Path) -> Result<Self> {
         let mut cameras = Vec::with_capacity(rig.cameras.len());
         for c in &rig.cameras {
             let depth = match find(dir, &c.name, "") {

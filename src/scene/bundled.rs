@@ -7,21 +7,55 @@
 //! of the monitored workspace `[-1.5, 1.5] x [-1.5, 1.5] x [-0.5, 1.5]`.
 
 use std::f64::consts::{FRAC_PI_2, PI};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
 
 use crate::camera::{Camera, Intrinsics, Pose};
 use crate::frame::Frame;
 use crate::grid::{GridParams, Quantization};
+use crate::points::{Anchor, PointSet, PointSpec};
 use crate::query::ControlPoint;
-use crate::rig::{Aabb, Rig, RobotTolerance};
+use crate::rig::{Aabb, Rig, RigRobot, RobotTolerance};
+use crate::robot::{GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel};
 
 use super::depth_png::write_depth_png;
 use super::noise::NoiseModel;
 use super::primitive::{Capsule, Cuboid, Plane, Shape, Sphere};
 use super::render::DepthRender;
+use super::robot::robot_primitives;
 use super::world::{Primitive, Scene};
+
+/// The bundled arm's URDF (`assets/bundled/robot/arm.urdf`): the [`DH`] arm's capsule links
+/// as cylinders and spheres, the tool and the pedestal.
+pub const ARM_URDF: &str = include_str!("../../assets/bundled/robot/arm.urdf");
+
+/// Where [`ARM_URDF`] lives in the repository.
+pub fn arm_urdf_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled/robot/arm.urdf")
+}
+
+/// The bundled arm's model, parsed once.
+pub fn arm_model() -> Arc<RobotModel> {
+    static MODEL: OnceLock<Arc<RobotModel>> = OnceLock::new();
+    let parse = || RobotModel::parse(ARM_URDF, &arm_urdf_path(), &LoadOptions::default());
+    MODEL.get_or_init(|| Arc::new(parse().expect("the bundled URDF is valid"))).clone()
+}
+
+/// The joint positions `q` (radians) of the bundled arm's `joint1`..`joint7`.
+pub fn arm_joints(q: [f64; 7]) -> JointPositions {
+    let mut joints = JointPositions::new();
+    for (i, qi) in q.into_iter().enumerate() {
+        joints.set(format!("joint{}", i + 1), qi);
+    }
+    joints
+}
+
+/// The bundled arm at joint positions `q`, its base at the world origin.
+pub fn posed_arm(q: [f64; 7]) -> PosedRobot {
+    arm_model().pose(&Pose::IDENTITY, &arm_joints(q)).expect("every bundled joint has a position")
+}
 
 /// Surveillance radius of every bundled control point (metres).
 pub const RHO: f64 = 0.4;
@@ -76,14 +110,21 @@ pub fn rig() -> Rig {
     };
     let grid = GridParams { d_min: 0.2882, delta_d: 0.01, cells: 343, quantization: Quantization::Uniform };
     let workspace = Aabb { min: DVec3::new(-1.5, -1.5, -0.5), max: DVec3::new(1.5, 1.5, 1.5) };
-    Rig::new(
+    let mut rig = Rig::new(
         vec![camera("right", RIGHT_EYE), camera("left", LEFT_EYE)],
         grid,
         Some(workspace),
         RobotTolerance::default(),
         Path::new("<bundled rig>"),
     )
-    .expect("the bundled rig is valid")
+    .expect("the bundled rig is valid");
+    rig.robot = Some(RigRobot {
+        model: arm_model(),
+        world_from_base: Pose::IDENTITY,
+        urdf: arm_urdf_path(),
+        options: LoadOptions::default(),
+    });
+    rig
 }
 
 /// Denavit-Hartenberg parameters `(d, alpha)` of a 7R arm with the LWR-IV's link lengths (all
@@ -117,40 +158,43 @@ pub fn arm_points(q: [f64; 7]) -> [DVec3; 6] {
     [DVec3::ZERO, origins[1], origins[3], origins[5], origins[7], tip]
 }
 
-/// The arm's solids (robot = true) and its 9 control points, on the link axes.
-fn arm(q: [f64; 7]) -> (Vec<Primitive>, Vec<ControlPoint>) {
-    let [base, shoulder, elbow, wrist, flange, tip] = arm_points(q);
-    let link = |a, b, radius| Primitive::robot(Capsule { a, b, radius });
-    let solids = vec![
-        // The pedestal the arm stands on, from the floor to the base flange.
-        Primitive::robot(Cuboid::axis_aligned(
-            DVec3::new(0.0, 0.0, FLOOR_Z / 2.0),
-            DVec3::new(0.12, 0.12, -FLOOR_Z / 2.0),
-        )),
-        link(base, shoulder, 0.07),
-        link(shoulder, elbow, 0.065),
-        link(elbow, wrist, 0.06),
-        link(wrist, flange, 0.055),
-        link(flange, tip, 0.04),
+/// The bundled control points: 9 points on the link axes, bound to the links (offsets in the
+/// link frames, metres), each with the radius of its link as its own `radius`.
+pub fn point_set() -> PointSet {
+    // (link, offset along the link's z, link radius): base to shoulder, three on the upper arm
+    // (shoulder, 1/3, 2/3), the elbow, three on the forearm (1/3, 2/3, wrist), the tool tip.
+    const POINTS: [(&str, f64, f64); 9] = [
+        ("link1", 0.155, 0.07),
+        ("link1", 0.31, 0.07),
+        ("link3", 0.4 / 3.0, 0.065),
+        ("link3", 0.8 / 3.0, 0.065),
+        ("link3", 0.4, 0.065),
+        ("link5", 0.13, 0.06),
+        ("link5", 0.26, 0.06),
+        ("link5", 0.39, 0.06),
+        ("link7", 0.078 + TOOL, 0.04),
     ];
-    let at = |a: DVec3, b: DVec3, s: f64| a.lerp(b, s);
-    let positions = [
-        at(base, shoulder, 0.5),
-        shoulder,
-        at(shoulder, elbow, 1.0 / 3.0),
-        at(shoulder, elbow, 2.0 / 3.0),
-        elbow,
-        at(elbow, wrist, 1.0 / 3.0),
-        at(elbow, wrist, 2.0 / 3.0),
-        wrist,
-        tip,
-    ];
-    let points = positions
+    let points = POINTS
         .iter()
         .enumerate()
-        .map(|(i, &position)| ControlPoint { id: format!("cp{i}"), position, rho: RHO })
+        .map(|(i, &(link, z, radius))| PointSpec {
+            id: format!("cp{i}"),
+            anchor: Anchor::Link { link: link.into(), offset: DVec3::new(0.0, 0.0, z) },
+            rho: RHO,
+            radius: Some(radius),
+            line: 0,
+        })
         .collect();
-    (solids, points)
+    PointSet { points, source: "<bundled points>".into() }
+}
+
+/// The arm's solids (robot = true, from [`ARM_URDF`]), its posed model and its 9 control points.
+fn arm(q: [f64; 7]) -> (Vec<Primitive>, Arc<PosedRobot>, Vec<ControlPoint>) {
+    let posed = posed_arm(q);
+    let solids = robot_primitives(ARM_URDF, &arm_urdf_path(), GeometrySource::Visual, &posed)
+        .expect("the bundled URDF has primitive geometry only");
+    let points = point_set().resolve(Some(&posed)).expect("the bundled points are on the arm's links");
+    (solids, Arc::new(posed), points)
 }
 
 /// Index of the right arm in [`person`]'s list.
@@ -209,12 +253,12 @@ pub fn raised_arm() -> Capsule {
 
 /// The static scene of Figs. 8-9, the rig and the 9 control points.
 pub fn scene() -> (Rig, Scene, Vec<ControlPoint>) {
-    let (robot, points) = arm(STATIC_JOINTS);
+    let (robot, posed, points) = arm(STATIC_JOINTS);
     let mut primitives = room();
     primitives.extend(robot);
     primitives.extend(static_person());
     primitives.push(Primitive::obstacle(HIDDEN_HAND));
-    (rig(), Scene::new(primitives), points)
+    (rig(), Scene { primitives, robot: Some(posed) }, points)
 }
 
 fn smoothstep(t: f64, t0: f64, t1: f64) -> f64 {
@@ -233,7 +277,7 @@ pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
     q[1] += wave(0.15, 15.0, 1.0);
     q[3] += wave(0.2, 12.0, 2.0);
     q[5] += wave(0.2, 17.0, 0.5);
-    let (robot, points) = arm(q);
+    let (robot, posed, points) = arm(q);
     let tip = points[8].position;
 
     let start = DVec3::new(-1.0, -2.2, FLOOR_Z);
@@ -248,16 +292,7 @@ pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
     let mut primitives = room();
     primitives.extend(robot);
     primitives.extend(person(feet, facing, hand));
-    (Scene::new(primitives), points)
-}
-
-/// `id,x,y,z,rho` lines, numbers in Rust's shortest round-trip form.
-pub fn points_csv(points: &[ControlPoint]) -> String {
-    let mut s = String::from("id,x,y,z,rho\n");
-    for p in points {
-        s += &format!("{},{:?},{:?},{:?},{:?}\n", p.id, p.position.x, p.position.y, p.position.z, p.rho);
-    }
-    s
+    (Scene { primitives, robot: Some(posed) }, points)
 }
 
 /// The noise seed of a camera's frame: the bundled cameras' own, else one made from the name
@@ -288,19 +323,26 @@ pub fn bundled_noise() -> NoiseModel {
     NoiseModel::kinect()
 }
 
-/// Writes the bundled assets under `dir`: `rig.toml`, `points.csv`, and for each camera
-/// `frame/<camera>.png` (measured depth with [`bundled_noise`], millimetres, 0 = invalid)
-/// and `frame/<camera>.robot.png` (the exact robot depth, millimetres, 0 = no robot).
+/// Writes the bundled assets under `dir`: `rig.toml` (naming `robot/arm.urdf`), the URDF,
+/// `points.csv` (points on the links), and `frame/<camera>.png` per camera (measured depth with
+/// [`bundled_noise`], millimetres, 0 = invalid) with `frame/joints.csv`. No robot images: the
+/// robot's body comes from its URDF and the joint positions.
 pub fn write_assets(dir: &Path) -> std::io::Result<()> {
-    let (rig, scene, points) = scene();
+    let (mut rig, scene, _) = scene();
     std::fs::create_dir_all(dir.join("frame"))?;
-    std::fs::write(dir.join("rig.toml"), rig.to_toml())?;
-    std::fs::write(dir.join("points.csv"), points_csv(&points))?;
+    std::fs::create_dir_all(dir.join("robot"))?;
+    let urdf = dir.join("robot").join("arm.urdf");
+    std::fs::write(&urdf, ARM_URDF)?;
+    if let Some(robot) = &mut rig.robot {
+        robot.urdf = urdf;
+    }
+    std::fs::write(dir.join("rig.toml"), rig.to_toml_in(dir))?;
+    std::fs::write(dir.join("points.csv"), point_set().to_csv())?;
+    let joints: String = arm_joints(STATIC_JOINTS).iter().map(|(j, q)| format!("{j},{q:?}\n")).collect();
+    std::fs::write(dir.join("frame").join(crate::frame::JOINTS_FILE), format!("joint,position\n{joints}"))?;
     for (camera, f) in rig.cameras.iter().zip(frame(&rig, &scene).cameras) {
         let (w, h, scale) = (f.depth.width as usize, f.depth.height as usize, camera.depth_scale);
-        let robot = f.robot.expect("rendered frames have the robot's depth");
         write_depth_png(&dir.join("frame").join(format!("{}.png", camera.name)), &f.depth.metres, w, h, scale)?;
-        write_depth_png(&dir.join("frame").join(format!("{}.robot.png", camera.name)), &robot.metres, w, h, scale)?;
     }
     Ok(())
 }

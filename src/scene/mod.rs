@@ -7,9 +7,10 @@ pub mod noise;
 pub mod primitive;
 pub mod render;
 pub mod rng;
+pub mod robot;
 pub mod world;
 
 pub use noise::NoiseModel;
-pub use primitive::{Capsule, Cuboid, Plane, Shape, Sphere};
+pub use primitive::{Capsule, Cuboid, Cylinder, Plane, Shape, Sphere};
 pub use render::DepthRender;
 pub use world::{Hit, Primitive, Scene};

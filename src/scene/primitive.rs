@@ -39,6 +39,15 @@ pub struct Capsule {
     pub radius: f64,
 }
 
+/// A solid cylinder with flat caps: the points within `radius` (metres) of the axis line whose
+/// projection onto the axis falls on the segment `a`-`b` (a URDF `<cylinder>`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cylinder {
+    pub a: DVec3,
+    pub b: DVec3,
+    pub radius: f64,
+}
+
 /// Any of the shapes, so that a scene can hold them in one list.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
@@ -46,6 +55,7 @@ pub enum Shape {
     Cuboid(Cuboid),
     Sphere(Sphere),
     Capsule(Capsule),
+    Cylinder(Cylinder),
 }
 
 /// The interval `[t_in, t_out]` (metres, possibly infinite) of the line `origin + t dir` inside a
@@ -223,6 +233,41 @@ impl Capsule {
     }
 }
 
+impl Cylinder {
+    fn as_capsule(&self) -> Capsule {
+        Capsule { a: self.a, b: self.b, radius: self.radius }
+    }
+
+    /// The span `[t_in, t_out]` (metres) of the line inside the cylinder (see
+    /// [`Capsule`]'s tube quadratic, cut by the slab of the caps).
+    pub fn span(&self, origin: DVec3, dir: DVec3) -> Option<(f64, f64)> {
+        self.as_capsule().cylinder_span(origin, dir)
+    }
+
+    /// Nearest `t >= 0` (metres) inside the cylinder.
+    pub fn ray(&self, origin: DVec3, dir: DVec3) -> Option<f64> {
+        nearest_non_negative(self.span(origin, dir))
+    }
+
+    /// Euclidean distance (metres) from `p` to the cylinder: with `s` the axial and `q` the radial
+    /// coordinate of `p`, `|(max(q - r, 0), max(-s, s - L, 0))|`.
+    pub fn distance(&self, p: DVec3) -> f64 {
+        let ab = self.b - self.a;
+        let len = ab.length();
+        if len == 0.0 {
+            // No volume (`span` never meets it): nothing to be near.
+            return f64::INFINITY;
+        }
+        let u = ab / len;
+        let w = p - self.a;
+        let s = w.dot(u);
+        let q = (w - u * s).length();
+        let radial = (q - self.radius).max(0.0);
+        let axial = (-s).max(s - len).max(0.0);
+        (radial * radial + axial * axial).sqrt()
+    }
+}
+
 impl Shape {
     /// Nearest `t >= 0` (metres) along the unit direction `dir` inside the solid.
     pub fn ray(&self, origin: DVec3, dir: DVec3) -> Option<f64> {
@@ -231,6 +276,7 @@ impl Shape {
             Shape::Cuboid(s) => s.ray(origin, dir),
             Shape::Sphere(s) => s.ray(origin, dir),
             Shape::Capsule(s) => s.ray(origin, dir),
+            Shape::Cylinder(s) => s.ray(origin, dir),
         }
     }
 
@@ -241,6 +287,7 @@ impl Shape {
             Shape::Cuboid(s) => s.distance(p),
             Shape::Sphere(s) => s.distance(p),
             Shape::Capsule(s) => s.distance(p),
+            Shape::Cylinder(s) => s.distance(p),
         }
     }
 
@@ -253,6 +300,9 @@ impl Shape {
             Shape::Sphere(s) => Some(*s),
             Shape::Capsule(c) => {
                 Some(Sphere { centre: (c.a + c.b) * 0.5, radius: (c.b - c.a).length() * 0.5 + c.radius })
+            }
+            Shape::Cylinder(c) => {
+                Some(Sphere { centre: (c.a + c.b) * 0.5, radius: ((c.b - c.a).length() * 0.5).hypot(c.radius) })
             }
         }
     }
@@ -282,6 +332,12 @@ impl From<Capsule> for Shape {
     }
 }
 
+impl From<Cylinder> for Shape {
+    fn from(s: Cylinder) -> Self {
+        Shape::Cylinder(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -302,6 +358,19 @@ mod tests {
         assert!((t - 1.75).abs() < EPS);
         // Parallel to the axis but outside the tube and the caps.
         assert_eq!(c.ray(DVec3::new(0.3, 0.0, -2.0), DVec3::Z), None);
+    }
+
+    #[test]
+    fn cylinder_has_flat_caps() {
+        let c = Cylinder { a: DVec3::ZERO, b: DVec3::Z, radius: 0.25 };
+        // Along the axis: the flat cap at z = 0, then out through the cap at z = 1.
+        assert_eq!(c.span(DVec3::new(0.1, 0.0, -2.0), DVec3::Z), Some((2.0, 3.0)));
+        // Across: the tube, |x| <= 0.25.
+        let (t0, t1) = c.span(DVec3::new(-2.0, 0.0, 0.5), DVec3::X).unwrap();
+        assert!((t0 - 1.75).abs() < EPS && (t1 - 2.25).abs() < EPS);
+        // Beyond a cap's rim the distance is to the rim circle.
+        assert!((c.distance(DVec3::new(0.55, 0.0, 1.4)) - 0.5).abs() < EPS);
+        assert_eq!(c.distance(DVec3::new(0.2, 0.0, 0.5)), 0.0);
     }
 
     #[test]

@@ -78,9 +78,14 @@ impl Scene {
         CameraFrame { depth: image(render.depth), robot: Some(image(render.robot)), robot_exit: None }
     }
 
-    /// Every camera of `rig`, each measured by `measure` (see [`Scene::camera_frame`]).
+    /// Every camera of `rig`, each measured by `measure` (see [`Scene::camera_frame`]); with the
+    /// robot's body from its model where the scene has one ([`Scene::robot`]).
     pub fn frame(&self, rig: &Rig, mut measure: impl FnMut(&Camera, &mut DepthRender)) -> Frame {
         let cameras = rig.cameras.iter().map(|c| self.camera_frame(c, |r| measure(c, r))).collect();
-        Frame::new(rig, cameras, Path::new("<rendered>")).expect("renders of the rig's own cameras fit it")
+        let frame = Frame::new(rig, cameras, Path::new("<rendered>")).expect("renders of the rig's own cameras fit it");
+        match &self.robot {
+            Some(robot) => frame.with_robot_body(rig, robot),
+            None => frame,
+        }
     }
 }

@@ -1,6 +1,10 @@
 //! A scene: solid primitives in the world frame, each marked as the robot's own body or not.
 
+use std::sync::Arc;
+
 use glam::DVec3;
+
+use crate::robot::PosedRobot;
 
 use super::primitive::{Shape, Sphere};
 
@@ -20,10 +24,24 @@ pub struct Hit {
     pub robot: bool,
 }
 
-/// Solids in the world frame (metres).
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Solids in the world frame (metres), and, when the robot comes from a model, the model posed
+/// as the robot solids are: frames of the scene then carry the robot's body from the model
+/// ([`crate::frame::Frame::with_robot_body`]).
+#[derive(Clone, Debug, Default)]
 pub struct Scene {
     pub primitives: Vec<Primitive>,
+    pub robot: Option<Arc<PosedRobot>>,
+}
+
+impl PartialEq for Scene {
+    /// The same solids and the same posed robot (the same one, not an equal one).
+    fn eq(&self, o: &Self) -> bool {
+        let robot = match (&self.robot, &o.robot) {
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            (a, b) => a.is_none() && b.is_none(),
+        };
+        self.primitives == o.primitives && robot
+    }
 }
 
 /// Whether the ray `origin + t dir` (unit `dir`, `t >= 0`) can meet `bound` before `t_max`: the
@@ -48,7 +66,7 @@ impl Primitive {
 
 impl Scene {
     pub fn new(primitives: Vec<Primitive>) -> Self {
-        Scene { primitives }
+        Scene { primitives, robot: None }
     }
 
     /// The nearest surface hit by the ray from `origin` along the unit direction `dir` among the
