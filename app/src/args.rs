@@ -14,7 +14,8 @@ pub struct Args {
     /// The rig (TOML).
     #[arg(long)]
     pub rig: Option<PathBuf>,
-    /// A frame folder: `<camera>.png` or `.exr` per camera, `<camera>.robot.png` optional.
+    /// A frame folder: `<camera>.png` or `.exr` per camera, `joints.csv` when the rig names a
+    /// robot URDF (else `<camera>.robot.png` optional).
     #[arg(long)]
     pub frames: Option<PathBuf>,
     /// Control points (CSV `id,x,y,z,rho`).

@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use depthgrid::frame::Frame;
-use depthgrid::query::{ControlPoint, load_points_csv};
+use depthgrid::frame::{Frame, load_robot_pose};
+use depthgrid::points::PointSet;
+use depthgrid::query::ControlPoint;
 use depthgrid::rig::Rig;
 use depthgrid::scene::bundled;
 
@@ -48,9 +49,14 @@ impl Inputs {
             (Some(_), None, _) => return Err(missing("frames")),
         };
         let rig = Rig::load(rig_path)?;
-        let frame = Frame::load_dir(&rig, frames)?;
+        let robot = load_robot_pose(&rig, frames)?;
+        let mut frame = Frame::load_images(&rig, frames)?;
+        if let Some(posed) = &robot {
+            frame = frame.with_robot_body(&rig, posed);
+        }
+        // Points on the robot's links follow its joints (`<frames>/joints.csv`).
         let points = match &paths.points {
-            Some(p) => load_points_csv(p)?,
+            Some(p) => PointSet::load(p)?.resolve(robot.as_ref())?,
             None => Vec::new(),
         };
         Ok(Inputs { rig, frame, points, source: describe(rig_path, frames, paths.points.as_deref()) })
