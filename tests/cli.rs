@@ -57,12 +57,53 @@ fn eval_json_keeps_its_keys() {
     }
     let points = json["points"].as_array().unwrap();
     assert_eq!(points.len(), 9);
+    assert!(json["timing_ms"]["robot_body"].as_f64().is_some(), "the bundled rig's URDF gives the body");
     for p in points {
-        for key in ["id", "status", "distance", "direction", "count", "nearest"] {
+        for key in ["id", "status", "distance", "direction", "count", "nearest", "link", "radius", "clearance"] {
             assert!(p.get(key).is_some(), "no points[].{key} in {p}");
         }
         assert_eq!(p["direction"].as_array().map(Vec::len), Some(3));
+        let (d, r, c) = (p["distance"].as_f64().unwrap(), p["radius"].as_f64().unwrap(), p["clearance"].as_f64().unwrap());
+        assert!((c - (d - r)).abs() < 1e-12, "{p}");
+        // On the links: the nearest unknown space a few centimetres away, not the link itself.
+        assert!(d > 0.5 * r, "{p}");
     }
+}
+
+#[test]
+fn eval_follows_the_joints_of_the_frames_folder() {
+    let b = bundled();
+    let dir = scratch("joints");
+    for f in ["right.png", "left.png"] {
+        std::fs::copy(b.join("frame").join(f), dir.join(f)).unwrap();
+    }
+    let eval = |joints: &str| {
+        std::fs::write(dir.join("joints.csv"), joints).unwrap();
+        let rig = b.join("rig.toml");
+        let points = b.join("points.csv");
+        let args = ["eval", "--rig", rig.to_str().unwrap(), "--frames", dir.to_str().unwrap()];
+        depthgrid(&[&args[..], &["--points", points.to_str().unwrap(), "--json", "--backend", "cpu"]].concat())
+    };
+    let original = std::fs::read_to_string(b.join("frame/joints.csv")).unwrap();
+    let (ok, same, err) = eval(&original);
+    assert!(ok, "{err}");
+    // The wrist turned away from where the images show it: the tool tip and the body follow the
+    // joint, and the tip's nearest obstacle with them.
+    let (ok, moved, err) = eval(&original.replace("joint6,0.9", "joint6,0.2"));
+    assert!(ok, "{err}");
+    let tip = |out: &str| {
+        let json: serde_json::Value = serde_json::from_str(out).unwrap();
+        let p = json["points"].as_array().unwrap().iter().find(|p| p["id"] == "cp8").unwrap().clone();
+        let nearest = DVec3::from_array(serde_json::from_value::<[f64; 3]>(p["nearest"].clone()).unwrap());
+        (p["distance"].as_f64().unwrap(), nearest)
+    };
+    let ((d0, n0), (d1, n1)) = (tip(&same), tip(&moved));
+    println!("cp8: {d0} to {n0} at the images' joints, {d1} to {n1} moved");
+    assert!((n0 - n1).length() > 0.05, "the nearest obstacle of the tool tip stayed at {n0}");
+    // A joint missing from the file is an error naming it.
+    let (ok, _, err) = eval("joint,position\njoint1,0.35\n");
+    assert!(!ok && err.contains("joint2"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The bundled rig with `left` turned by `degrees` about its own `y` axis, written as a rig file.
