@@ -6,6 +6,8 @@ use depthgrid::frame::{Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, QueryOptions, Status};
 use depthgrid::rig::Rig;
+use depthgrid::robot::load_joints_csv;
+use glam::DVec3;
 
 fn main() -> Result<(), depthgrid::Error> {
     // Off line: the rig and its depth grid map (or DepthGridMap::load of a saved one).
@@ -17,13 +19,18 @@ fn main() -> Result<(), depthgrid::Error> {
     eprintln!("{}", choice.reason);
     let mut engine = choice.target.engine(map)?;
 
-    // Per camera frame: depth in metres straight from the drivers (0/NaN/inf = invalid), and
-    // the robot's own depth rendered from its model (0 = no robot there).
-    let frame = Frame::load_dir(&rig, Path::new("assets/bundled/frame"))?;
-    engine.new_frame(&frame, RobotShadow::Thickness { metres: 0.15 })?;
+    // Per frame: each camera's depth (from a driver: Frame::from_slices, metres, 0/NaN/inf =
+    // invalid) and the robot's joint positions, which place its body from the URDF in every camera.
+    let dir = Path::new("assets/bundled/frame");
+    let joints = load_joints_csv(&dir.join("joints.csv"))?; // or JointPositions::set, per joint
+    let robot = rig.robot.as_ref().expect("the bundled rig names its URDF").pose(&joints)?;
+    let frame = Frame::load_images(&rig, dir)?.with_robot_body(&rig, &robot);
+    engine.new_frame(&frame, RobotShadow::Geometry)?;
 
-    // As often as the controller likes: control points in the world frame (metres).
-    let points = [ControlPoint { id: "tool".into(), position: glam::DVec3::new(-0.6, -0.2, 0.33), rho: 0.4 }];
+    // As often as the controller likes: control points in the world frame (metres), here the
+    // tool tip, 0.178 m along the last link.
+    let tip = robot.link_pose("link7").expect("a link of the URDF").transform_point(DVec3::new(0.0, 0.0, 0.178));
+    let points = [ControlPoint { id: "tool".into(), position: tip, rho: 0.4 }];
     let results = engine.evaluate(&points, &QueryOptions::default())?;
     for (point, r) in points.iter().zip(&results) {
         match r.status {
