@@ -63,7 +63,8 @@ fn eval_json_keeps_its_keys() {
             assert!(p.get(key).is_some(), "no points[].{key} in {p}");
         }
         assert_eq!(p["direction"].as_array().map(Vec::len), Some(3));
-        let (d, r, c) = (p["distance"].as_f64().unwrap(), p["radius"].as_f64().unwrap(), p["clearance"].as_f64().unwrap());
+        let (d, r, c) =
+            (p["distance"].as_f64().unwrap(), p["radius"].as_f64().unwrap(), p["clearance"].as_f64().unwrap());
         assert!((c - (d - r)).abs() < 1e-12, "{p}");
         // On the links: the nearest unknown space a few centimetres away, not the link itself.
         assert!(d > 0.5 * r, "{p}");

@@ -10,11 +10,13 @@ use super::joints::JointPositions;
 use crate::scene::rng::SplitMix64;
 
 /// Link `i`'s length (metres) along its z axis; joints alternate about z and y.
-fn link_length(i: usize) -> f64 {
+/// Length of link `i` (from 0) of the synthetic arms (metres).
+pub fn link_length(i: usize) -> f64 {
     0.34 - 0.03 * i as f64
 }
 
-fn link_radius(i: usize) -> f64 {
+/// Radius of link `i` (from 0) of the synthetic arms (metres).
+pub fn link_radius(i: usize) -> f64 {
     0.06 - 0.005 * i as f64
 }
 
