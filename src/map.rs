@@ -105,36 +105,45 @@ impl DepthGridMap {
     pub fn save(&self, path: &Path) -> Result<()> {
         let io = |source| Error::Io { path: path.into(), source };
         let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-        let mut put = |bytes: &[u8]| w.write_all(bytes);
-        (|| {
-            put(MAGIC)?;
-            put(&MAP_FORMAT_VERSION.to_le_bytes())?;
-            put(&self.fingerprint.to_le_bytes())?;
-            put(&(self.secondaries.len() as u32).to_le_bytes())?;
-            for s in &self.secondaries {
-                put(&(s.camera as u32).to_le_bytes())?;
-                put(&(s.corner_rays.len() as u64).to_le_bytes())?;
-                for v in s.origin.iter().chain(s.corner_rays.iter().flatten()) {
-                    put(&v.to_le_bytes())?;
-                }
-                for v in s.visible.iter().flatten() {
-                    put(&v.to_le_bytes())?;
-                }
-            }
-            Ok(())
-        })()
-        .map_err(io)?;
+        w.write_all(&self.to_bytes()).map_err(io)?;
         w.flush().map_err(io)
+    }
+
+    /// The versioned binary format (little-endian) that [`DepthGridMap::save`] writes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(self.memory_bytes() + 64);
+        let mut put = |bytes: &[u8]| out.extend_from_slice(bytes);
+        put(MAGIC);
+        put(&MAP_FORMAT_VERSION.to_le_bytes());
+        put(&self.fingerprint.to_le_bytes());
+        put(&(self.secondaries.len() as u32).to_le_bytes());
+        for s in &self.secondaries {
+            put(&(s.camera as u32).to_le_bytes());
+            put(&(s.corner_rays.len() as u64).to_le_bytes());
+            for v in s.origin.iter().chain(s.corner_rays.iter().flatten()) {
+                put(&v.to_le_bytes());
+            }
+            for v in s.visible.iter().flatten() {
+                put(&v.to_le_bytes());
+            }
+        }
+        out
     }
 
     /// Loads a saved map and checks that it was built for `rig`.
     pub fn load(path: &Path, rig: &Rig) -> Result<Self> {
-        let bad = |message: String| Error::Map { path: path.into(), message };
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
             .map_err(|source| Error::Io { path: path.into(), source })?;
-        let mut r = Reader { bytes: &bytes, at: 0 };
+        Self::from_bytes(&bytes, rig, path)
+    }
+
+    /// Reads a saved map from memory and checks that it was built for `rig`; `path` only names
+    /// the input in errors.
+    pub fn from_bytes(bytes: &[u8], rig: &Rig, path: &Path) -> Result<Self> {
+        let bad = |message: String| Error::Map { path: path.into(), message };
+        let mut r = Reader { bytes, at: 0 };
         let truncated = || bad("file is truncated".into());
         if r.take(8).ok_or_else(truncated)? != MAGIC {
             return Err(bad("not a depthgrid map (wrong magic bytes)".into()));

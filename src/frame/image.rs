@@ -181,24 +181,53 @@ fn find(dir: &Path, camera: &str, suffix: &str) -> Option<PathBuf> {
     ["png", "exr"].iter().map(|ext| dir.join(format!("{camera}{suffix}.{ext}"))).find(|p| p.is_file())
 }
 
+/// A depth image file's encoding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DepthFormat {
+    /// 16-bit grayscale PNG, in units of the camera's `depth_scale` metres.
+    Png16,
+    /// OpenEXR with one 32-bit float channel (`Z`, `Y`, `R` or `depth`, or the only one), metres.
+    ExrF32,
+}
+
+impl DepthFormat {
+    /// The format a file's extension names (`.png`, `.exr`).
+    pub fn from_path(path: &Path) -> Option<Self> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("png") => Some(DepthFormat::Png16),
+            Some("exr") => Some(DepthFormat::ExrF32),
+            _ => None,
+        }
+    }
+}
+
 /// Loads one depth image: a 16-bit grayscale PNG (units of `depth_scale` metres) or a 32-bit
 /// float EXR (metres), checking its size.
 pub fn load_depth(path: &Path, camera: &str, width: u32, height: u32, depth_scale: f64) -> Result<DepthImage> {
     let err = |message: String| Error::Frame { path: path.into(), camera: camera.into(), message };
-    let image = match path.extension().and_then(|e| e.to_str()) {
-        Some("png") => load_png(path, depth_scale).map_err(err)?,
-        Some("exr") => load_exr(path).map_err(err)?,
-        _ => return Err(err("unknown depth image type: expected .png (16-bit) or .exr (32-bit float)".into())),
+    let Some(format) = DepthFormat::from_path(path) else {
+        return Err(err("unknown depth image type: expected .png (16-bit) or .exr (32-bit float)".into()));
     };
+    let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.into(), source })?;
+    let image = decode_depth(&bytes, format, depth_scale, path, camera)?;
     if image.width != width || image.height != height {
         return Err(err(format!("image is {}x{}, the rig says {width}x{height}", image.width, image.height)));
     }
     Ok(image)
 }
 
-fn load_png(path: &Path, depth_scale: f64) -> std::result::Result<DepthImage, String> {
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+/// Decodes a depth image held in memory (`depth_scale`: metres per PNG unit). `path` and
+/// `camera` only name the image in errors; its size is not checked against a rig here.
+pub fn decode_depth(bytes: &[u8], format: DepthFormat, depth_scale: f64, path: &Path, camera: &str) -> Result<DepthImage> {
+    let decoded = match format {
+        DepthFormat::Png16 => decode_png(bytes, depth_scale),
+        DepthFormat::ExrF32 => decode_exr(bytes),
+    };
+    decoded.map_err(|message| Error::Frame { path: path.into(), camera: camera.into(), message })
+}
+
+fn decode_png(bytes: &[u8], depth_scale: f64) -> std::result::Result<DepthImage, String> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::IDENTITY);
     let mut reader = decoder.read_info().map_err(|e| format!("not a readable PNG: {e}"))?;
     let info = reader.info();
@@ -217,7 +246,7 @@ fn load_png(path: &Path, depth_scale: f64) -> std::result::Result<DepthImage, St
     DepthImage::from_metres(width, height, metres).ok_or_else(|| "PNG data is shorter than its header says".into())
 }
 
-fn load_exr(path: &Path) -> std::result::Result<DepthImage, String> {
+fn decode_exr(bytes: &[u8]) -> std::result::Result<DepthImage, String> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()
@@ -226,7 +255,7 @@ fn load_exr(path: &Path) -> std::result::Result<DepthImage, String> {
         .first_valid_layer()
         .all_attributes()
         .non_parallel()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(bytes))
         .map_err(|e| format!("not a readable EXR: {e}"))?;
     let layer = &image.layer_data;
     let size = layer.size;

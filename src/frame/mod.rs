@@ -6,4 +6,4 @@ pub mod holes;
 pub mod image;
 
 pub use evidence::{Evidence, PixelKind, RobotShadow};
-pub use image::{CameraFrame, DepthImage, Frame, load_depth};
+pub use image::{CameraFrame, DepthFormat, DepthImage, Frame, decode_depth, load_depth};
