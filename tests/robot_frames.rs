@@ -52,7 +52,7 @@ fn a_hand_touching_the_arm_where_no_camera_sees_is_reported_near() {
     let (rig, scene, frame) = arm_scene(STATIC_JOINTS, &[Primitive::obstacle(hand), Primitive::obstacle(screen)]);
     for c in &rig.cameras {
         for n in 0..200 {
-            let s = hand.centre + depthgrid::scene::rng::SplitMix64::new(n).unit_vector() * hand.radius;
+            let s = hand.centre + SplitMix64::new(n).unit_vector() * hand.radius;
             assert!(!scene.visible_from(c.world_from_camera.translation, s, 1e-6), "{} sees the hand at {s}", c.name);
         }
     }
