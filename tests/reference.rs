@@ -944,6 +944,18 @@ fn mesh_arm(rng: &mut SplitMix64) -> ArmDraw {
 }
 
 /// `max_nearer`: the share of points allowed nearer than the reference by more than `b_useful`.
+/// Whether some point within `radius` of `x` is exactly unseen by every camera of `rig` and
+/// inside no solid, robot or not (20,000 random draws, fixed seed).
+fn exactly_unseen_within(scene: &Scene, rig: &Rig, x: DVec3, radius: f64) -> bool {
+    let mut rng = SplitMix64::new(0x0005_ee11);
+    (0..20_000).any(|_| {
+        let y = x + rng.unit_vector() * rng.range(0.0, radius);
+        scene.distance_to_robot(y) > 0.0
+            && scene.distance_to_obstacles(y) > 0.0
+            && rig.cameras.iter().all(|c| !scene.visible_from(c.world_from_camera.translation, y, 0.0))
+    })
+}
+
 fn run_robot_scenes(
     seed: u64,
     cameras: &[usize],
@@ -952,7 +964,7 @@ fn run_robot_scenes(
     max_nearer: f64,
 ) {
     let mut rng = SplitMix64::new(seed);
-    let (mut checked, mut on_robot, mut failures, mut nearer) = (0, 0, Vec::new(), Vec::new());
+    let (mut checked, mut on_robot, mut failures, mut nearer, mut explained) = (0, 0, Vec::new(), Vec::new(), 0);
     let (mut worst_farther, mut worst_nearer, mut robot_distance_sum) = (0.0f64, 0.0f64, 0.0);
     for (n, &count) in cameras.iter().enumerate() {
         let ArmDraw { solids: robot, posed, links } = draw_arm(&mut rng);
@@ -1018,6 +1030,7 @@ fn run_robot_scenes(
             if r.status == Status::Obstacle {
                 match d_ref {
                     Some(d) if d <= r.distance + b_useful => {}
+                    _ if r.nearest.is_some_and(|x| exactly_unseen_within(&scene, &rig, x, 0.03)) => explained += 1,
                     _ => nearer.push(format!(
                         "scene {n} point {p}: reference {d_ref:?}, library {r:?}; nearest {:?} from the robot, {:?} from obstacles",
                         r.nearest.map(|x| scene.distance_to_robot(x)),
@@ -1041,10 +1054,13 @@ fn run_robot_scenes(
     );
     assert!(on_robot > 0, "the draw must put points on the robot");
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
-    // Usefulness, a known weakness (README, "The robot's body"): the points much nearer than the
-    // reference read a gray cell right behind a link, just past the robot's exit, that the
-    // secondaries' conservative footprint test (errata item 3) leaves unconfirmed while the
-    // reference sees it free. `max_nearer` is the share measured on these seeds, rounded up.
+    // Usefulness. Behind a link the space hidden from every camera can be a wedge thinner than the
+    // lattice, which the reference misses: a point much nearer than the reference counts as
+    // explained when exactly unseen space (ray casts on the exact solids) lies within 3 cm of
+    // the library's nearest point. The rest read a gray cell right behind a link that the
+    // conservative footprint test (errata item 3) leaves unconfirmed; `max_nearer` is their
+    // share measured on these seeds, rounded up.
+    println!("{explained} points much nearer than the reference explained by exactly unseen space");
     println!("{} points nearer than the reference by more than b_useful:\n{}", nearer.len(), nearer.join("\n"));
     assert!(
         nearer.len() as f64 <= max_nearer * checked as f64,
@@ -1055,12 +1071,12 @@ fn run_robot_scenes(
 
 #[test]
 fn robot_body_from_the_urdf_safe_and_useful_in_random_poses() {
-    // Measured: 2 of 96 points (2 %) much nearer.
-    run_robot_scenes(0x0009_a7a1_0001, &[2, 3, 4, 2, 3, 4], 16, bundled_arm, 0.05);
+    // Measured: 2 of 96 points much nearer, 1 explained, 1 not (1 %).
+    run_robot_scenes(0x0009_a7a1_0001, &[2, 3, 4, 2, 3, 4], 16, bundled_arm, 0.02);
 }
 
 #[test]
 fn mesh_robot_body_safe_and_useful_in_random_poses() {
-    // Measured: 8 of 64 points (12.5 %) much nearer, by up to 0.4 m.
-    run_robot_scenes(0x0009_3e54_0001, &[2, 3, 4, 3], 16, mesh_arm, 0.15);
+    // Measured: 8 of 64 points much nearer, by up to 0.4 m; 6 explained, 2 not (3 %).
+    run_robot_scenes(0x0009_3e54_0001, &[2, 3, 4, 3], 16, mesh_arm, 0.05);
 }

@@ -241,7 +241,13 @@ pub fn load_depth(path: &Path, camera: &str, width: u32, height: u32, depth_scal
 
 /// Decodes a depth image held in memory (`depth_scale`: metres per PNG unit). `path` and
 /// `camera` only name the image in errors; its size is not checked against a rig here.
-pub fn decode_depth(bytes: &[u8], format: DepthFormat, depth_scale: f64, path: &Path, camera: &str) -> Result<DepthImage> {
+pub fn decode_depth(
+    bytes: &[u8],
+    format: DepthFormat,
+    depth_scale: f64,
+    path: &Path,
+    camera: &str,
+) -> Result<DepthImage> {
     let decoded = match format {
         DepthFormat::Png16 => decode_png(bytes, depth_scale),
         DepthFormat::ExrF32 => decode_exr(bytes),
