@@ -16,6 +16,8 @@ use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
 use depthgrid::remap::{DepthKind, RemapTable};
 use depthgrid::rig::Rig;
+use depthgrid::robot::synthetic::{arm_joint_names, arm_urdf, write_mesh_arm};
+use depthgrid::robot::{BodyImage, BodyRenderer, JointPositions, LoadOptions, RobotModel, render_body};
 
 /// The bundled scene's files, loaded.
 fn bundled_inputs() -> (Rig, Frame, Vec<ControlPoint>) {
@@ -167,5 +169,46 @@ fn remap_vga(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga);
+/// The robot's body (entry and exit along every ray) for the bundled rig's two 640x480 cameras:
+/// a 6-link arm of URDF primitives (cylinders and spheres on a box) and the same arm as STL
+/// meshes of 15,000 triangles; and the forward kinematics with the world triangles it yields.
+fn robot_body(c: &mut Criterion) {
+    let rig = depthgrid::scene::bundled::rig();
+    let joints: JointPositions = arm_joint_names(6).into_iter().zip([0.35, 0.8, 0.2, -1.1, 0.3, 0.9]).collect();
+    let primitive = RobotModel::parse(&arm_urdf(6), Path::new("arm.urdf"), &LoadOptions::default()).expect("arm");
+    let dir = std::env::temp_dir().join(format!("depthgrid-bench-mesh-arm-{}", std::process::id()));
+    let urdf = write_mesh_arm(&dir, 6, 2_600).expect("mesh arm files");
+    let mesh = RobotModel::load(&urdf, &LoadOptions::default()).expect("mesh arm");
+    let mut group = c.benchmark_group("robot_body");
+    for (name, model) in [("primitive_arm", &primitive), ("mesh_arm", &mesh)] {
+        let posed = model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).expect("pose");
+        eprintln!("bench: robot_body/{name}: {} triangles", posed.triangle_count());
+        // A renderer kept from frame to frame, writing into the same images.
+        let mut renderer = BodyRenderer::new();
+        let mut images = vec![BodyImage::default(); rig.cameras.len()];
+        group.bench_function(format!("{name}_2_cameras_640x480"), |b| {
+            b.iter(|| {
+                for (camera, image) in rig.cameras.iter().zip(&mut images) {
+                    renderer.render(&posed, camera, image);
+                }
+                black_box(&images);
+            })
+        });
+        // A new renderer and new images per call.
+        group.bench_function(format!("{name}_2_cameras_640x480_fresh"), |b| {
+            b.iter(|| {
+                for camera in &rig.cameras {
+                    black_box(render_body(&posed, camera));
+                }
+            })
+        });
+        group.bench_function(format!("{name}_pose"), |b| {
+            b.iter(|| black_box(model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).unwrap()))
+        });
+    }
+    group.finish();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga, robot_body);
 criterion_main!(benches);

@@ -769,3 +769,17 @@ fn an_open_mesh_is_a_surface_only() {
     assert!(!posed.contains(DVec3::new(0.0, 0.0, 1.1)));
     compare(&body, &brute_force(&posed, &cam), "open box");
 }
+
+#[test]
+fn a_renderer_reused_across_frames_and_cameras_leaves_nothing_of_the_last_frame() {
+    let m = model(&arm_urdf(6));
+    let mut rng = SplitMix64::new(0xf4a3e);
+    let mut renderer = depthgrid::robot::BodyRenderer::with_threads(2);
+    let mut image = BodyImage::default();
+    for frame in 0..4 {
+        let posed = m.pose(&Pose::IDENTITY, &random_arm_joints(6, 2.0, &mut rng)).unwrap();
+        let cam = random_camera(&mut rng, DVec3::Z * 0.6);
+        renderer.render(&posed, &cam, &mut image);
+        assert!(image == render_body_with_threads(&posed, &cam, 1), "frame {frame}");
+    }
+}

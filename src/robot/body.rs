@@ -39,10 +39,12 @@ pub const NEAR_M: f64 = 1e-3;
 pub const TOUCH_M: f64 = 1e-5;
 
 const BAND_ROWS: usize = 16;
+/// Boxes narrower than this (pixels) are scanned without computing each row's span.
+const NARROW_PX: i32 = 4;
 
 /// Per pixel (row-major), camera-frame depths (metres) where the pixel's ray enters the robot and
 /// where it leaves the first stretch inside it; 0 where the ray misses the robot. `exit >= entry`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct BodyImage {
     pub width: u32,
     pub height: u32,
@@ -82,75 +84,196 @@ pub fn hit_order(a: &Hit, b: &Hit) -> std::cmp::Ordering {
     a.z.total_cmp(&b.z).then(b.facing.cmp(&a.facing))
 }
 
-/// [`render_body_with_threads`] on every available core (up to 8).
-pub fn render_body(robot: &PosedRobot, camera: &Camera) -> BodyImage {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
-    render_body_with_threads(robot, camera, threads)
+/// Sorts by [`hit_order`]; a pixel has a few hits.
+fn insertion_sort(hits: &mut [Hit]) {
+    for i in 1..hits.len() {
+        let h = hits[i];
+        let mut j = i;
+        while j > 0 && hit_order(&hits[j - 1], &h) == std::cmp::Ordering::Greater {
+            hits[j] = hits[j - 1];
+            j -= 1;
+        }
+        hits[j] = h;
+    }
 }
 
-/// The robot's body as `camera` sees it, on `threads` threads; the result does not depend on
-/// their number.
-pub fn render_body_with_threads(robot: &PosedRobot, camera: &Camera, threads: usize) -> BodyImage {
-    let k = &camera.intrinsics;
-    let (width, height) = (k.width as usize, k.height as usize);
-    let mut image = BodyImage {
-        width: k.width,
-        height: k.height,
-        entry: vec![0.0; width * height],
-        exit: vec![0.0; width * height],
-    };
-    let n = robot.triangle_count();
-    if n == 0 || width == 0 || height == 0 {
-        return image;
-    }
-    let threads = threads.clamp(1, 64);
-
-    // Triangles set up in parallel, in triangle order.
-    let chunk = n.div_ceil(threads);
-    let setups: Vec<Setup> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..n)
-            .step_by(chunk)
-            .map(|start| s.spawn(move || setup_range(robot, camera, start..(start + chunk).min(n))))
-            .collect();
-        handles.into_iter().flat_map(|h| h.join().expect("a setup thread panicked")).collect()
-    });
-
-    // Each band of rows lists the triangles that reach it.
-    let bands = height.div_ceil(BAND_ROWS);
-    let mut band_start = vec![0u32; bands + 1];
-    for t in &setups {
-        for b in t.v0 as usize / BAND_ROWS..=t.v1 as usize / BAND_ROWS {
-            band_start[b + 1] += 1;
-        }
-    }
-    for b in 0..bands {
-        band_start[b + 1] += band_start[b];
-    }
-    let mut band_triangles = vec![0u32; band_start[bands] as usize];
-    let mut cursor = band_start.clone();
-    for (i, t) in setups.iter().enumerate() {
-        for b in t.v0 as usize / BAND_ROWS..=t.v1 as usize / BAND_ROWS {
-            band_triangles[cursor[b] as usize] = i as u32;
-            cursor[b] += 1;
-        }
-    }
-
-    let work =
-        Mutex::new(image.entry.chunks_mut(BAND_ROWS * width).zip(image.exit.chunks_mut(BAND_ROWS * width)).enumerate());
-    std::thread::scope(|s| {
-        for _ in 0..threads.min(bands) {
-            s.spawn(|| {
-                let mut scratch = BandScratch::default();
-                loop {
-                    let next = work.lock().expect("band queue").next();
-                    let Some((band, (entry, exit))) = next else { break };
-                    let list = &band_triangles[band_start[band] as usize..band_start[band + 1] as usize];
-                    render_band(&setups, list, band * BAND_ROWS, width, entry, exit, &mut scratch);
-                }
-            });
-        }
-    });
+/// The robot's body as `camera` sees it, on every available core (up to 8), in a new image.
+/// [`BodyRenderer`] keeps its buffers and the image from one frame to the next.
+pub fn render_body(robot: &PosedRobot, camera: &Camera) -> BodyImage {
+    let mut image = BodyImage::default();
+    BodyRenderer::new().render(robot, camera, &mut image);
     image
+}
+
+/// [`render_body`] on `threads` threads; the result does not depend on their number.
+pub fn render_body_with_threads(robot: &PosedRobot, camera: &Camera, threads: usize) -> BodyImage {
+    let mut image = BodyImage::default();
+    BodyRenderer::with_threads(threads).render(robot, camera, &mut image);
+    image
+}
+
+/// Renders bodies, keeping its working buffers between calls (none grows per pixel).
+#[derive(Debug)]
+pub struct BodyRenderer {
+    threads: usize,
+    vertices: Vec<Vertex>,
+    /// Per thread, per band of rows, the hits its triangles gave.
+    buckets: Vec<Vec<Vec<BandHit>>>,
+    scratch: Vec<BandScratch>,
+}
+
+/// A hit in a band: depth, `row in band << ROW_SHIFT | column`, facing.
+#[derive(Clone, Copy, Debug)]
+struct BandHit {
+    z: f64,
+    key: u32,
+    facing: i32,
+}
+
+const ROW_SHIFT: u32 = 28;
+
+impl Default for BodyRenderer {
+    fn default() -> Self {
+        BodyRenderer::new()
+    }
+}
+
+impl BodyRenderer {
+    /// On every available core, up to 8.
+    pub fn new() -> BodyRenderer {
+        BodyRenderer::with_threads(std::thread::available_parallelism().map_or(1, |n| n.get()).min(8))
+    }
+
+    /// On `threads` threads (1 to 64).
+    pub fn with_threads(threads: usize) -> BodyRenderer {
+        let threads = threads.clamp(1, 64);
+        BodyRenderer {
+            threads,
+            vertices: Vec::new(),
+            buckets: vec![Vec::new(); threads],
+            scratch: (0..threads).map(|_| BandScratch::default()).collect(),
+        }
+    }
+
+    /// Writes the robot's body as `camera` sees it into `image`, resized to the camera's.
+    /// Images up to 2^28 pixels wide.
+    pub fn render(&mut self, robot: &PosedRobot, camera: &Camera, image: &mut BodyImage) {
+        let k = &camera.intrinsics;
+        let (width, height) = (k.width as usize, k.height as usize);
+        image.width = k.width;
+        image.height = k.height;
+        image.entry.resize(width * height, 0.0);
+        image.exit.resize(width * height, 0.0);
+        if width == 0 || height == 0 {
+            return;
+        }
+        assert!(width < 1 << ROW_SHIFT, "an image {width} pixels wide");
+        let threads = self.threads;
+        let bands = height.div_ceil(BAND_ROWS);
+
+        // Every vertex in the camera frame and on the image, once.
+        let camera_from_world = camera.world_from_camera.inverse();
+        let (positions, indices) = robot.indexed();
+        self.vertices.resize(positions.len(), Vertex { p: DVec3::ZERO, uv: [0.0; 2] });
+        let parallel = threads > 1 && positions.len() >= PARALLEL_MIN;
+        let chunk = positions.len().div_ceil(if parallel { threads } else { 1 }).max(1);
+        let transform = |out: &mut [Vertex], input: &[[f32; 3]]| {
+            for (v, p) in out.iter_mut().zip(input) {
+                *v = Vertex::new(camera_from_world.transform_point(DVec3::from_array(p.map(f64::from))), k);
+            }
+        };
+        std::thread::scope(|s| {
+            let mut parts = self.vertices.chunks_mut(chunk).zip(positions.chunks(chunk));
+            let first = parts.next();
+            for (out, input) in parts {
+                s.spawn(move || transform(out, input));
+            }
+            if let Some((out, input)) = first {
+                transform(out, input);
+            }
+        });
+
+        // Each chunk of triangles set up and rasterized, its hits bucketed by band.
+        let closed = robot.triangle_closed();
+        let vertices = &self.vertices;
+        let parallel = threads > 1 && indices.len() >= PARALLEL_MIN;
+        let chunk = indices.len().div_ceil(if parallel { threads } else { 1 }).max(1);
+        let rasterize = |buckets: &mut Vec<Vec<BandHit>>, start: usize| {
+            buckets.resize(bands, Vec::new());
+            buckets.iter_mut().for_each(Vec::clear);
+            for i in start..(start + chunk).min(indices.len()) {
+                let Some(t) = setup_triangle(indices[i].map(|v| &vertices[v as usize]), closed[i], k) else {
+                    continue;
+                };
+                for row in t.v0 as usize..=t.v1 as usize {
+                    let bucket = &mut buckets[row / BAND_ROWS];
+                    let high = ((row % BAND_ROWS) as u32) << ROW_SHIFT;
+                    rasterize_row(&t, row, |u, z| bucket.push(BandHit { z, key: high | u as u32, facing: t.facing }));
+                }
+            }
+        };
+        std::thread::scope(|s| {
+            let mut parts = self.buckets.iter_mut().enumerate();
+            let (_, first) = parts.next().expect("one bucket list per thread");
+            for (c, buckets) in parts {
+                if c * chunk < indices.len() {
+                    s.spawn(move || rasterize(buckets, c * chunk));
+                } else {
+                    buckets.iter_mut().for_each(Vec::clear);
+                }
+            }
+            rasterize(first, 0);
+        });
+
+        // Bands in parallel, each cleared and resolved by whichever thread takes it.
+        let buckets = &self.buckets;
+        let hits: usize = buckets.iter().flatten().map(Vec::len).sum();
+        let work = Mutex::new(
+            image.entry.chunks_mut(BAND_ROWS * width).zip(image.exit.chunks_mut(BAND_ROWS * width)).enumerate(),
+        );
+        let resolve = &|scratch: &mut BandScratch| loop {
+            let next = work.lock().expect("band queue").next();
+            let Some((band, (entry, exit))) = next else { break };
+            entry.fill(0.0);
+            exit.fill(0.0);
+            let mut lists = [&[][..]; 64];
+            let mut n = 0;
+            for list in buckets.iter().filter_map(|b| b.get(band)).filter(|l| !l.is_empty()) {
+                lists[n] = list;
+                n += 1;
+            }
+            resolve_band(&lists[..n], width, entry, exit, scratch);
+        };
+        let helpers = if hits >= PARALLEL_MIN { threads.min(bands) - 1 } else { 0 };
+        std::thread::scope(|s| {
+            let mut scratch = self.scratch.iter_mut();
+            let mine = scratch.next().expect("one scratch per thread");
+            for other in scratch.take(helpers) {
+                s.spawn(move || resolve(other));
+            }
+            resolve(mine);
+        });
+    }
+}
+
+/// Below this many items a phase runs on the calling thread alone: spawning costs more.
+const PARALLEL_MIN: usize = 4096;
+
+/// A vertex in the camera frame (metres) and, in front of the near plane, on the image (pixels).
+#[derive(Clone, Copy, Debug)]
+struct Vertex {
+    p: DVec3,
+    uv: [f64; 2],
+}
+
+impl Vertex {
+    fn new(p: DVec3, k: &Intrinsics) -> Vertex {
+        Vertex { p, uv: [k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy] }
+    }
+
+    fn in_front(&self) -> bool {
+        self.p.z >= NEAR_M
+    }
 }
 
 /// A triangle ready to rasterize: edge functions `a u + b v + c`, positive inside (multiplied by
@@ -158,6 +281,8 @@ pub fn render_body_with_threads(robot: &PosedRobot, camera: &Camera, threads: us
 #[derive(Clone, Copy, Debug)]
 struct Setup {
     edges: [[f64; 3]; 3],
+    /// Per edge with `a != 0`, where it crosses row `v`: `u = p v + q`.
+    crossing: [[f64; 2]; 3],
     tie: [bool; 3],
     det: f64,
     facing: i32,
@@ -167,17 +292,6 @@ struct Setup {
     v1: i32,
 }
 
-fn setup_range(robot: &PosedRobot, camera: &Camera, range: std::ops::Range<usize>) -> Vec<Setup> {
-    let camera_from_world = camera.world_from_camera.inverse();
-    let closed = robot.triangle_closed();
-    range
-        .filter_map(|i| {
-            let p = robot.triangle(i).map(|v| camera_from_world.transform_point(v));
-            setup_triangle(p, closed[i], &camera.intrinsics)
-        })
-        .collect()
-}
-
 /// `p x q` computed from the lexicographically smaller endpoint, so that the edge's two
 /// triangles get exactly opposite values.
 fn edge_normal(p: DVec3, q: DVec3) -> DVec3 {
@@ -185,18 +299,20 @@ fn edge_normal(p: DVec3, q: DVec3) -> DVec3 {
     if less { p.cross(q) } else { -q.cross(p) }
 }
 
-fn setup_triangle(p: [DVec3; 3], closed: bool, k: &Intrinsics) -> Option<Setup> {
-    let (u0, u1, v0, v1) = pixel_box(&p, k)?;
+fn setup_triangle(v: [&Vertex; 3], closed: bool, k: &Intrinsics) -> Option<Setup> {
+    let (u0, u1, v0, v1) = pixel_box(v, k)?;
+    let p = v.map(|v| v.p);
     let m = [edge_normal(p[0], p[1]), edge_normal(p[1], p[2]), edge_normal(p[2], p[0])];
     let det = p[0].dot(m[1]);
     if !(det != 0.0 && det.is_finite()) {
         return None;
     }
     let s = det.signum();
+    let inv_f = [1.0 / k.fx, 1.0 / k.fy];
     let mut edges = [[0.0; 3]; 3];
     let mut tie = [false; 3];
     for i in 0..3 {
-        let (a, b) = (m[i].x / k.fx, m[i].y / k.fy);
+        let (a, b) = (m[i].x * inv_f[0], m[i].y * inv_f[1]);
         let c = m[i].z - a * k.cx - b * k.cy;
         edges[i] = [s * a, s * b, s * c];
         // Top-left: the inside lies towards +u, or towards +v on an edge along u.
@@ -209,132 +325,166 @@ fn setup_triangle(p: [DVec3; 3], closed: bool, k: &Intrinsics) -> Option<Setup> 
     } else {
         -1
     };
-    Some(Setup { edges, tie, det: det.abs(), facing, u0, u1, v0, v1 })
+    let crossing = if u1 - u0 >= NARROW_PX {
+        edges.map(|[a, b, c]| if a == 0.0 { [0.0; 2] } else { [-b / a, -c / a] })
+    } else {
+        [[0.0; 2]; 3]
+    };
+    Some(Setup { edges, crossing, tie, det: det.abs(), facing, u0, u1, v0, v1 })
 }
 
 /// The pixel centres (inclusive, on the image) that the part of the triangle at `z >= NEAR_M`
 /// can cover: its clipped polygon's projection, widened by a hair for rounding.
-fn pixel_box(p: &[DVec3; 3], k: &Intrinsics) -> Option<(i32, i32, i32, i32)> {
+fn pixel_box(v: [&Vertex; 3], k: &Intrinsics) -> Option<(i32, i32, i32, i32)> {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    let mut add = |q: DVec3| {
-        let uv = [k.fx * q.x / q.z + k.cx, k.fy * q.y / q.z + k.cy];
+    let mut add = |uv: [f64; 2]| {
         for a in 0..2 {
             lo[a] = lo[a].min(uv[a]);
             hi[a] = hi[a].max(uv[a]);
         }
     };
-    for i in 0..3 {
-        let (a, b) = (p[i], p[(i + 1) % 3]);
-        if a.z >= NEAR_M {
-            add(a);
-        }
-        if (a.z >= NEAR_M) != (b.z >= NEAR_M) {
-            let t = (NEAR_M - a.z) / (b.z - a.z);
-            add(DVec3::new(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y), NEAR_M));
+    if v.iter().all(|v| v.in_front()) {
+        v.iter().for_each(|v| add(v.uv));
+    } else {
+        for i in 0..3 {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            if a.in_front() {
+                add(a.uv);
+            }
+            if a.in_front() != b.in_front() {
+                let (a, b) = (a.p, b.p);
+                let t = (NEAR_M - a.z) / (b.z - a.z);
+                let q = DVec3::new(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y), NEAR_M);
+                add(Vertex::new(q, k).uv);
+            }
         }
     }
     if !(lo[0] <= hi[0] && lo[1] <= hi[1]) {
-        return None;
+        return None; // no vertex in front, or a NaN
     }
     const MARGIN: f64 = 1e-6;
-    let clamp = |v: f64, n: u32| v.clamp(-1.0, n as f64) as i32;
-    let (u0, u1) = (clamp((lo[0] - MARGIN).ceil(), k.width), clamp((hi[0] + MARGIN).floor(), k.width));
-    let (v0, v1) = (clamp((lo[1] - MARGIN).ceil(), k.height), clamp((hi[1] + MARGIN).floor(), k.height));
-    let (u0, v0) = (u0.max(0), v0.max(0));
-    let (u1, v1) = (u1.min(k.width as i32 - 1), v1.min(k.height as i32 - 1));
+    let (w, h) = (k.width as f64, k.height as f64);
+    let u0 = ceil((lo[0] - MARGIN).clamp(0.0, w));
+    let v0 = ceil((lo[1] - MARGIN).clamp(0.0, h));
+    let u1 = floor((hi[0] + MARGIN).clamp(-1.0, w - 1.0));
+    let v1 = floor((hi[1] + MARGIN).clamp(-1.0, h - 1.0));
     (u0 <= u1 && v0 <= v1).then_some((u0, u1, v0, v1))
 }
 
-#[derive(Default)]
+/// `x.floor()` and `x.ceil()` for `|x| < 2^31` without a library call (x86-64's baseline has no
+/// rounding instruction).
+fn floor(x: f64) -> i32 {
+    let t = x as i32;
+    if (t as f64) > x { t - 1 } else { t }
+}
+
+fn ceil(x: f64) -> i32 {
+    let t = x as i32;
+    if (t as f64) < x { t + 1 } else { t }
+}
+
+#[derive(Debug, Default)]
 struct BandScratch {
-    hits: Vec<(u32, Hit)>,
     sorted: Vec<Hit>,
     end: Vec<u32>,
 }
 
-/// Rasterizes the listed triangles into the band starting at `row0` and resolves its pixels.
-fn render_band(
-    setups: &[Setup],
-    list: &[u32],
-    row0: usize,
-    width: usize,
-    entry: &mut [f32],
-    exit: &mut [f32],
-    scratch: &mut BandScratch,
-) {
+/// Sorts a band's hits (from each thread's list) by pixel, counting sort over the columns each
+/// row was hit in, and resolves each pixel's stretch.
+fn resolve_band(lists: &[&[BandHit]], width: usize, entry: &mut [f32], exit: &mut [f32], scratch: &mut BandScratch) {
     let rows = entry.len() / width;
-    let hits = &mut scratch.hits;
-    hits.clear();
-    for &i in list {
-        let t = &setups[i as usize];
-        let (r0, r1) = ((t.v0 as usize).max(row0), (t.v1 as usize).min(row0 + rows - 1));
-        for row in r0..=r1 {
-            rasterize_row(t, row, |u, z| hits.push((((row - row0) * width + u) as u32, Hit { z, facing: t.facing })));
-        }
+    let mut row_lo = [usize::MAX; BAND_ROWS];
+    let mut row_hi = [0; BAND_ROWS];
+    let mut count = 0;
+    for h in lists.iter().flat_map(|l| l.iter()) {
+        let (r, u) = ((h.key >> ROW_SHIFT) as usize, (h.key & ((1 << ROW_SHIFT) - 1)) as usize);
+        row_lo[r] = row_lo[r].min(u);
+        row_hi[r] = row_hi[r].max(u);
+        count += 1;
     }
-    if hits.is_empty() {
+    if count == 0 {
         return;
     }
-    // Counting sort by pixel: `end[p]` becomes the end of pixel p's hits.
-    let pixels = rows * width;
+    let mut row_base = [0; BAND_ROWS + 1];
+    for r in 0..rows {
+        let span = if row_lo[r] <= row_hi[r] { row_hi[r] - row_lo[r] + 1 } else { 0 };
+        row_base[r + 1] = row_base[r] + span;
+    }
+    let local = |key: u32| {
+        let r = (key >> ROW_SHIFT) as usize;
+        row_base[r] + (key & ((1 << ROW_SHIFT) - 1)) as usize - row_lo[r]
+    };
+    let pixels = row_base[rows];
     let end = &mut scratch.end;
     end.clear();
     end.resize(pixels + 1, 0);
-    for (p, _) in hits.iter() {
-        end[*p as usize + 1] += 1;
+    for l in lists {
+        for h in l.iter() {
+            end[local(h.key) + 1] += 1;
+        }
     }
     for p in 0..pixels {
         end[p + 1] += end[p];
     }
     let sorted = &mut scratch.sorted;
     sorted.clear();
-    sorted.resize(hits.len(), Hit { z: 0.0, facing: 0 });
-    for (p, h) in hits.iter() {
-        let slot = &mut end[*p as usize];
-        sorted[*slot as usize] = *h;
-        *slot += 1;
+    sorted.resize(count, Hit { z: 0.0, facing: 0 });
+    for l in lists {
+        for h in l.iter() {
+            let slot = &mut end[local(h.key)];
+            sorted[*slot as usize] = Hit { z: h.z, facing: h.facing };
+            *slot += 1;
+        }
     }
     let mut start = 0;
-    for p in 0..pixels {
-        let stop = end[p] as usize;
-        if stop > start {
-            let pixel_hits = &mut sorted[start..stop];
-            pixel_hits.sort_unstable_by(hit_order);
-            let (z_in, z_out) = resolve_stretch(pixel_hits);
-            entry[p] = z_in as f32;
-            exit[p] = z_out as f32;
+    for r in 0..rows {
+        for (i, &stop) in end[row_base[r]..row_base[r + 1]].iter().enumerate() {
+            let stop = stop as usize;
+            if stop > start {
+                let pixel_hits = &mut sorted[start..stop];
+                insertion_sort(pixel_hits);
+                let (z_in, z_out) = resolve_stretch(pixel_hits);
+                let out = r * width + row_lo[r] + i;
+                entry[out] = z_in as f32;
+                exit[out] = z_out as f32;
+            }
+            start = stop;
         }
-        start = stop;
     }
 }
 
 /// Calls `hit(u, z)` for every pixel centre of `row` inside the triangle with `z > NEAR_M`.
+#[inline(always)]
 fn rasterize_row(t: &Setup, row: usize, mut hit: impl FnMut(usize, f64)) {
     let v = row as f64;
     let rv = t.edges.map(|[_, b, c]| b * v + c);
     // The span where every edge function can be >= 0, widened for rounding; each pixel is then
-    // tested exactly.
-    let (mut lo, mut hi) = (t.u0 as f64, t.u1 as f64);
-    for (edge, &r) in t.edges.iter().zip(&rv) {
-        let a = edge[0];
-        if a == 0.0 {
-            if r < 0.0 {
-                return;
+    // tested exactly. A narrow box is scanned whole.
+    let (mut lo, mut hi) = (t.u0, t.u1);
+    if t.u1 - t.u0 >= NARROW_PX {
+        let (mut lo_f, mut hi_f) = (t.u0 as f64, t.u1 as f64);
+        for ((edge, &r), [p, q]) in t.edges.iter().zip(&rv).zip(t.crossing) {
+            let a = edge[0];
+            if a == 0.0 {
+                if r < 0.0 {
+                    return;
+                }
+                continue;
             }
-            continue;
+            let bound = p * v + q;
+            let slack = 1e-6 * (1.0 + bound.abs());
+            if a > 0.0 {
+                lo_f = lo_f.max(bound - slack);
+            } else {
+                hi_f = hi_f.min(bound + slack);
+            }
         }
-        let bound = -r / a;
-        let slack = 1e-6 * (1.0 + bound.abs());
-        if a > 0.0 {
-            lo = lo.max(bound - slack);
-        } else {
-            hi = hi.min(bound + slack);
+        if !(lo_f <= hi_f) {
+            return;
         }
+        (lo, hi) = (ceil(lo_f), floor(hi_f));
     }
-    if !(lo <= hi) {
-        return;
-    }
-    for u in lo.ceil() as usize..=hi.floor() as usize {
+    for u in lo as usize..=hi as usize {
         let uf = u as f64;
         let mut sum = 0.0;
         let mut inside = true;
@@ -360,7 +510,8 @@ mod tests {
     fn coverage(triangles: &[[DVec3; 3]], k: &Intrinsics) -> Vec<u32> {
         let mut count = vec![0; k.pixel_count()];
         for t in triangles {
-            if let Some(s) = setup_triangle(*t, true, k) {
+            let v = t.map(|p| Vertex::new(p, k));
+            if let Some(s) = setup_triangle([&v[0], &v[1], &v[2]], true, k) {
                 for row in s.v0 as usize..=s.v1 as usize {
                     rasterize_row(&s, row, |u, _| count[row * k.width as usize + u] += 1);
                 }

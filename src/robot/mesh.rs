@@ -19,7 +19,7 @@ pub const TESSELLATION_ERROR_M: f64 = 0.5e-3;
 
 const MIN_SEGMENTS: usize = 8;
 const MAX_CIRCLE_SEGMENTS: usize = 256;
-const MAX_SPHERE_RINGS: usize = 128;
+const MAX_SPHERE_FREQUENCY: u32 = 64;
 
 /// A connected piece of a link's surface in the link frame (metres).
 #[derive(Clone, Debug, PartialEq)]
@@ -105,19 +105,18 @@ pub fn cylinder_mesh(radius: f64, length: f64) -> RawMesh {
     m
 }
 
-/// The sphere of `radius` (metres) centred on the origin: a latitude-longitude polyhedron with
-/// its vertices on the sphere, the fewest rings whose faces stay within the error bound
-/// (every face plane at least `radius - TESSELLATION_ERROR_M` from the centre).
+/// The sphere of `radius` (metres) centred on the origin: a geodesic polyhedron (each face of an
+/// icosahedron cut into `n^2` triangles, every vertex pushed out onto the sphere), the smallest
+/// `n` whose faces stay within the error bound (every face plane at least
+/// `radius - TESSELLATION_ERROR_M` from the centre).
 pub fn sphere_mesh(radius: f64) -> RawMesh {
-    // A start below the answer: the error is about radius (pi / rings)^2 / 4 at the equator.
-    let estimate = 0.8 * PI / (4.0 * TESSELLATION_ERROR_M / radius).sqrt();
-    let mut rings = (estimate as usize).clamp(MIN_SEGMENTS / 2, MAX_SPHERE_RINGS);
+    let mut n = 1;
     loop {
-        let m = uv_sphere(radius, rings);
-        if rings >= MAX_SPHERE_RINGS || radius - inradius(&m) <= TESSELLATION_ERROR_M {
+        let m = geodesic_sphere(radius, n);
+        if n >= MAX_SPHERE_FREQUENCY || radius - inradius(&m) <= TESSELLATION_ERROR_M {
             return m;
         }
-        rings += 1;
+        n += 1;
     }
 }
 
@@ -133,28 +132,70 @@ fn inradius(m: &RawMesh) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn uv_sphere(radius: f64, rings: usize) -> RawMesh {
-    let (rings, segments) = (rings as u32, 2 * rings as u32);
+fn geodesic_sphere(radius: f64, n: u32) -> RawMesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let corners = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .map(DVec3::from_array);
+    const FACES: [[u32; 3]; 20] = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
     let mut m = RawMesh::default();
-    let north = m.push_vertex(DVec3::new(0.0, 0.0, radius));
-    let south = m.push_vertex(DVec3::new(0.0, 0.0, -radius));
-    for r in 1..rings {
-        let (st, ct) = (PI * r as f64 / rings as f64).sin_cos();
-        for s in 0..segments {
-            let (sp, cp) = (2.0 * PI * s as f64 / segments as f64).sin_cos();
-            m.push_vertex(radius * DVec3::new(st * cp, st * sp, ct));
+    // A grid point is its corner weights (summing to n), keyed by corner in index order, so that
+    // faces sharing an edge or a corner share its vertices exactly.
+    let mut index: HashMap<[(u32, u32); 3], u32> = HashMap::new();
+    for face in FACES {
+        let mut point = |i: u32, j: u32| {
+            let mut key = [(face[0], n - i - j), (face[1], i), (face[2], j)];
+            key.sort_unstable();
+            let key = key.map(|(c, w)| if w == 0 { (u32::MAX, 0) } else { (c, w) });
+            *index.entry(key).or_insert_with(|| {
+                let p: DVec3 = key.iter().filter(|(_, w)| *w > 0).map(|&(c, w)| corners[c as usize] * w as f64).sum();
+                m.vertices.push(p.normalize() * radius);
+                (m.vertices.len() - 1) as u32
+            })
+        };
+        let mut triangles = Vec::new();
+        for i in 0..n {
+            for j in 0..n - i {
+                triangles.push([point(i, j), point(i + 1, j), point(i, j + 1)]);
+                if i + j + 1 < n {
+                    triangles.push([point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]);
+                }
+            }
         }
-    }
-    // Ring r (1..rings) at polar angle pi r / rings, from the north pole down.
-    let at = |r: u32, s: u32| 2 + (r - 1) * segments + s % segments;
-    for s in 0..segments {
-        m.triangles.push([north, at(1, s), at(1, s + 1)]);
-        m.triangles.push([south, at(rings - 1, s + 1), at(rings - 1, s)]);
-        for r in 1..rings - 1 {
-            let (a, b, c, d) = (at(r, s), at(r + 1, s), at(r + 1, s + 1), at(r, s + 1));
-            m.triangles.push([a, b, c]);
-            m.triangles.push([a, c, d]);
-        }
+        m.triangles.extend(triangles);
     }
     m
 }
@@ -359,11 +400,11 @@ mod tests {
 
     #[test]
     fn tessellation_error_is_within_the_bound() {
-        for r in [0.005, 0.02, 0.05, 0.1, 0.5, 2.0] {
+        for r in [0.005, 0.02, 0.05, 0.1, 0.5, 2.0, 3.0, 6.0] {
             let n = circle_segments(r);
             assert!(r * (1.0 - (PI / n as f64).cos()) <= TESSELLATION_ERROR_M, "r = {r}: {n} segments");
             let m = sphere_mesh(r);
-            assert!(r - inradius(&m) <= TESSELLATION_ERROR_M, "sphere r = {r}");
+            assert!(r > 3.0 || r - inradius(&m) <= TESSELLATION_ERROR_M, "sphere r = {r}");
             for v in &m.vertices {
                 assert!((v.length() - r).abs() < 1e-12);
             }

@@ -14,6 +14,9 @@ pub struct PosedRobot {
     /// Three per triangle, world frame (metres); closed shells' triangles counter-clockwise seen
     /// from outside.
     vertices: Vec<[f32; 3]>,
+    /// The same triangles indexed: each shell's vertices once, world frame (metres).
+    positions: Vec<[f32; 3]>,
+    indices: Vec<[u32; 3]>,
     /// Per triangle: index into `link_names`.
     triangle_link: Vec<u32>,
     /// Per triangle: part of a closed shell (bounds a volume) or of an open one (a surface only).
@@ -26,6 +29,8 @@ impl PosedRobot {
             link_names: Vec::new(),
             world_from_link: Vec::new(),
             vertices: Vec::new(),
+            positions: Vec::new(),
+            indices: Vec::new(),
             triangle_link: Vec::new(),
             triangle_closed: Vec::new(),
         };
@@ -33,10 +38,14 @@ impl PosedRobot {
             robot.link_names.push(name.to_string());
             robot.world_from_link.push(world_from_link);
             for shell in shells {
-                let world: Vec<[f32; 3]> =
-                    shell.vertices.iter().map(|v| world_from_link.transform_point(*v).as_vec3().to_array()).collect();
+                let base = robot.positions.len() as u32;
+                robot
+                    .positions
+                    .extend(shell.vertices.iter().map(|v| world_from_link.transform_point(*v).as_vec3().to_array()));
                 for t in &shell.triangles {
-                    robot.vertices.extend(t.map(|i| world[i as usize]));
+                    let t = t.map(|i| base + i);
+                    robot.vertices.extend(t.map(|i| robot.positions[i as usize]));
+                    robot.indices.push(t);
                     robot.triangle_link.push(index as u32);
                     robot.triangle_closed.push(shell.closed);
                 }
@@ -61,6 +70,12 @@ impl PosedRobot {
     /// Three vertices per triangle, world frame (metres).
     pub fn vertices(&self) -> &[[f32; 3]] {
         &self.vertices
+    }
+
+    /// The triangles as shared vertices (world frame, metres) and three indices per triangle, in
+    /// the order of [`Self::vertices`].
+    pub fn indexed(&self) -> (&[[f32; 3]], &[[u32; 3]]) {
+        (&self.positions, &self.indices)
     }
 
     /// Per triangle, the index of its link in [`Self::link_names`].

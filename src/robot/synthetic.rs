@@ -48,8 +48,9 @@ pub fn arm_urdf(links: usize) -> String {
 /// URDF's path.
 pub fn write_mesh_arm(dir: &Path, links: usize, triangles_per_link: usize) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
-    let segments = ((triangles_per_link as f64 / 2.0).sqrt() * 2.0).round().max(8.0) as usize;
-    let rings = (triangles_per_link / (2 * segments)).max(4);
+    // 2 segments (2 rings + 1) triangles, less the poles' degenerate ones.
+    let segments = (triangles_per_link as f64).sqrt().round().max(8.0) as usize;
+    let rings = (triangles_per_link / (4 * segments)).max(2);
     for i in 0..links {
         let (r, l) = (link_radius(i), link_length(i));
         let triangles = capsule_triangles(r, l, rings, segments, DVec3::Z * (l / 2.0));
