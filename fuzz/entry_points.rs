@@ -35,10 +35,15 @@ pub fn rig(bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// A depth image decoded from memory as `format` (millimetre PNG units); an accepted image
-/// holds one finite positive value or `0` (invalid) per pixel.
+/// The size the depth image target expects (the kept corpus's images are this size).
+pub const IMAGE_SIZE: (u32, u32) = (4, 3);
+
+/// A depth image decoded from memory as `format` (millimetre PNG units) for a camera of
+/// [`IMAGE_SIZE`]; an accepted image has that size and one finite positive value or `0`
+/// (invalid) per pixel.
 pub fn depth_image(bytes: &[u8], format: DepthFormat) -> Result<()> {
-    let image = decode_depth(bytes, format, 0.001, Path::new("<fuzz image>"), "fuzz")?;
+    let image = decode_depth(bytes, format, 0.001, IMAGE_SIZE, Path::new("<fuzz image>"), "fuzz")?;
+    assert_eq!((image.width, image.height), IMAGE_SIZE, "the size asked for");
     assert_eq!(image.metres.len(), image.width as usize * image.height as usize, "pixel count");
     assert!(image.metres.iter().all(|v| *v == 0.0 || (v.is_finite() && *v > 0.0)), "a pixel is neither valid nor 0");
     Ok(())

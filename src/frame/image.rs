@@ -202,31 +202,42 @@ impl DepthFormat {
 }
 
 /// Loads one depth image: a 16-bit grayscale PNG (units of `depth_scale` metres) or a 32-bit
-/// float EXR (metres), checking its size.
+/// float EXR (metres), of `width` x `height` pixels.
 pub fn load_depth(path: &Path, camera: &str, width: u32, height: u32, depth_scale: f64) -> Result<DepthImage> {
-    let err = |message: String| Error::Frame { path: path.into(), camera: camera.into(), message };
     let Some(format) = DepthFormat::from_path(path) else {
-        return Err(err("unknown depth image type: expected .png (16-bit) or .exr (32-bit float)".into()));
+        return Err(Error::Frame {
+            path: path.into(),
+            camera: camera.into(),
+            message: "unknown depth image type: expected .png (16-bit) or .exr (32-bit float)".into(),
+        });
     };
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.into(), source })?;
-    let image = decode_depth(&bytes, format, depth_scale, path, camera)?;
-    if image.width != width || image.height != height {
-        return Err(err(format!("image is {}x{}, the rig says {width}x{height}", image.width, image.height)));
-    }
-    Ok(image)
+    decode_depth(&bytes, format, depth_scale, (width, height), path, camera)
 }
 
-/// Decodes a depth image held in memory (`depth_scale`: metres per PNG unit). `path` and
-/// `camera` only name the image in errors; its size is not checked against a rig here.
-pub fn decode_depth(bytes: &[u8], format: DepthFormat, depth_scale: f64, path: &Path, camera: &str) -> Result<DepthImage> {
+/// Decodes a depth image held in memory (`depth_scale`: metres per PNG unit) that must be
+/// `size` (width, height) pixels: the size in the header is checked before any pixel is read,
+/// so a header claiming a huge image costs nothing. `path` and `camera` name it in errors.
+pub fn decode_depth(
+    bytes: &[u8],
+    format: DepthFormat,
+    depth_scale: f64,
+    size: (u32, u32),
+    path: &Path,
+    camera: &str,
+) -> Result<DepthImage> {
     let decoded = match format {
-        DepthFormat::Png16 => decode_png(bytes, depth_scale),
-        DepthFormat::ExrF32 => decode_exr(bytes),
+        DepthFormat::Png16 => decode_png(bytes, depth_scale, size),
+        DepthFormat::ExrF32 => decode_exr(bytes, size),
     };
     decoded.map_err(|message| Error::Frame { path: path.into(), camera: camera.into(), message })
 }
 
-fn decode_png(bytes: &[u8], depth_scale: f64) -> std::result::Result<DepthImage, String> {
+fn size_error(width: impl std::fmt::Display, height: impl std::fmt::Display, size: (u32, u32)) -> String {
+    format!("image is {width}x{height}, the rig says {}x{}", size.0, size.1)
+}
+
+fn decode_png(bytes: &[u8], depth_scale: f64, size: (u32, u32)) -> std::result::Result<DepthImage, String> {
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::IDENTITY);
     let mut reader = decoder.read_info().map_err(|e| format!("not a readable PNG: {e}"))?;
@@ -235,8 +246,11 @@ fn decode_png(bytes: &[u8], depth_scale: f64) -> std::result::Result<DepthImage,
     if color != png::ColorType::Grayscale || depth != png::BitDepth::Sixteen {
         return Err(format!("PNG is {color:?} with {} bits per sample, expected 16-bit grayscale", depth as u8));
     }
-    let size = reader.output_buffer_size().ok_or("PNG too large")?;
-    let mut buf = vec![0u8; size];
+    if (width, height) != size {
+        return Err(size_error(width, height, size));
+    }
+    let bytes = reader.output_buffer_size().ok_or("PNG too large")?;
+    let mut buf = vec![0u8; bytes];
     reader.next_frame(&mut buf).map_err(|e| format!("PNG is truncated or corrupt: {e}"))?;
     let metres = buf
         .chunks_exact(2)
@@ -246,8 +260,15 @@ fn decode_png(bytes: &[u8], depth_scale: f64) -> std::result::Result<DepthImage,
     DepthImage::from_metres(width, height, metres).ok_or_else(|| "PNG data is shorter than its header says".into())
 }
 
-fn decode_exr(bytes: &[u8]) -> std::result::Result<DepthImage, String> {
+fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage, String> {
     use exr::prelude::*;
+    // The reader allocates every layer's samples from the header's data window before it reads
+    // them (an abort, not an error, for a huge one): the size is checked on the header first.
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(|e| format!("not a readable EXR: {e}"))?;
+    if let Some(h) = meta.headers.iter().find(|h| h.layer_size.0 != size.0 as usize || h.layer_size.1 != size.1 as usize) {
+        return Err(size_error(h.layer_size.0, h.layer_size.1, size));
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
