@@ -32,6 +32,11 @@ pub enum Error {
     #[error("no frame given yet: call Engine::new_frame before evaluate")]
     NoFrame,
 
+    /// The monitor refused a submission or a setting. `subject` names the camera, joint or
+    /// setting: "camera `right`", "joint `elbow`", "joint state", "config `max_age`".
+    #[error("monitor: {subject}: {message}")]
+    Monitor { subject: String, message: String },
+
     /// The calibration check could not run (boxed: it may carry an input error in turn).
     #[cfg(feature = "calibration")]
     #[error(transparent)]

@@ -16,6 +16,7 @@ pub mod frame;
 pub mod gpu;
 pub mod grid;
 pub mod map;
+pub mod monitor;
 pub mod query;
 pub mod remap;
 pub mod rig;

@@ -91,6 +91,8 @@ pub fn status(status: depthgrid::query::Status) -> Color32 {
         Status::Obstacle => Color32::from_rgb(255, 60, 40),
         Status::Clear => Color32::from_rgb(60, 220, 90),
         Status::Unmonitored => Color32::from_rgb(255, 210, 0),
-        Status::OutsideView | Status::BehindCamera | Status::OutsideGrid => Color32::from_rgb(255, 0, 255),
+        Status::OutsideView | Status::BehindCamera | Status::OutsideGrid | Status::Unknown => {
+            Color32::from_rgb(255, 0, 255)
+        }
     }
 }

@@ -21,6 +21,9 @@ pub enum Status {
     BehindCamera,
     /// The point's depth is outside the grid's `[d_min, d_max)`: distance 0.
     OutsideGrid,
+    /// Not evaluated: the data behind the answer is too old or absent (`crate::monitor`, whose
+    /// answer says why): distance 0.
+    Unknown,
 }
 
 impl Status {
