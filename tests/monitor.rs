@@ -157,7 +157,7 @@ fn the_robot_is_rendered_at_each_images_timestamp() {
     // depth, and the arm's own surface reads as an obstacle nearer than any real one.
     let late = q_of(&JointState::from_iter(JOINTS.iter().copied().zip(q_at(joints[90] - start, rate))));
     let scene = s.scene.clone();
-    let late_renderer = move |_: &JointState, k: usize| Ok(Some(scene.robot(k, late)));
+    let late_renderer = FixedArmRenderer(scene, late);
     let wrong = expected(&s.scene.map, &a, &s.images, Some(&late_renderer), &points, &options(), shadow);
     let nearest = |r: &[depthgrid::query::PointResult]| r.iter().map(|p| p.distance).fold(f64::INFINITY, f64::min);
     assert!(nearest(&wrong) < nearest(&a.points) - 0.02, "late {:?} vs {:?}", wrong, a.points);
@@ -262,7 +262,9 @@ fn bad_frames_get_typed_errors_and_the_monitor_keeps_serving() {
     // Wrong size, wrong value count, unknown camera.
     let small = DepthImage { width: 32, height: 48, metres: vec![1.0; 32 * 48] };
     match s.monitor.submit_frame(1, t0 + MS, small) {
-        Err(Error::Frame { camera, message, .. }) => assert!(camera == "left" && message.contains("32x48"), "{message}"),
+        Err(Error::Frame { camera, message, .. }) => {
+            assert!(camera == "left" && message.contains("32x48"), "{message}")
+        }
         other => panic!("{other:?}"),
     }
     let short = DepthImage { width: 64, height: 48, metres: vec![1.0; 10] };
@@ -272,7 +274,10 @@ fn bad_frames_get_typed_errors_and_the_monitor_keeps_serving() {
     // Timestamps: equal, backwards, in the future.
     for at in [t0, t0 - MS] {
         let err = s.monitor.submit_frame(0, at, s.scene.depth(0, q)).unwrap_err();
-        assert!(matches!(&err, Error::Monitor { subject, message } if subject == "camera `right`" && message.contains("increase")), "{err}");
+        assert!(
+            matches!(&err, Error::Monitor { subject, message } if subject == "camera `right`" && message.contains("increase")),
+            "{err}"
+        );
     }
     let err = s.monitor.submit_frame(0, t0 + 6 * MS, s.scene.depth(0, q)).unwrap_err();
     assert!(err.to_string().contains("never age"), "{err}");
@@ -339,8 +344,8 @@ fn joint_states_are_checked_and_stale_joints_withhold_the_robot() {
     for (state, at, needle) in [
         (good.clone(), t0 - 100 * MS, "increase"),
         (good.clone().with("q9", 0.0), t0 - 99 * MS, "q9"),
-        (JOINTS[1..].iter().copied().zip(q).collect::<JointState>(), t0 - 99 * MS, "`q0`: missing"),
-        (good.clone().with("q2", f64::NAN), t0 - 99 * MS, "finite"),
+        (JOINTS[1..].iter().copied().zip(q).collect::<JointState>(), t0 - 99 * MS, "`joint1`: missing"),
+        (good.clone().with("joint3", f64::NAN), t0 - 99 * MS, "finite"),
         (JointState::new(), t0 - 99 * MS, "no joints"),
         (good.clone(), t0 + 10 * MS, "never age"),
     ] {
@@ -352,7 +357,11 @@ fn joint_states_are_checked_and_stale_joints_withhold_the_robot() {
     let b = wait_for(&s.monitor, &s.points, &options(), seq);
     let input = &b.frame.as_ref().unwrap().cameras[0];
     assert_eq!(input.joints.as_ref().unwrap().source, JointSource::Nearest { sample: t0 - 100 * MS });
-    assert!(matches!(&input.robot, RobotImage::Withheld { reason } if reason.contains("101.0 ms")), "{:?}", input.robot);
+    assert!(
+        matches!(&input.robot, RobotImage::Withheld { reason } if reason.contains("101.0 ms")),
+        "{:?}",
+        input.robot
+    );
     // Joints 1 ms before the image: the nearest, close enough.
     s.monitor.submit_joints(t0 + MS, &good).unwrap();
     let seq = s.submit(0, t0 + 2 * MS, s.scene.depth(0, q));
@@ -362,7 +371,10 @@ fn joint_states_are_checked_and_stale_joints_withhold_the_robot() {
     assert_eq!(input.robot, RobotImage::Rendered);
     assert_eq!(input.joints.as_ref().unwrap().gap, MS);
     let r = s.renderer();
-    assert_eq!(c.points, expected(&s.scene.map, &c, &s.images, Some(&r), &s.points, &options(), RobotShadow::default()));
+    assert_eq!(
+        c.points,
+        expected(&s.scene.map, &c, &s.images, Some(&r), &s.points, &options(), RobotShadow::default())
+    );
 }
 
 #[test]
@@ -389,7 +401,10 @@ fn a_failing_or_panicking_renderer_withholds_the_robot() {
             RobotImage::Withheld { reason } => reasons.push(reason.clone()),
             other => panic!("{other:?}"),
         }
-        assert_eq!(a.points, expected(&s.scene.map, &a, &s.images, None, &s.points, &options(), RobotShadow::default()));
+        assert_eq!(
+            a.points,
+            expected(&s.scene.map, &a, &s.images, None, &s.points, &options(), RobotShadow::default())
+        );
     }
     assert!(reasons[0].contains("mesh missing"), "{reasons:?}");
     assert!(reasons[1].contains("panicked"), "{reasons:?}");

@@ -289,7 +289,9 @@ fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage,
     // them (an abort, not an error, for a huge one): the size is checked on the header first.
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| format!("not a readable EXR: {e}"))?;
-    if let Some(h) = meta.headers.iter().find(|h| h.layer_size.0 != size.0 as usize || h.layer_size.1 != size.1 as usize) {
+    if let Some(h) =
+        meta.headers.iter().find(|h| h.layer_size.0 != size.0 as usize || h.layer_size.1 != size.1 as usize)
+    {
         return Err(size_error(h.layer_size.0, h.layer_size.1, size));
     }
     let image = read()

@@ -15,14 +15,15 @@ use depthgrid::map::DepthGridMap;
 use depthgrid::monitor::{Answer, CameraState, Monitor, RobotImage, RobotRenderer, camera_frame};
 use depthgrid::query::{ControlPoint, PointResult, QueryOptions, Status};
 use depthgrid::rig::Rig;
+use depthgrid::robot::render_body;
 use depthgrid::scene::bundled::{STATIC_JOINTS, arm_points};
-use depthgrid::scene::primitive::{Capsule, Cuboid};
 use depthgrid::scene::{Primitive, Scene};
 use glam::DVec3;
 
 pub use depthgrid::monitor::JointState;
 
-pub const JOINTS: [&str; 7] = ["q0", "q1", "q2", "q3", "q4", "q5", "q6"];
+/// The bundled URDF arm's joints.
+pub const JOINTS: [&str; 7] = ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6", "joint7"];
 
 pub fn joint_state(q: [f64; 7]) -> JointState {
     JOINTS.iter().copied().zip(q).collect()
@@ -32,18 +33,11 @@ pub fn q_of(j: &JointState) -> [f64; 7] {
     JOINTS.map(|n| j.get(n).expect("every joint"))
 }
 
-/// The arm at `q` as the bundled scene builds it: a pedestal and five link capsules (robot).
+/// The arm at `q` as the bundled scene builds it: the exact solids of its URDF (robot).
 pub fn arm(q: [f64; 7]) -> Vec<Primitive> {
-    let [base, shoulder, elbow, wrist, flange, tip] = arm_points(q);
-    let link = |a, b, radius| Primitive::robot(Capsule { a, b, radius });
-    vec![
-        Primitive::robot(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, -0.25), DVec3::new(0.12, 0.12, 0.25))),
-        link(base, shoulder, 0.07),
-        link(shoulder, elbow, 0.065),
-        link(elbow, wrist, 0.06),
-        link(wrist, flange, 0.055),
-        link(flange, tip, 0.04),
-    ]
+    use depthgrid::scene::bundled::{ARM_URDF, arm_urdf_path, posed_arm};
+    depthgrid::scene::robot::robot_primitives(ARM_URDF, &arm_urdf_path(), Default::default(), &posed_arm(q))
+        .expect("the bundled URDF's primitives")
 }
 
 /// Control points on the arm's link axes at `q` (radius `rho`).
@@ -66,7 +60,8 @@ pub struct ArmScene {
 
 impl ArmScene {
     pub fn new(cameras: usize, width: u32, height: u32) -> Self {
-        let rig = depthgrid::bench::inputs::rig(cameras, width, height);
+        let mut rig = depthgrid::bench::inputs::rig(cameras, width, height);
+        rig.robot = depthgrid::scene::bundled::rig().robot;
         let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
         let (_, scene, _) = depthgrid::scene::bundled::scene();
         let obstacles = scene.primitives.into_iter().filter(|p| !p.robot).collect();
@@ -85,9 +80,10 @@ impl ArmScene {
         self.image(Scene::new(primitives).render(&self.rig.cameras[k]).depth, k)
     }
 
-    /// The robot's own depth in camera `k` at `q`.
-    pub fn robot(&self, k: usize, q: [f64; 7]) -> DepthImage {
-        self.image(Scene::new(arm(q)).render(&self.rig.cameras[k]).robot, k)
+    /// The robot's body in camera `k` at `q`, from its URDF: entry and exit depths.
+    pub fn robot(&self, k: usize, q: [f64; 7]) -> (DepthImage, Option<DepthImage>) {
+        let body = render_body(&depthgrid::scene::bundled::posed_arm(q), &self.rig.cameras[k]);
+        (self.image(body.entry, k), Some(self.image(body.exit, k)))
     }
 }
 
@@ -96,7 +92,32 @@ pub struct ArmRenderer(pub Arc<ArmScene>);
 
 impl RobotRenderer for ArmRenderer {
     fn render(&self, joints: &JointState, camera: usize) -> depthgrid::Result<Option<DepthImage>> {
+        Ok(Some(self.0.robot(camera, q_of(joints)).0))
+    }
+
+    fn render_body(
+        &self,
+        joints: &JointState,
+        camera: usize,
+    ) -> depthgrid::Result<Option<(DepthImage, Option<DepthImage>)>> {
         Ok(Some(self.0.robot(camera, q_of(joints))))
+    }
+}
+
+/// Renders the arm at `q`, whatever the joints asked (a renderer that is late or wrong).
+pub struct FixedArmRenderer(pub Arc<ArmScene>, pub [f64; 7]);
+
+impl RobotRenderer for FixedArmRenderer {
+    fn render(&self, _: &JointState, camera: usize) -> depthgrid::Result<Option<DepthImage>> {
+        Ok(Some(self.0.robot(camera, self.1).0))
+    }
+
+    fn render_body(
+        &self,
+        _: &JointState,
+        camera: usize,
+    ) -> depthgrid::Result<Option<(DepthImage, Option<DepthImage>)>> {
+        Ok(Some(self.0.robot(camera, self.1)))
     }
 }
 
