@@ -142,3 +142,33 @@ fn flat_workgroup(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
 fn infinity() -> f32 {
     return bitcast<f32>(INF_BITS);
 }
+
+// One camera's robot body pass (uniform).
+struct BodyParams {
+    width: u32,
+    height: u32,
+    tiles_x: u32,
+    tiles_y: u32,
+    near: f32,
+    touch: f32,
+    pad0: u32,
+    pad1: u32,
+}
+
+// A triangle set up on the host: edge i's function in a tile is e_i = a[i] x + (b[i] y + c_i) at
+// pixel (x, y) of the tile (c_i from the tile entry), positive inside; a.w = |det|
+// (z = det / (e0 + e1 + e2)); facing +1 entry, -1 exit, 0 open surface; tie bit i: top-left edge.
+struct BodyTriangle {
+    a: vec4<f32>,
+    b: vec4<f32>,
+    facing: i32,
+    ties: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+// A triangle in a tile: its edge functions at the tile's first pixel.
+struct BodyTileEntry {
+    c: vec3<f32>,
+    triangle: u32,
+}

@@ -16,12 +16,15 @@ mod gpu_common;
 use std::mem::{offset_of, size_of};
 use std::time::Instant;
 
+use depthgrid::camera::{Camera, Intrinsics};
 use depthgrid::frame::{Evidence, RobotShadow};
 use depthgrid::gpu::layout::*;
-use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, bindings, layout};
+use depthgrid::gpu::pass::BodyInput;
+use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, GpuRobotBody, bindings, layout};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{Confirmation, ControlPoint, Mode, PointResult, Query, QueryOptions, Status};
 use depthgrid::rig::Rig;
+use depthgrid::robot::BodyImage;
 use glam::DVec3;
 use gpu_common::{Rng, gpu, random_points, random_rig, random_scene, render_frame};
 
@@ -202,6 +205,9 @@ fn struct_layouts_match_naga() {
     );
     check_layout!(module, PointJob { p, rho, px, py, job_offset, jobs, x0, y0, x1, y1, tiles_x, pad0, pad1, pad2 });
     check_layout!(module, Accum { nearest, best, sum, count, key, pad0, pad1, pad2 });
+    check_layout!(module, BodyParams { width, height, tiles_x, tiles_y, near, touch, pad0, pad1 });
+    check_layout!(module, BodyTriangle { a, b, facing, ties, pad0, pad1 });
+    check_layout!(module, BodyTileEntry { c, triangle });
 }
 
 fn engine(map: &DepthGridMap) -> GpuQuery {
@@ -621,5 +627,120 @@ fn errors_are_typed() {
         Err(e @ GpuError::BindingTooLarge { .. }) => eprintln!("refused as expected: {e}"),
         Err(e) => panic!("expected BindingTooLarge, got {e}"),
         Ok(_) => panic!("expected BindingTooLarge, the map was accepted"),
+    }
+}
+
+/// Pixels where two body images disagree: one hits and the other misses (`coverage`), or both
+/// hit with an entry or exit more than `tolerance` apart (`depth`); and the pixels hit.
+fn body_differences(a: &BodyImage, b: &BodyImage, tolerance: f32) -> (usize, usize, usize) {
+    let (mut coverage, mut depth, mut hit) = (0, 0, 0);
+    for p in 0..a.entry.len() {
+        let (ha, hb) = (a.entry[p] > 0.0, b.entry[p] > 0.0);
+        hit += ha as usize;
+        if ha != hb {
+            coverage += 1;
+        } else if !((a.entry[p] - b.entry[p]).abs() <= tolerance && (a.exit[p] - b.exit[p]).abs() <= tolerance) {
+            depth += 1;
+        }
+    }
+    (coverage, depth, hit)
+}
+
+/// The robot body pass: GPU against its twin and the twin against the f64 rasterizer
+/// (`robot::render_body`), on the synthetic arm in random poses seen by random cameras.
+/// GPU and twin run the same f32 arithmetic but the device may fuse a multiply and an add or
+/// divide within its own ULP bound: depths agree within 1e-5 m, and a pixel's coverage may
+/// differ only where an edge function's rounding changes its sign (a pixel centre within about
+/// 1e-4 px of an edge): counted, at most 0.1% of the pixels hit (measured on lavapipe: equal
+/// everywhere). Twin against f64: edge functions rounded to f32 move edges by about 1e-4 px and,
+/// on a triangle seen at a grazing angle (a small sum of edge functions), depths by up to a few
+/// 1e-5 m: coverage and depths within 1e-4 m on all but 0.5% of the pixels hit.
+#[test]
+fn gpu_robot_body_equals_twin_and_the_cpu_rasterizer() {
+    use depthgrid::robot::synthetic::{arm_urdf, random_arm_joints};
+    use depthgrid::robot::{LoadOptions, RobotModel, render_body};
+    let model = RobotModel::parse(&arm_urdf(6), std::path::Path::new("arm.urdf"), &LoadOptions::default()).unwrap();
+    let mut body = GpuRobotBody::from_context(gpu()).expect("the robot body pass");
+    body.poison = true;
+    let (mut total_hit, mut gpu_cov, mut gpu_depth, mut cpu_cov, mut cpu_depth) = (0, 0, 0, 0, 0);
+    for seed in 0..8u64 {
+        let mut rng = Rng::new(0xb0d7_0000 + seed);
+        let base = depthgrid::camera::Pose {
+            rotation: glam::DMat3::from_rotation_z(rng.range(-3.0, 3.0)),
+            translation: DVec3::ZERO,
+        };
+        let posed = model.pose(&base, &random_arm_joints(6, 2.0, &mut rng)).unwrap();
+        let (w, h) = [(96, 72), (160, 120), (200, 150)][rng.below(3)];
+        let eye = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(0.0, 1.0)).normalize()
+            * rng.range(1.2, 2.5)
+            + DVec3::Z * 0.6;
+        let camera = Camera {
+            name: "c".into(),
+            intrinsics: Intrinsics {
+                fx: w as f64 * 1.2,
+                fy: w as f64 * 1.2,
+                cx: (w as f64 - 1.0) / 2.0,
+                cy: (h as f64 - 1.0) / 2.0,
+                width: w,
+                height: h,
+            },
+            depth_scale: 0.001,
+            world_from_camera: gpu_common::look_at(eye, DVec3::Z * 0.6 + rng.vec(-0.1, 0.1)),
+        };
+        let input = BodyInput::new(&posed, &camera);
+        let twin = depthgrid::gpu::cpu::robot_body::robot_body_image(&input);
+        let on_gpu = body.render(&posed, &camera).expect("the GPU render");
+        assert!(on_gpu.entry.iter().chain(&on_gpu.exit).all(|z| z.is_finite()), "seed {seed}: a pixel left unwritten");
+        let cpu = render_body(&posed, &camera);
+        let (c, d, hit) = body_differences(&on_gpu, &twin, 1e-5);
+        eprintln!("seed {seed}: {hit} pixels hit; GPU against twin: {c} coverage, {d} depth differences");
+        assert_eq!(d, 0, "seed {seed}: GPU and twin depths apart by more than 1e-5 m");
+        let (c2, d2, _) = body_differences(&twin, &cpu, 1e-4);
+        eprintln!("seed {seed}: twin against the f64 rasterizer: {c2} coverage, {d2} depth differences");
+        total_hit += hit;
+        (gpu_cov, gpu_depth, cpu_cov, cpu_depth) = (gpu_cov + c, gpu_depth + d, cpu_cov + c2, cpu_depth + d2);
+    }
+    assert!(total_hit > 10_000, "the arm must be in view: {total_hit} pixels hit");
+    assert!(gpu_cov * 1000 <= total_hit, "GPU against twin: {gpu_cov} coverage differences of {total_hit}");
+    assert!(gpu_depth == 0);
+    assert!(
+        (cpu_cov + cpu_depth) * 200 <= total_hit,
+        "twin against f64: {cpu_cov} coverage and {cpu_depth} depth differences of {total_hit}"
+    );
+}
+
+/// A pixel with more hits than the pass keeps gets exit = entry, the nearest hit (safe), where
+/// the f64 rasterizer keeps them all.
+#[test]
+fn robot_body_pass_with_too_many_hits_assumes_nothing_behind_the_entry() {
+    use depthgrid::robot::{JointPositions, LoadOptions, RobotModel, render_body};
+    // 12 thin boxes one behind the other along the optical axis: 24 hits per central pixel.
+    let mut links = String::new();
+    for i in 0..12 {
+        links += &format!(
+            r#"<link name="b{i}"><visual><origin xyz="0 0 {}"/><geometry><box size="0.4 0.4 0.02"/></geometry></visual></link>"#,
+            1.0 + 0.05 * i as f64
+        );
+        if i > 0 {
+            links += &format!(r#"<joint name="j{i}" type="fixed"><parent link="b0"/><child link="b{i}"/></joint>"#);
+        }
+    }
+    let urdf = format!(r#"<robot name="stack">{links}</robot>"#);
+    let model = RobotModel::parse(&urdf, std::path::Path::new("stack.urdf"), &LoadOptions::default()).unwrap();
+    let posed = model.pose(&depthgrid::camera::Pose::IDENTITY, &JointPositions::new()).unwrap();
+    let camera = Camera {
+        name: "c".into(),
+        intrinsics: Intrinsics { fx: 40.0, fy: 40.0, cx: 15.5, cy: 11.5, width: 32, height: 24 },
+        depth_scale: 0.001,
+        world_from_camera: depthgrid::camera::Pose::IDENTITY,
+    };
+    let cpu = render_body(&posed, &camera);
+    let twin = depthgrid::gpu::cpu::robot_body::robot_body_image(&BodyInput::new(&posed, &camera));
+    let on_gpu = GpuRobotBody::from_context(gpu()).unwrap().render(&posed, &camera).unwrap();
+    let centre = 12 * 32 + 16;
+    assert!((cpu.entry[centre] - 0.99).abs() < 1e-6 && (cpu.exit[centre] - 1.01).abs() < 1e-6);
+    for image in [&twin, &on_gpu] {
+        assert!((image.entry[centre] - 0.99).abs() < 1e-5, "entry {}", image.entry[centre]);
+        assert_eq!(image.exit[centre], image.entry[centre], "exit = entry on overflow");
     }
 }

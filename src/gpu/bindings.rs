@@ -77,18 +77,22 @@ pub const QUERY: Shader = shader!("query":
 pub const QUERY_REDUCE: Shader = shader!("query_reduce":
     uniform params, storage points, storage partials, storage_rw accums);
 
+pub const ROBOT_BODY: Shader = shader!("robot_body":
+    uniform params, storage tile_start, storage tile_entries, storage triangles, storage_rw body);
+
 /// Every WGSL file of the GPU path.
-pub const SHADERS: [&Shader; 4] = [&MAP_BUILD, &FRAME_EVIDENCE, &QUERY, &QUERY_REDUCE];
+pub const SHADERS: [&Shader; 5] = [&MAP_BUILD, &FRAME_EVIDENCE, &QUERY, &QUERY_REDUCE, &ROBOT_BODY];
 
 pub const CORNER_RAYS: Entry = Entry { shader: &MAP_BUILD, name: "corner_rays", uses: Uses::Only(&["params", "rays"]) };
 pub const VISIBLE_INTERVALS: Entry = Entry { shader: &MAP_BUILD, name: "visible_intervals", uses: Uses::All };
 pub const FRAME_EVIDENCE_ENTRY: Entry = Entry { shader: &FRAME_EVIDENCE, name: "frame_evidence", uses: Uses::All };
 pub const QUERY_ENTRY: Entry = Entry { shader: &QUERY, name: "query", uses: Uses::All };
 pub const QUERY_REDUCE_ENTRY: Entry = Entry { shader: &QUERY_REDUCE, name: "query_reduce", uses: Uses::All };
+pub const ROBOT_BODY_ENTRY: Entry = Entry { shader: &ROBOT_BODY, name: "robot_body", uses: Uses::All };
 
 /// Every entry point of the GPU path.
-pub const ENTRIES: [&Entry; 5] =
-    [&CORNER_RAYS, &VISIBLE_INTERVALS, &FRAME_EVIDENCE_ENTRY, &QUERY_ENTRY, &QUERY_REDUCE_ENTRY];
+pub const ENTRIES: [&Entry; 6] =
+    [&CORNER_RAYS, &VISIBLE_INTERVALS, &FRAME_EVIDENCE_ENTRY, &QUERY_ENTRY, &QUERY_REDUCE_ENTRY, &ROBOT_BODY_ENTRY];
 
 impl Entry {
     /// `(binding number, binding)` of each binding the entry point uses, in binding order.

@@ -34,6 +34,10 @@ pub const QUANTIZATION_UNIFORM: u32 = 0;
 pub const QUANTIZATION_PROPORTIONAL: u32 = 1;
 pub const CONFIRMATION_CONSERVATIVE: u32 = 0;
 pub const CONFIRMATION_PRINTED: u32 = 1;
+/// Side of the robot body pass's pixel tiles; `BODY_TILE × BODY_TILE` invocations.
+pub const BODY_TILE: u32 = 16;
+/// Hits a pixel keeps in the robot body pass; with more, its exit is its entry (safe).
+pub const BODY_MAX_HITS: u32 = 16;
 
 enum Value {
     U32(u32),
@@ -58,6 +62,8 @@ const CONSTANTS: &[(&str, Value)] = &[
     ("QUANTIZATION_PROPORTIONAL", Value::U32(QUANTIZATION_PROPORTIONAL)),
     ("CONFIRMATION_CONSERVATIVE", Value::U32(CONFIRMATION_CONSERVATIVE)),
     ("CONFIRMATION_PRINTED", Value::U32(CONFIRMATION_PRINTED)),
+    ("BODY_TILE", Value::U32(BODY_TILE)),
+    ("BODY_MAX_HITS", Value::U32(BODY_MAX_HITS)),
 ];
 
 /// The shared structs, after the prelude in every pass.
@@ -254,4 +260,44 @@ impl Accum {
         pad1: u32::MAX,
         pad2: u32::MAX,
     };
+}
+
+/// WGSL `BodyParams`: one camera's robot body pass. `near` and `touch` are
+/// [`crate::robot::body::NEAR_M`] and [`crate::robot::body::TOUCH_M`] (metres).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BodyParams {
+    pub width: u32,
+    pub height: u32,
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    pub near: f32,
+    pub touch: f32,
+    pub pad0: u32,
+    pub pad1: u32,
+}
+
+/// WGSL `BodyTriangle`: a triangle set up on the host (`robot::body`), in f32. Edge `i`'s function
+/// in a tile is `e_i = a[i] x + (b[i] y + c_i)` at pixel `(x, y)` of the tile, positive inside,
+/// `c_i` from the tile's [`BodyTileEntry`]; `a[3]` is `|det|` (`z = det / (e0 + e1 + e2)`);
+/// facing +1 entry, -1 exit, 0 open surface; tie bit `i` for a top-left edge `i`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BodyTriangle {
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    pub facing: i32,
+    pub ties: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+}
+
+/// WGSL `BodyTileEntry`: a triangle in a tile and its edge functions at the tile's first pixel,
+/// computed in f64 on the host (relative to the tile, f32 keeps them precise; from exactly
+/// negated values for the two triangles of an edge, they stay exactly opposite).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BodyTileEntry {
+    pub c: [f32; 3],
+    pub triangle: u32,
 }

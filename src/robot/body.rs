@@ -279,17 +279,31 @@ impl Vertex {
 /// A triangle ready to rasterize: edge functions `a u + b v + c`, positive inside (multiplied by
 /// the sign of `det`), the tie rule per edge, `|det|`, its facing and its pixel box (inclusive).
 #[derive(Clone, Copy, Debug)]
-struct Setup {
-    edges: [[f64; 3]; 3],
+pub(crate) struct Setup {
+    pub(crate) edges: [[f64; 3]; 3],
     /// Per edge with `a != 0`, where it crosses row `v`: `u = p v + q`.
     crossing: [[f64; 2]; 3],
-    tie: [bool; 3],
-    det: f64,
-    facing: i32,
-    u0: i32,
-    u1: i32,
-    v0: i32,
-    v1: i32,
+    pub(crate) tie: [bool; 3],
+    pub(crate) det: f64,
+    pub(crate) facing: i32,
+    pub(crate) u0: i32,
+    pub(crate) u1: i32,
+    pub(crate) v0: i32,
+    pub(crate) v1: i32,
+}
+
+/// Every triangle of `robot` that can cover a pixel centre of `camera`, set up, in triangle
+/// order (one thread): the GPU pass's host input.
+pub(crate) fn camera_setups(robot: &PosedRobot, camera: &Camera) -> Vec<Setup> {
+    let k = &camera.intrinsics;
+    let camera_from_world = camera.world_from_camera.inverse();
+    let (positions, indices) = robot.indexed();
+    let vertices: Vec<Vertex> = positions
+        .iter()
+        .map(|p| Vertex::new(camera_from_world.transform_point(DVec3::from_array(p.map(f64::from))), k))
+        .collect();
+    let closed = robot.triangle_closed();
+    (0..indices.len()).filter_map(|i| setup_triangle(indices[i].map(|v| &vertices[v as usize]), closed[i], k)).collect()
 }
 
 /// `p x q` computed from the lexicographically smaller endpoint, so that the edge's two

@@ -5,8 +5,10 @@ pub mod frame_evidence;
 pub mod map_build;
 pub mod query;
 pub mod query_reduce;
+pub mod robot_body;
 
 pub use frame_evidence::frame_evidence;
 pub use map_build::{corner_rays, visible_intervals};
 pub use query::{QueryBindings, query};
 pub use query_reduce::query_reduce;
+pub use robot_body::robot_body;

@@ -6,11 +6,13 @@ pub mod frame_evidence;
 pub mod map_build;
 pub mod query;
 pub mod query_reduce;
+pub mod robot_body;
 
 pub use frame_evidence::FrameEvidencePass;
 pub use map_build::MapBuildPass;
 pub use query::QueryPass;
 pub use query_reduce::QueryReducePass;
+pub use robot_body::{BodyInput, RobotBodyPass};
 
 use super::bindings::Entry;
 use super::error::GpuError;
