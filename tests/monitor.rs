@@ -262,7 +262,9 @@ fn bad_frames_get_typed_errors_and_the_monitor_keeps_serving() {
     // Wrong size, wrong value count, unknown camera.
     let small = DepthImage { width: 32, height: 48, metres: vec![1.0; 32 * 48] };
     match s.monitor.submit_frame(1, t0 + MS, small) {
-        Err(Error::Frame { camera, message, .. }) => assert!(camera == "left" && message.contains("32x48"), "{message}"),
+        Err(Error::Frame { camera, message, .. }) => {
+            assert!(camera == "left" && message.contains("32x48"), "{message}")
+        }
         other => panic!("{other:?}"),
     }
     let short = DepthImage { width: 64, height: 48, metres: vec![1.0; 10] };
@@ -272,7 +274,10 @@ fn bad_frames_get_typed_errors_and_the_monitor_keeps_serving() {
     // Timestamps: equal, backwards, in the future.
     for at in [t0, t0 - MS] {
         let err = s.monitor.submit_frame(0, at, s.scene.depth(0, q)).unwrap_err();
-        assert!(matches!(&err, Error::Monitor { subject, message } if subject == "camera `right`" && message.contains("increase")), "{err}");
+        assert!(
+            matches!(&err, Error::Monitor { subject, message } if subject == "camera `right`" && message.contains("increase")),
+            "{err}"
+        );
     }
     let err = s.monitor.submit_frame(0, t0 + 6 * MS, s.scene.depth(0, q)).unwrap_err();
     assert!(err.to_string().contains("never age"), "{err}");
@@ -352,7 +357,11 @@ fn joint_states_are_checked_and_stale_joints_withhold_the_robot() {
     let b = wait_for(&s.monitor, &s.points, &options(), seq);
     let input = &b.frame.as_ref().unwrap().cameras[0];
     assert_eq!(input.joints.as_ref().unwrap().source, JointSource::Nearest { sample: t0 - 100 * MS });
-    assert!(matches!(&input.robot, RobotImage::Withheld { reason } if reason.contains("101.0 ms")), "{:?}", input.robot);
+    assert!(
+        matches!(&input.robot, RobotImage::Withheld { reason } if reason.contains("101.0 ms")),
+        "{:?}",
+        input.robot
+    );
     // Joints 1 ms before the image: the nearest, close enough.
     s.monitor.submit_joints(t0 + MS, &good).unwrap();
     let seq = s.submit(0, t0 + 2 * MS, s.scene.depth(0, q));
@@ -362,7 +371,10 @@ fn joint_states_are_checked_and_stale_joints_withhold_the_robot() {
     assert_eq!(input.robot, RobotImage::Rendered);
     assert_eq!(input.joints.as_ref().unwrap().gap, MS);
     let r = s.renderer();
-    assert_eq!(c.points, expected(&s.scene.map, &c, &s.images, Some(&r), &s.points, &options(), RobotShadow::default()));
+    assert_eq!(
+        c.points,
+        expected(&s.scene.map, &c, &s.images, Some(&r), &s.points, &options(), RobotShadow::default())
+    );
 }
 
 #[test]
@@ -389,7 +401,10 @@ fn a_failing_or_panicking_renderer_withholds_the_robot() {
             RobotImage::Withheld { reason } => reasons.push(reason.clone()),
             other => panic!("{other:?}"),
         }
-        assert_eq!(a.points, expected(&s.scene.map, &a, &s.images, None, &s.points, &options(), RobotShadow::default()));
+        assert_eq!(
+            a.points,
+            expected(&s.scene.map, &a, &s.images, None, &s.points, &options(), RobotShadow::default())
+        );
     }
     assert!(reasons[0].contains("mesh missing"), "{reasons:?}");
     assert!(reasons[1].contains("panicked"), "{reasons:?}");

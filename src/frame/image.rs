@@ -266,17 +266,32 @@ fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage,
     // them (an abort, not an error, for a huge one): the size is checked on the header first.
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| format!("not a readable EXR: {e}"))?;
-    if let Some(h) = meta.headers.iter().find(|h| h.layer_size.0 != size.0 as usize || h.layer_size.1 != size.1 as usize) {
+    if let Some(h) =
+        meta.headers.iter().find(|h| h.layer_size.0 != size.0 as usize || h.layer_size.1 != size.1 as usize)
+    {
         return Err(size_error(h.layer_size.0, h.layer_size.1, size));
     }
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .non_parallel()
-        .from_buffered(std::io::Cursor::new(bytes))
+    // A subsampled channel is no depth image, and exr's reader asserts on some (fuzz).
+    let channels = meta.headers.iter().flat_map(|h| &h.channels.list);
+    if let Some(c) = channels.into_iter().find(|c| c.sampling != exr::math::Vec2(1, 1)) {
+        return Err(format!(
+            "EXR channel `{}` is subsampled {:?}: a depth image has one sample per pixel",
+            c.name, c.sampling
+        ));
+    }
+    // exr's reader still panics on some corrupt files: that is this file's error, not the caller's.
+    let read = || {
+        read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .non_parallel()
+            .from_buffered(std::io::Cursor::new(bytes))
+    };
+    let image = std::panic::catch_unwind(read)
+        .map_err(|_| "not a readable EXR: the decoder failed on its data".to_string())?
         .map_err(|e| format!("not a readable EXR: {e}"))?;
     let layer = &image.layer_data;
     let size = layer.size;

@@ -126,7 +126,9 @@ impl CameraImage {
                     Err(_) => withheld("the robot renderer panicked".into()),
                     Ok(Err(e)) => withheld(format!("the robot renderer failed: {e}")),
                     Ok(Ok(None)) => (None, RobotImage::NotInView),
-                    Ok(Ok(Some(img))) if img.width != i.width || img.height != i.height || img.metres.len() != i.pixel_count() => {
+                    Ok(Ok(Some(img)))
+                        if img.width != i.width || img.height != i.height || img.metres.len() != i.pixel_count() =>
+                    {
                         withheld(format!(
                             "the robot renderer gave a {}x{} image, the camera is {}x{}",
                             img.width, img.height, i.width, i.height

@@ -162,9 +162,12 @@ impl JointHistory {
         let n = self.states.partition_point(|s| s.0 <= at);
         let state = |values: &[f64]| Arc::new(self.names.iter().cloned().zip(values.iter().copied()).collect());
         let sample = match (n.checked_sub(1).and_then(|i| self.states.get(i)), self.states.get(n)) {
-            (Some((t0, v0)), _) if *t0 == at => {
-                JointSample { at, state: state(v0), source: JointSource::Interpolated { before: *t0, after: *t0 }, gap: Duration::ZERO }
-            }
+            (Some((t0, v0)), _) if *t0 == at => JointSample {
+                at,
+                state: state(v0),
+                source: JointSource::Interpolated { before: *t0, after: *t0 },
+                gap: Duration::ZERO,
+            },
             (Some((t0, v0)), Some((t1, v1))) => {
                 let s = (at - *t0).as_secs_f64() / (*t1 - *t0).as_secs_f64();
                 let values: Vec<f64> = v0.iter().zip(v1).map(|(a, b)| a + (b - a) * s).collect();
@@ -175,8 +178,12 @@ impl JointHistory {
                     gap: *t1 - *t0,
                 }
             }
-            (Some((t, v)), None) => JointSample { at, state: state(v), source: JointSource::Nearest { sample: *t }, gap: at - *t },
-            (None, Some((t, v))) => JointSample { at, state: state(v), source: JointSource::Nearest { sample: *t }, gap: *t - at },
+            (Some((t, v)), None) => {
+                JointSample { at, state: state(v), source: JointSource::Nearest { sample: *t }, gap: at - *t }
+            }
+            (None, Some((t, v))) => {
+                JointSample { at, state: state(v), source: JointSource::Nearest { sample: *t }, gap: *t - at }
+            }
             (None, None) => return None,
         };
         Some(sample)

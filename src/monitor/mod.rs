@@ -182,11 +182,7 @@ impl MonitorBuilder {
             .name("depthgrid-monitor".into())
             .spawn(move || worker::run(worker_shared))
             .map_err(|e| Error::Monitor { subject: "worker".into(), message: format!("cannot start: {e}") })?;
-        Ok(Monitor {
-            shared,
-            query: Mutex::new(QuerySide { current: None, warm: None }),
-            worker: Some(worker),
-        })
+        Ok(Monitor { shared, query: Mutex::new(QuerySide { current: None, warm: None }), worker: Some(worker) })
     }
 }
 
@@ -258,10 +254,10 @@ impl Monitor {
         }
         let subject = || format!("camera `{}`", c.name);
         self.check_not_future(at, subject)?;
-        self.shared.inbox.submit(camera, at, |seq| Submission { seq, at, depth }).map_err(|r| Error::Monitor {
-            subject: subject(),
-            message: refusal(r, at),
-        })
+        self.shared
+            .inbox
+            .submit(camera, at, |seq| Submission { seq, at, depth })
+            .map_err(|r| Error::Monitor { subject: subject(), message: refusal(r, at) })
     }
 
     /// Submits the robot's joint state measured at `at`. Every state has the joints of the
@@ -340,7 +336,8 @@ impl Monitor {
             .collect();
         warnings.extend(info.warnings.iter().cloned());
         if cameras[0].state != CameraState::Fresh {
-            let reason = Unknown::PrincipalStale { age: cameras[0].age.unwrap_or(Duration::MAX), max_age: cameras[0].max_age };
+            let reason =
+                Unknown::PrincipalStale { age: cameras[0].age.unwrap_or(Duration::MAX), max_age: cameras[0].max_age };
             return Ok(unknown(reason, Some(info), cameras, warnings));
         }
         let mut options = *options;
