@@ -261,6 +261,13 @@ fn decode_png(bytes: &[u8], depth_scale: f64, size: (u32, u32)) -> std::result::
 }
 
 fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage, String> {
+    // exr's reader panics on some corrupt files (fuzz: assertions on a tile's level): that is
+    // the file's error, not the caller's.
+    std::panic::catch_unwind(|| read_exr(bytes, size))
+        .unwrap_or_else(|_| Err("not a readable EXR: the decoder failed on its data".into()))
+}
+
+fn read_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage, String> {
     use exr::prelude::*;
     // The reader allocates every layer's samples from the header's data window before it reads
     // them (an abort, not an error, for a huge one): the size is checked on the header first.
@@ -271,27 +278,14 @@ fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage,
     {
         return Err(size_error(h.layer_size.0, h.layer_size.1, size));
     }
-    // A subsampled channel is no depth image, and exr's reader asserts on some (fuzz).
-    let channels = meta.headers.iter().flat_map(|h| &h.channels.list);
-    if let Some(c) = channels.into_iter().find(|c| c.sampling != exr::math::Vec2(1, 1)) {
-        return Err(format!(
-            "EXR channel `{}` is subsampled {:?}: a depth image has one sample per pixel",
-            c.name, c.sampling
-        ));
-    }
-    // exr's reader still panics on some corrupt files: that is this file's error, not the caller's.
-    let read = || {
-        read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .non_parallel()
-            .from_buffered(std::io::Cursor::new(bytes))
-    };
-    let image = std::panic::catch_unwind(read)
-        .map_err(|_| "not a readable EXR: the decoder failed on its data".to_string())?
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(std::io::Cursor::new(bytes))
         .map_err(|e| format!("not a readable EXR: {e}"))?;
     let layer = &image.layer_data;
     let size = layer.size;
