@@ -284,6 +284,13 @@ fn decode_png(bytes: &[u8], depth_scale: f64, size: (u32, u32)) -> std::result::
 }
 
 fn decode_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage, String> {
+    // exr's reader panics on some corrupt files (fuzz: assertions on a tile's level): that is
+    // the file's error, not the caller's.
+    std::panic::catch_unwind(|| read_exr(bytes, size))
+        .unwrap_or_else(|_| Err("not a readable EXR: the decoder failed on its data".into()))
+}
+
+fn read_exr(bytes: &[u8], size: (u32, u32)) -> std::result::Result<DepthImage, String> {
     use exr::prelude::*;
     // The reader allocates every layer's samples from the header's data window before it reads
     // them (an abort, not an error, for a huge one): the size is checked on the header first.
