@@ -179,6 +179,15 @@ fn robot_body(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("depthgrid-bench-mesh-arm-{}", std::process::id()));
     let urdf = write_mesh_arm(&dir, 6, 2_600).expect("mesh arm files");
     let mesh = RobotModel::load(&urdf, &LoadOptions::default()).expect("mesh arm");
+    let mut gpu = match depthgrid::gpu::GpuContext::headless(depthgrid::gpu::AdapterPreference::PreferHardware)
+        .and_then(|context| depthgrid::gpu::GpuRobotBody::from_context(&context))
+    {
+        Ok(gpu) => Some(gpu),
+        Err(e) => {
+            eprintln!("bench: no GPU robot body rows: {e}");
+            None
+        }
+    };
     let mut group = c.benchmark_group("robot_body");
     for (name, model) in [("primitive_arm", &primitive), ("mesh_arm", &mesh)] {
         let posed = model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).expect("pose");
@@ -202,6 +211,16 @@ fn robot_body(c: &mut Criterion) {
                 }
             })
         });
+        // The GPU pass (host setup and binning, dispatch, readback) on the bench's adapter.
+        if let Some(gpu) = &mut gpu {
+            group.bench_function(format!("{name}_2_cameras_640x480_gpu"), |b| {
+                b.iter(|| {
+                    for camera in &rig.cameras {
+                        black_box(gpu.render(&posed, camera).unwrap());
+                    }
+                })
+            });
+        }
         group.bench_function(format!("{name}_pose"), |b| {
             b.iter(|| black_box(model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).unwrap()))
         });
