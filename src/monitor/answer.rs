@@ -62,7 +62,7 @@ pub enum Unknown {
 }
 
 /// A camera's image at the time of a query.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CameraState {
     /// Within its maximum age: used.

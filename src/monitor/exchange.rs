@@ -53,6 +53,12 @@ impl<T> Exchange<T> {
         lock(&self.slots).spares.push(value);
     }
 
+    /// The ready value and the spares (for checks that nothing was lost).
+    pub fn into_parts(self) -> (Option<T>, Vec<T>) {
+        let s = self.slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        (s.ready, s.spares)
+    }
+
     /// Consumer: replaces `current` by the ready value, if there is one, and keeps the old one
     /// as a spare. Whether it did.
     pub fn swap(&self, current: &mut Option<T>) -> bool {
