@@ -31,6 +31,10 @@ pub const MIN_DEPTH_K: f64 = 1e-6;
 /// stored in f32, and the shortcut must never overrule the exact test.
 pub const VISIBLE_MARGIN: f64 = 1e-5;
 
+/// [`SecondaryMap::run_footprint`]'s growth of the box (pixels): far more than the rounding by
+/// which a cell's own projected corners can stray outside the run's.
+pub const RUN_PAD_PX: f64 = 1e-6;
+
 /// Where a cell falls in a secondary camera: pixel rectangle `x0..=x1`, `y0..=y1` (all inside
 /// the image) and depth span `[d_start, d_end]` (metres, camera `k`'s `z`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -327,6 +331,31 @@ impl SecondaryMap {
             d_start: s.zmin,
             d_end: s.zmax,
         })
+    }
+
+    /// A footprint that holds the footprint of every cell of column `(gx, gy)` between the
+    /// principal depths `near` and `far` (metres, cell boundaries; `near_slice` and `far_slice`
+    /// their [`SecondaryMap::slice`]s), with the largest depth span of them, or `None` when that
+    /// is not sure: camera `k` sees all of each cell. Along each corner ray the projection moves
+    /// monotonically between its two ends, so every cell's corners lie in the box of the run's;
+    /// the box is grown by [`RUN_PAD_PX`] against rounding, and the visible interval is taken
+    /// without [`SecondaryMap::may_see`]'s margin, so that each cell passes that test too.
+    pub fn run_footprint(
+        &self,
+        gx: u32,
+        gy: u32,
+        (near, far): (f64, f64),
+        near_slice: SliceBounds,
+        far_slice: SliceBounds,
+    ) -> Option<Footprint> {
+        let [lo, hi] = self.visible[gy as usize * self.principal_width + gx as usize];
+        if !(near >= lo as f64 && far <= hi as f64) {
+            return None;
+        }
+        let mut s = near_slice.union(&far_slice);
+        (s.umin, s.vmin) = (s.umin - RUN_PAD_PX, s.vmin - RUN_PAD_PX);
+        (s.umax, s.vmax) = (s.umax + RUN_PAD_PX, s.vmax + RUN_PAD_PX);
+        self.footprint_of(s, s)
     }
 
     /// The footprint of cell `(gx, gy)` between principal depths `near` and `far` (metres), or

@@ -19,7 +19,8 @@ use glam::DVec3;
 use crate::camera::Pose;
 use crate::error::Result;
 use crate::frame::Evidence;
-use crate::map::{DepthGridMap, SliceBounds};
+use crate::map::DepthGridMap;
+use crate::query::confirm::{Cell, Judge};
 use crate::query::frame_cache::{FrameCache, TILE, memoized};
 use crate::query::monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 use crate::query::point_cell_distance::{ColumnRay, direction};
@@ -113,22 +114,6 @@ pub struct CellState {
     pub obstacle: bool,
 }
 
-/// Per secondary camera, the projections of the last two cell boundaries of the column being
-/// searched (keyed by boundary index parity: a walk along the column alternates them).
-struct SliceCache {
-    entries: Vec<(u32, Option<SliceBounds>)>,
-}
-
-impl SliceCache {
-    fn new(secondaries: usize) -> Self {
-        SliceCache { entries: vec![(u32::MAX, None); 2 * secondaries] }
-    }
-
-    fn reset(&mut self) {
-        self.entries.iter_mut().for_each(|e| e.0 = u32::MAX);
-    }
-}
-
 /// A control point made ready for the scan: its principal-frame position (metres), projection
 /// (pixels), window and `rho` (metres).
 struct Prepared {
@@ -145,14 +130,6 @@ impl Prepared {
         let (first, last) = (self.window.y0 as usize / TILE, self.window.y1 as usize / TILE);
         (first..=last).step_by(BAND_TILES).map(move |b| b..(b + BAND_TILES).min(last + 1))
     }
-}
-
-/// A cell of the grid: principal pixel `(gx, gy)`, depth index `gd`.
-#[derive(Clone, Copy)]
-struct Cell {
-    gx: u32,
-    gy: u32,
-    gd: u32,
 }
 
 /// A principal pixel: its column `(gx, gy)` and row-major index.
@@ -267,9 +244,7 @@ impl<'m> Query<'m> {
         match &*slot {
             Some(cache) if cache.evidence == evidence.id() => cache.clone(),
             _ => {
-                let i = self.map.rig().principal().intrinsics;
-                let cache =
-                    Arc::new(FrameCache::new(evidence, i.width as usize, i.height as usize, self.map.grid().cells()));
+                let cache = Arc::new(FrameCache::new(evidence, &self.map));
                 *slot = Some(cache.clone());
                 cache
             }
@@ -418,7 +393,7 @@ impl<'m> Query<'m> {
         let mut acc = Scan::EMPTY;
         let width = i.width as usize;
         let p2 = p.length_squared();
-        let mut slices = SliceCache::new(self.map.secondaries().len());
+        let mut judge = Judge::new(&self.map, evidence, cache, options);
         // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
         for ty in tile_rows {
@@ -454,7 +429,7 @@ impl<'m> Query<'m> {
                         }
                         let column = Column { gx, gy, pixel };
                         let Some(t) =
-                            self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut slices)
+                            self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge)
                         else {
                             continue;
                         };
@@ -490,7 +465,7 @@ impl<'m> Query<'m> {
         lo: f64,
         hi: f64,
         options: &QueryOptions,
-        slices: &mut SliceCache,
+        judge: &mut Judge,
     ) -> Option<f64> {
         let grid = self.map.grid();
         let start = evidence.occupied_from()[pixel] as f64;
@@ -504,16 +479,16 @@ impl<'m> Query<'m> {
         let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
         let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
         let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
-        slices.reset();
-        let mut candidate = |g: u32| {
+        // Cells already judged free this frame are skipped a word of bits at a time; cells not
+        // judged yet are judged in runs, outward from `t*` as far as the first confirmed one.
+        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
+        let candidate = |g: u32, judge: &mut Judge| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
             let obstacle = (surface == Some(g)
-                || self.is_confirmed_cached(evidence, cache, Cell { gx, gy, gd: g }, options, slices))
+                || Self::is_confirmed_cached(cache, Cell { gx, gy, gd: g }, options, judge))
                 && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
-        // Cells already judged free this frame are skipped a word of bits at a time.
-        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
         let mut up = None;
         let mut g = g_c;
         while g <= g_hi {
@@ -525,8 +500,12 @@ impl<'m> Query<'m> {
                     Some(open) => g = open,
                     None => break,
                 }
+                if let Some(end) = m.unknown_up(g, g_hi) {
+                    judge.judge_toward(gx, gy, (g, end), true);
+                    continue;
+                }
             }
-            if let Some(t) = candidate(g) {
+            if let Some(t) = candidate(g, judge) {
                 up = Some(t);
                 break;
             }
@@ -542,17 +521,28 @@ impl<'m> Query<'m> {
             {
                 // The observed surface is an obstacle whatever a verdict says.
                 let below = |s: u32| s >= g_lo && s <= g;
-                match (m.next_open_down(g, g_lo), surface.filter(|&s| below(s))) {
+                let surface_below = surface.filter(|&s| below(s));
+                match (m.next_open_down(g, g_lo), surface_below) {
                     (Some(open), Some(s)) => g = open.max(s),
                     (Some(open), None) => g = open,
                     (None, Some(s)) => g = s,
                     (None, None) => break,
                 }
+                if surface != Some(g) && ray.t_star - grid.far(g).min(b) < limit_down {
+                    // No deeper than the surface, nor where the cells are farther than `up`.
+                    let beyond_up = grid.cell_of_depth_clamped(ray.t_star - limit_down);
+                    let floor = g_lo.max(beyond_up).max(surface_below.map_or(0, |s| s + 1)).min(g);
+                    if let Some(from) = m.unknown_down(g, floor) {
+                        judge.judge_toward(gx, gy, (from, g), false);
+                        g += 1;
+                        continue;
+                    }
+                }
             }
             if ray.t_star - grid.far(g).min(b) >= limit_down {
                 break;
             }
-            if let Some(t) = candidate(g) {
+            if let Some(t) = candidate(g, judge) {
                 down = Some(t);
                 break;
             }
@@ -566,20 +556,13 @@ impl<'m> Query<'m> {
     /// Whether gray cell `(gx, gy, gd)` is an obstacle: confirmed by every secondary camera that
     /// sees all of it (errata items 3, 4). A cell no secondary camera sees stays an obstacle.
     pub fn is_confirmed(&self, evidence: &Evidence, gx: u32, gy: u32, gd: u32, options: &QueryOptions) -> bool {
-        let mut slices = SliceCache::new(self.map.secondaries().len());
-        self.is_confirmed_cached(evidence, &self.frame_cache(evidence), Cell { gx, gy, gd }, options, &mut slices)
+        let cache = self.frame_cache(evidence);
+        let mut judge = Judge::new(&self.map, evidence, &cache, options);
+        Self::is_confirmed_cached(&cache, Cell { gx, gy, gd }, options, &mut judge)
     }
 
-    /// [`Query::is_confirmed`] with the column's projected cell boundaries kept in `slices`, which
-    /// must have been reset for this column.
-    fn is_confirmed_cached(
-        &self,
-        evidence: &Evidence,
-        cache: &FrameCache,
-        cell: Cell,
-        options: &QueryOptions,
-        slices: &mut SliceCache,
-    ) -> bool {
+    /// [`Query::is_confirmed`] through the frame's verdict memo where it serves `options`.
+    fn is_confirmed_cached(cache: &FrameCache, cell: Cell, options: &QueryOptions, judge: &mut Judge) -> bool {
         let Cell { gx, gy, gd } = cell;
         if options.principal_only {
             return true;
@@ -588,58 +571,11 @@ impl<'m> Query<'m> {
         if memo && let Some(verdict) = cache.verdicts.get(gx as usize, gy as usize, gd) {
             return verdict;
         }
-        let confirmed = self.confirm(evidence, cell, options, slices);
+        let confirmed = judge.confirmed(cell);
         if memo {
             cache.verdicts.set(gx as usize, gy as usize, gd, confirmed);
         }
         confirmed
-    }
-
-    fn confirm(&self, evidence: &Evidence, cell: Cell, options: &QueryOptions, slices: &mut SliceCache) -> bool {
-        for s in 0..self.map.secondaries().len() {
-            if !options.is_disabled(s)
-                && self.verdict(evidence, s, cell, options.confirmation, slices) == SecondaryVerdict::Clears
-            {
-                return false;
-            }
-        }
-        true
-    }
-
-    /// What secondary camera `s` (principal excluded) says of cell `(gx, gy, gd)`.
-    fn verdict(
-        &self,
-        evidence: &Evidence,
-        s: usize,
-        Cell { gx, gy, gd }: Cell,
-        confirmation: Confirmation,
-        slices: &mut SliceCache,
-    ) -> SecondaryVerdict {
-        let grid = self.map.grid();
-        let (near, far) = (grid.near(gd), grid.far(gd));
-        let secondary = &self.map.secondaries()[s];
-        if !secondary.may_see(gx, gy, near, far) {
-            return SecondaryVerdict::NotSeen;
-        }
-        let mut slice = |b: u32, t: f64| {
-            let entry = &mut slices.entries[2 * s + (b & 1) as usize];
-            if entry.0 != b {
-                *entry = (b, secondary.slice(gx, gy, t));
-            }
-            entry.1
-        };
-        let (Some(a), Some(b)) = (slice(gd, near), slice(gd + 1, far)) else { return SecondaryVerdict::NotSeen };
-        let Some(fp) = secondary.footprint_of(a, b) else { return SecondaryVerdict::NotSeen };
-        let free_until = &evidence.free_until()[s];
-        let width = self.map.rig().cameras[secondary.camera].intrinsics.width as usize;
-        let clears = (fp.y0..=fp.y1).all(|y| {
-            let row = &free_until[y as usize * width..][fp.x0 as usize..=fp.x1 as usize];
-            match confirmation {
-                Confirmation::Conservative => row.iter().all(|&d| d as f64 > fp.d_end),
-                Confirmation::Printed => row.iter().all(|&d| d as f64 >= fp.d_start),
-            }
-        });
-        if clears { SecondaryVerdict::Clears } else { SecondaryVerdict::Confirms }
     }
 
     /// Everything the method says about cell `(gx, gy, gd)` with these options.
@@ -657,12 +593,12 @@ impl<'m> Query<'m> {
         } else {
             PrincipalView::Gray
         };
-        let secondaries = self.map.secondaries().len();
-        let mut slices = SliceCache::new(secondaries);
-        let verdicts: Vec<Option<SecondaryVerdict>> = (0..secondaries)
+        let cache = self.frame_cache(evidence);
+        let mut judge = Judge::new(&self.map, evidence, &cache, options);
+        let verdicts: Vec<Option<SecondaryVerdict>> = (0..self.map.secondaries().len())
             .map(|s| {
                 (principal == PrincipalView::Gray && !options.principal_only && !options.is_disabled(s))
-                    .then(|| self.verdict(evidence, s, Cell { gx, gy, gd }, options.confirmation, &mut slices))
+                    .then(|| judge.verdict(s, Cell { gx, gy, gd }))
             })
             .collect();
         let obstacle = match principal {

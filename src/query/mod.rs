@@ -1,8 +1,10 @@
 //! The on-line phase (Sec. VI-VII): distances from control points to what the cameras see.
 
+pub mod confirm;
 pub mod control_point;
 pub mod evaluate;
 pub mod frame_cache;
+pub mod min_pyramid;
 pub mod monitored_volume;
 pub mod point_cell_distance;
 pub mod result;
