@@ -245,14 +245,20 @@ impl SecondaryMap {
     }
 
     fn corners(&self, gx: u32, gy: u32) -> [[f64; 3]; 4] {
+        self.region_corners(gx, gy, gx, gy)
+    }
+
+    /// The corner rays of the block of principal pixels `x0..=x1`, `y0..=y1`.
+    fn region_corners(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> [[f64; 3]; 4] {
         let cw = self.principal_width + 1;
-        let base = gy as usize * cw + gx as usize;
-        [
-            self.corner_rays[base],
-            self.corner_rays[base + 1],
-            self.corner_rays[base + cw],
-            self.corner_rays[base + cw + 1],
-        ]
+        let at = |x: u32, y: u32| self.corner_rays[y as usize * cw + x as usize];
+        [at(x0, y0), at(x1 + 1, y0), at(x0, y1 + 1), at(x1 + 1, y1 + 1)]
+    }
+
+    /// The principal depths `[lo, hi]` (metres) where column `(gx, gy)` is inside camera `k`'s
+    /// image (`lo > hi`: never), as [`SecondaryMap::may_see`] reads them.
+    pub fn visible(&self, gx: u32, gy: u32) -> [f32; 2] {
+        self.visible[gy as usize * self.principal_width + gx as usize]
     }
 
     /// Principal depths where column `(gx, gy)`'s four corner rays are inside camera `k`'s image:
@@ -293,9 +299,19 @@ impl SecondaryMap {
     /// Where the cross-section of column `(gx, gy)` at principal depth `t` (metres) falls in
     /// camera `k`: the bounds of its 4 projected corners, or `None` if one is not in front of `k`.
     pub fn slice(&self, gx: u32, gy: u32, t: f64) -> Option<SliceBounds> {
+        self.slice_of(self.corners(gx, gy), t)
+    }
+
+    /// [`SecondaryMap::slice`] of the block of principal pixels `x0..=x1`, `y0..=y1`: the
+    /// bounds of its 4 outer corners at principal depth `t` (metres).
+    pub fn region_slice(&self, (x0, y0, x1, y1): (u32, u32, u32, u32), t: f64) -> Option<SliceBounds> {
+        self.slice_of(self.region_corners(x0, y0, x1, y1), t)
+    }
+
+    fn slice_of(&self, corners: [[f64; 3]; 4], t: f64) -> Option<SliceBounds> {
         let b = self.origin;
         let mut s = SliceBounds::EMPTY;
-        for a in self.corners(gx, gy) {
+        for a in corners {
             let z = t * a[2] + b[2];
             if !(z > MIN_DEPTH_K) {
                 return None;
@@ -333,22 +349,22 @@ impl SecondaryMap {
         })
     }
 
-    /// A footprint that holds the footprint of every cell of column `(gx, gy)` between the
-    /// principal depths `near` and `far` (metres, cell boundaries; `near_slice` and `far_slice`
-    /// their [`SecondaryMap::slice`]s), with the largest depth span of them, or `None` when that
-    /// is not sure: camera `k` sees all of each cell. Along each corner ray the projection moves
-    /// monotonically between its two ends, so every cell's corners lie in the box of the run's;
-    /// the box is grown by [`RUN_PAD_PX`] against rounding, and the visible interval is taken
-    /// without [`SecondaryMap::may_see`]'s margin, so that each cell passes that test too.
+    /// A footprint that holds the footprint of every cell between the principal depths `near`
+    /// and `far` (metres, cell boundaries) of the columns of a block of principal pixels (one
+    /// column or more), with the largest depth span of them, or `None` when that is not sure:
+    /// camera `k` sees all of each cell. `near_slice` and `far_slice` are the block's
+    /// [`SecondaryMap::region_slice`]s and `visible` the intersection of its columns'
+    /// [`SecondaryMap::visible`] intervals. The block between the two depths is convex, so every
+    /// cell's corners lie in the box of its 8 corners; the box is grown by [`RUN_PAD_PX`] against
+    /// rounding, and the visible interval is taken without [`SecondaryMap::may_see`]'s margin, so
+    /// that each cell passes that test too.
     pub fn run_footprint(
         &self,
-        gx: u32,
-        gy: u32,
+        [lo, hi]: [f32; 2],
         (near, far): (f64, f64),
         near_slice: SliceBounds,
         far_slice: SliceBounds,
     ) -> Option<Footprint> {
-        let [lo, hi] = self.visible[gy as usize * self.principal_width + gx as usize];
         if !(near >= lo as f64 && far <= hi as f64) {
             return None;
         }

@@ -14,6 +14,7 @@ use crate::map::{DepthGridMap, Footprint, SecondaryMap, SliceBounds};
 use crate::query::evaluate::{Confirmation, QueryOptions, SecondaryVerdict};
 use crate::query::frame_cache::FrameCache;
 use crate::query::min_pyramid::{Beyond, Rect};
+use crate::query::tiles::TileViews;
 
 /// A cell of the grid: principal pixel `(gx, gy)`, depth index `gd`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,14 +101,69 @@ impl<'a> Judge<'a> {
 
     /// Whether secondary `s` clears every cell `g0..=g1` of column `(gx, gy)`, shown at once.
     fn clears_run(&mut self, s: usize, gx: u32, gy: u32, g0: u32, g1: u32) -> bool {
-        let grid = self.map.grid();
-        let depths = (grid.near(g0), grid.far(g1));
         let (Some(a), Some(b)) = (self.slice(s, gx, gy, g0), self.slice(s, gx, gy, g1 + 1)) else { return false };
-        match self.map.secondaries()[s].run_footprint(gx, gy, depths, a, b) {
+        let visible = self.map.secondaries()[s].visible(gx, gy);
+        self.clears_block(s, visible, (g0, g1), a, b)
+    }
+
+    /// Whether secondary `s` clears every cell `g0..=g1` of the columns whose slices at the two
+    /// ends are `a`, `b` and whose visible intervals meet in `visible`.
+    fn clears_block(&self, s: usize, visible: [f32; 2], (g0, g1): (u32, u32), a: SliceBounds, b: SliceBounds) -> bool {
+        let grid = self.map.grid();
+        match self.map.secondaries()[s].run_footprint(visible, (grid.near(g0), grid.far(g1)), a, b) {
             // Past the far side of the run is past every cell's near and far side.
             Some(fp) => self.sees_beyond(s, &fp, fp.d_end),
             None => false,
         }
+    }
+
+    /// Whether tile `(tx, ty)` has no obstacle cell within `g0..=g1` (no observed surface, and
+    /// gray space some secondary camera clears in blocks), judged once per block and frame into
+    /// the frame's tile state (which serves the memoized options only).
+    pub fn tile_cleared(&mut self, views: &TileViews, (tx, ty): (usize, usize), g0: u32, g1: u32) -> bool {
+        let tiles = &self.cache.tiles;
+        let tile = ty * views.grid.tiles_x + tx;
+        let (b0, b1) = match tiles.blocks_to_clear(tile, g0, g1) {
+            Ok(blocks) => blocks,
+            Err(skippable) => return skippable,
+        };
+        loop {
+            if let Some(cleared) = tiles.cleared(tile, b0, b1) {
+                return cleared;
+            }
+            let Some(b) = tiles.next_unknown(tile, b0, b1) else { continue };
+            let end = (b..=b1).take_while(|&e| tiles.next_unknown(tile, e, e).is_some()).last().unwrap_or(b);
+            self.judge_blocks(views, (tx, ty), b, end);
+        }
+    }
+
+    /// Judges blocks `b0..=b1` of tile `(tx, ty)`: cleared as a whole, or halved down to single
+    /// blocks.
+    fn judge_blocks(&mut self, views: &TileViews, (tx, ty): (usize, usize), b0: u32, b1: u32) {
+        let tiles = &self.cache.tiles;
+        let tile = ty * views.grid.tiles_x + tx;
+        let region = views.grid.region(tx, ty);
+        let (g0, g1) = tiles.block_cells(tile, (b0, b1), self.map.grid().cells());
+        let grid = self.map.grid();
+        for s in 0..self.map.secondaries().len() {
+            let secondary = &self.map.secondaries()[s];
+            let (Some(a), Some(b)) =
+                (secondary.region_slice(region, grid.near(g0)), secondary.region_slice(region, grid.far(g1)))
+            else {
+                continue;
+            };
+            if !self.options.is_disabled(s) && self.clears_block(s, views.visible(s, tile), (g0, g1), a, b) {
+                tiles.set(tile, b0, b1, true);
+                return;
+            }
+        }
+        if b0 == b1 {
+            tiles.set(tile, b0, b1, false);
+            return;
+        }
+        let mid = b0 + (b1 - b0) / 2;
+        self.judge_blocks(views, (tx, ty), b0, mid);
+        self.judge_blocks(views, (tx, ty), mid + 1, b1);
     }
 
     /// Judges cells of `g0..=g1` in column `(gx, gy)`, none judged yet this frame, into the

@@ -21,10 +21,11 @@ use crate::error::Result;
 use crate::frame::Evidence;
 use crate::map::DepthGridMap;
 use crate::query::confirm::{Cell, Judge};
-use crate::query::frame_cache::{FrameCache, TILE, memoized};
+use crate::query::frame_cache::{ColumnVerdicts, FrameCache, TILE, memoized};
 use crate::query::monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 use crate::query::point_cell_distance::{ColumnRay, direction};
 use crate::query::result::PointResult;
+use crate::query::tiles::{ColumnCells, NO_SURFACE, TileViews, block_depth_range};
 use crate::query::window::PixelWindow;
 
 use crate::query::control_point::ControlPoint;
@@ -174,6 +175,7 @@ pub struct Query<'m> {
     map: MapRef<'m>,
     principal_from_world: Pose,
     volume: MonitoredVolume,
+    tiles: Arc<TileViews>,
     inv_fx: f64,
     inv_fy: f64,
     frame: Mutex<Option<Arc<FrameCache>>>,
@@ -203,6 +205,7 @@ impl Clone for Query<'_> {
             map: self.map.clone(),
             principal_from_world: self.principal_from_world,
             volume: self.volume.clone(),
+            tiles: self.tiles.clone(),
             inv_fx: self.inv_fx,
             inv_fy: self.inv_fy,
             frame: Mutex::new(None),
@@ -226,6 +229,7 @@ impl<'m> Query<'m> {
         Query {
             principal_from_world: principal.world_from_camera.inverse(),
             volume: MonitoredVolume::new(&map),
+            tiles: Arc::new(TileViews::new(&map)),
             inv_fx: 1.0 / i.fx,
             inv_fy: 1.0 / i.fy,
             frame: Mutex::new(None),
@@ -394,25 +398,49 @@ impl<'m> Query<'m> {
         let width = i.width as usize;
         let p2 = p.length_squared();
         let mut judge = Judge::new(&self.map, evidence, cache, options);
+        let (grid, memo) = (self.map.grid(), memoized(options));
+        // Eq. (5)'s ray direction depends on the column alone along x and on the row along y.
+        let ux: Vec<f64> = (window.x0..=window.x1)
+            .map(|gx| (qx.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx)
+            .collect();
         // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
         for ty in tile_rows {
             for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
-                if cache.tile_min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
+                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
                     continue;
                 }
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
                 let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
+                // The depths where the tile's pixels' rays come within `limit` of the point: none,
+                // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
+                let mx = ((x0 as f64 - 0.5 - i.cx) * self.inv_fx, (x1 as f64 + 0.5 - i.cx) * self.inv_fx);
+                let my = ((y0 as f64 - 0.5 - i.cy) * self.inv_fy, (y1 as f64 + 0.5 - i.cy) * self.inv_fy);
+                let Some((za, zb)) = block_depth_range(p, limit, mx, my) else { continue };
+                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= zb {
+                    continue;
+                }
+                if memo {
+                    let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
+                    if judge.tile_cleared(&self.tiles, (tx, ty), g0, g1) {
+                        continue;
+                    }
+                }
+                let memo_tile = memo.then(|| {
+                    let cells = cache.tiles.columns(evidence, self.tiles.grid, grid, (tx, ty));
+                    (cache.verdicts.tile(ty * tiles_x + tx), cells)
+                });
                 for gy in y0..=y1 {
                     let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
-                    for gx in x0..=x1 {
-                        let pixel = gy as usize * width + gx as usize;
-                        let start = evidence.occupied_from()[pixel] as f64;
+                    let row = gy as usize * width;
+                    let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
+                    let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
+                    for (gx, (&start, &ux)) in (x0..=x1).zip(starts.iter().zip(uxs)) {
+                        let start = start as f64;
                         if start >= p.z + limit {
                             continue;
                         }
                         // The lateral test of `ColumnRay` without its divisions: h² < limit².
-                        let ux = (qx.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx;
                         let (uu, pu) = (ux * ux + uy * uy + 1.0, p.x * ux + p.y * uy + p.z);
                         if p2 * uu - pu * pu >= limit * limit * uu {
                             continue;
@@ -427,12 +455,18 @@ impl<'m> Query<'m> {
                         if start >= hi {
                             continue;
                         }
-                        let column = Column { gx, gy, pixel };
-                        let Some(t) =
-                            self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge)
-                        else {
-                            continue;
+                        let nearest = match &memo_tile {
+                            Some((tile, cells)) => {
+                                let (x, y) = (gx as usize % TILE, gy as usize % TILE);
+                                let column = (tile.column(x, y), cells[y * TILE + x]);
+                                self.nearest_obstacle_memoized(column, (gx, gy, start), &ray, lo, hi, &mut judge)
+                            }
+                            None => {
+                                let column = Column { gx, gy, pixel: row + gx as usize };
+                                self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge)
+                            }
                         };
+                        let Some(t) = nearest else { continue };
                         let d = ray.distance_at(t);
                         if d >= limit {
                             continue;
@@ -454,7 +488,114 @@ impl<'m> Query<'m> {
         acc
     }
 
-    /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any.
+    /// [`Query::nearest_obstacle_depth`] through the frame's verdict memo (the options it serves,
+    /// [`memoized`]): the same walk, cells read from the memo's bits, those not judged yet judged
+    /// in runs first.
+    #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
+    fn nearest_obstacle_memoized(
+        &self,
+        (m, cells): (ColumnVerdicts, ColumnCells),
+        (gx, gy, start): (u32, u32, f64),
+        ray: &ColumnRay,
+        lo: f64,
+        hi: f64,
+        judge: &mut Judge,
+    ) -> Option<f64> {
+        let grid = self.map.grid();
+        let a = lo.max(start).max(grid.d_min());
+        let b = hi.min(grid.d_max());
+        if !(a < b) {
+            return None;
+        }
+        let surface = (cells.surface != NO_SURFACE).then_some(cells.surface);
+        // The cell of a depth is monotone in it: cell(max(x, y)) = max(cell(x), cell(y)).
+        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(lo).max(cells.first), grid.cell_of_depth_clamped(b));
+        // The usual case near a point: every cell in range judged cleared, no surface there.
+        if !surface.is_some_and(|s| (g_lo..=g_hi).contains(&s)) && m.next_open_up(g_lo, g_hi).is_none() {
+            return None;
+        }
+        let g_c = grid.cell_of_depth_clamped(ray.t_star).clamp(g_lo, g_hi);
+        // A cell is an obstacle when it is the surface's or judged confirmed, and in the workspace.
+        let depth = |g: u32| ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
+        let mut up = None;
+        let mut g = g_c;
+        while g <= g_hi {
+            // The surface lies at or below `g_c`, so only this first step can meet it.
+            if surface != Some(g) {
+                match m.next_open_up(g, g_hi) {
+                    Some(open) => g = open,
+                    None => break,
+                }
+                // Read again: another worker may have judged it since.
+                match m.get(g) {
+                    None => {
+                        let end = m.unknown_up(g, g_hi).unwrap_or(g);
+                        judge.judge_toward(gx, gy, (g, end), true);
+                        continue;
+                    }
+                    Some(false) => {
+                        g += 1;
+                        continue;
+                    }
+                    Some(true) => {}
+                }
+            }
+            let t = depth(g);
+            if self.in_workspace(ray.u * t) {
+                up = Some(t);
+                break;
+            }
+            g += 1;
+        }
+        let limit_down = up.map_or(f64::INFINITY, |t| t - ray.t_star);
+        let mut down = None;
+        let mut g = g_c;
+        while g > g_lo {
+            g -= 1;
+            if surface != Some(g) {
+                // The observed surface is an obstacle whatever a verdict says.
+                let surface_below = surface.filter(|&s| s >= g_lo && s <= g);
+                match (m.next_open_down(g, g_lo), surface_below) {
+                    (Some(open), Some(s)) => g = open.max(s),
+                    (Some(open), None) => g = open,
+                    (None, Some(s)) => g = s,
+                    (None, None) => break,
+                }
+                if surface != Some(g) && ray.t_star - grid.far(g).min(b) < limit_down {
+                    // Read again: another worker may have judged it since.
+                    match m.get(g) {
+                        None => {
+                            // No deeper than the surface, nor where the cells are farther than `up`.
+                            let beyond_up = grid.cell_of_depth_clamped(ray.t_star - limit_down);
+                            let floor = g_lo.max(beyond_up).max(surface_below.map_or(0, |s| s + 1)).min(g);
+                            let from = m.unknown_down(g, floor).unwrap_or(g);
+                            judge.judge_toward(gx, gy, (from, g), false);
+                            g += 1;
+                            continue;
+                        }
+                        Some(false) => continue,
+                        Some(true) => {}
+                    }
+                }
+            }
+            if ray.t_star - grid.far(g).min(b) >= limit_down {
+                break;
+            }
+            let t = depth(g);
+            if self.in_workspace(ray.u * t) {
+                down = Some(t);
+                break;
+            }
+        }
+        match (up, down) {
+            (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
+            (u, d) => u.or(d),
+        }
+    }
+
+    /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any: the
+    /// nearest of the first obstacle cell up from `t*` and the first down, each cell judged
+    /// alone (the options the frame's memo does not serve).
     #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
     fn nearest_obstacle_depth(
         &self,
@@ -479,74 +620,17 @@ impl<'m> Query<'m> {
         let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
         let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
         let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
-        // Cells already judged free this frame are skipped a word of bits at a time; cells not
-        // judged yet are judged in runs, outward from `t*` as far as the first confirmed one.
-        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
-        let candidate = |g: u32, judge: &mut Judge| {
+        let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
             let obstacle = (surface == Some(g)
                 || Self::is_confirmed_cached(cache, Cell { gx, gy, gd: g }, options, judge))
                 && self.in_workspace(ray.u * t);
             obstacle.then_some(t)
         };
-        let mut up = None;
-        let mut g = g_c;
-        while g <= g_hi {
-            // The surface lies at or below `g_c`, so only this first step can meet it.
-            if let Some(m) = &memo
-                && surface != Some(g)
-            {
-                match m.next_open_up(g, g_hi) {
-                    Some(open) => g = open,
-                    None => break,
-                }
-                if let Some(end) = m.unknown_up(g, g_hi) {
-                    judge.judge_toward(gx, gy, (g, end), true);
-                    continue;
-                }
-            }
-            if let Some(t) = candidate(g, judge) {
-                up = Some(t);
-                break;
-            }
-            g += 1;
-        }
+        let up = (g_c..=g_hi).find_map(&mut candidate);
         let limit_down = up.map_or(f64::INFINITY, |t| t - ray.t_star);
-        let mut down = None;
-        let mut g = g_c;
-        while g > g_lo {
-            g -= 1;
-            if let Some(m) = &memo
-                && surface != Some(g)
-            {
-                // The observed surface is an obstacle whatever a verdict says.
-                let below = |s: u32| s >= g_lo && s <= g;
-                let surface_below = surface.filter(|&s| below(s));
-                match (m.next_open_down(g, g_lo), surface_below) {
-                    (Some(open), Some(s)) => g = open.max(s),
-                    (Some(open), None) => g = open,
-                    (None, Some(s)) => g = s,
-                    (None, None) => break,
-                }
-                if surface != Some(g) && ray.t_star - grid.far(g).min(b) < limit_down {
-                    // No deeper than the surface, nor where the cells are farther than `up`.
-                    let beyond_up = grid.cell_of_depth_clamped(ray.t_star - limit_down);
-                    let floor = g_lo.max(beyond_up).max(surface_below.map_or(0, |s| s + 1)).min(g);
-                    if let Some(from) = m.unknown_down(g, floor) {
-                        judge.judge_toward(gx, gy, (from, g), false);
-                        g += 1;
-                        continue;
-                    }
-                }
-            }
-            if ray.t_star - grid.far(g).min(b) >= limit_down {
-                break;
-            }
-            if let Some(t) = candidate(g, judge) {
-                down = Some(t);
-                break;
-            }
-        }
+        let down =
+            (g_lo..g_c).rev().take_while(|&g| ray.t_star - grid.far(g).min(b) < limit_down).find_map(&mut candidate);
         match (up, down) {
             (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
             (u, d) => u.or(d),

@@ -1,5 +1,5 @@
-//! What a query derives from one frame's [`Evidence`] and keeps for every later cycle on it: the
-//! tile minima its scan skips free space with, each secondary camera's block minima of
+//! What a query derives from one frame's [`Evidence`] and keeps for every later cycle on it: what
+//! it knows of each tile of principal pixels ([`TileState`]), each secondary camera's block minima of
 //! `free_until` ([`MinPyramid`]) and the memo of the secondary cameras' verdicts on gray cells.
 //! All are the query's own state, made on the first cycle that sees an evidence (by id) and never
 //! written back into the evidence.
@@ -11,19 +11,18 @@ use crate::frame::Evidence;
 use crate::map::DepthGridMap;
 use crate::query::evaluate::{Confirmation, QueryOptions};
 use crate::query::min_pyramid::MinPyramid;
+use crate::query::tiles::{TileGrid, TileState};
 
-/// Side of the scan's tiles of principal pixels: a tile whose pixels are all free nearer than a
-/// point's reach is skipped with one comparison, and tiles set the order ties are broken in.
-pub const TILE: usize = 8;
+pub use crate::query::tiles::TILE;
 
 /// The query's per-frame state for one evidence.
 #[derive(Debug)]
 pub struct FrameCache {
     /// The [`Evidence::id`] it was made from.
     pub evidence: u64,
-    /// Minimum of `occupied_from` over each `TILE × TILE` block of principal pixels, row-major
-    /// over `ceil(width / TILE) × ceil(height / TILE)` blocks (metres).
-    pub tile_min_occupied_from: Vec<f32>,
+    /// What the frame says of each `TILE × TILE` block of principal pixels, row-major over
+    /// `ceil(width / TILE) × ceil(height / TILE)` tiles.
+    pub tiles: TileState,
     /// Per secondary camera (rig order, principal excluded), the block minima of `free_until`.
     pub free_minima: Vec<MinPyramid>,
     pub verdicts: CellVerdicts,
@@ -40,7 +39,7 @@ impl FrameCache {
             .collect();
         FrameCache {
             evidence: evidence.id(),
-            tile_min_occupied_from: tile_minima(evidence.occupied_from(), width, height),
+            tiles: TileState::new(evidence, TileGrid::new(width, height), map.grid()),
             free_minima,
             verdicts: CellVerdicts::new(width, height, map.grid().cells()),
         }
@@ -52,41 +51,37 @@ pub fn memoized(options: &QueryOptions) -> bool {
     !options.principal_only && options.confirmation == Confirmation::Conservative && options.disabled_secondaries == 0
 }
 
-fn tile_minima(values: &[f32], width: usize, height: usize) -> Vec<f32> {
-    let tiles_x = width.div_ceil(TILE);
-    let mut minima = vec![f32::INFINITY; tiles_x * height.div_ceil(TILE)];
-    for (y, row) in values.chunks_exact(width).enumerate() {
-        let tiles = &mut minima[(y / TILE) * tiles_x..][..tiles_x];
-        for (x, &v) in row.iter().enumerate() {
-            let m = &mut tiles[x / TILE];
-            *m = m.min(v);
-        }
-    }
-    minima
-}
-
 /// A memo of whether each gray cell is confirmed (conservative test, all secondary cameras),
 /// computed at most once per frame however many control points and cycles ask. Lock-free: two
-/// bits per cell (known, confirmed) in atomics; rows of the image are allocated on first use.
+/// bits per cell (known, confirmed) in atomics, allocated on first use per tile of
+/// [`TILE`] × [`TILE`] columns (a frame's queries touch a few hundred of the tiles).
 #[derive(Debug)]
 pub struct CellVerdicts {
-    width: usize,
+    tiles_x: usize,
     words: usize,
-    rows: Vec<OnceLock<Box<[AtomicU64]>>>,
+    tiles: Vec<OnceLock<Box<[AtomicU64]>>>,
 }
 
 impl CellVerdicts {
     pub fn new(width: usize, height: usize, cells: u32) -> Self {
+        let tiles_x = width.div_ceil(TILE);
         CellVerdicts {
-            width,
+            tiles_x,
             words: (cells as usize).div_ceil(64),
-            rows: (0..height).map(|_| OnceLock::new()).collect(),
+            tiles: (0..tiles_x * height.div_ceil(TILE)).map(|_| OnceLock::new()).collect(),
         }
     }
 
     fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
-        let row = self.rows[y].get_or_init(|| (0..2 * self.words * self.width).map(|_| AtomicU64::new(0)).collect());
-        (&row[2 * self.words * x..][..2 * self.words], gd as usize / 64, 1u64 << (gd % 64))
+        let tile = self.tile((y / TILE) * self.tiles_x + x / TILE);
+        (tile.words(x % TILE, y % TILE), gd as usize / 64, 1u64 << (gd % 64))
+    }
+
+    /// The verdicts of the columns of tile `tile` (row-major over the tiles).
+    pub fn tile(&self, tile: usize) -> TileVerdicts<'_> {
+        let n = 2 * self.words;
+        let bits = self.tiles[tile].get_or_init(|| (0..n * TILE * TILE).map(|_| AtomicU64::new(0)).collect());
+        TileVerdicts { words: self.words, bits }
     }
 
     /// The verdicts of column `(x, y)`.
@@ -123,6 +118,27 @@ impl CellVerdicts {
     }
 }
 
+/// The verdict bits of the columns of one tile.
+pub struct TileVerdicts<'a> {
+    words: usize,
+    bits: &'a [AtomicU64],
+}
+
+impl<'a> TileVerdicts<'a> {
+    fn words(&self, x: usize, y: usize) -> &'a [AtomicU64] {
+        let n = 2 * self.words;
+        let at = n * (y * TILE + x);
+        &self.bits[at..at + n]
+    }
+
+    /// Column `(x, y)` of the tile (`x, y < TILE`).
+    pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'a> {
+        let at = 2 * self.words * (y * TILE + x);
+        let (known, confirmed) = (&self.bits[at..at + 2 * self.words]).split_at(self.words);
+        ColumnVerdicts { known, confirmed }
+    }
+}
+
 /// One column's verdict bits: cell `gd` is bit `gd % 64` of word `gd / 64`.
 pub struct ColumnVerdicts<'a> {
     known: &'a [AtomicU64],
@@ -135,9 +151,10 @@ impl ColumnVerdicts<'_> {
         !self.known[w].load(Ordering::Acquire) | self.confirmed[w].load(Ordering::Relaxed)
     }
 
-    /// Whether cell `g` was judged.
-    pub fn is_known(&self, g: u32) -> bool {
-        self.known[g as usize / 64].load(Ordering::Acquire) >> (g % 64) & 1 == 1
+    /// Cell `g`'s verdict (confirmed or not), if judged.
+    pub fn get(&self, g: u32) -> Option<bool> {
+        let (w, bit) = (g as usize / 64, 1u64 << (g % 64));
+        (self.known[w].load(Ordering::Acquire) & bit != 0).then(|| self.confirmed[w].load(Ordering::Relaxed) & bit != 0)
     }
 
     /// The last cell of `from..=to` such that none of `from..=it` was judged, if `from` was not.
@@ -173,14 +190,16 @@ impl ColumnVerdicts<'_> {
 
     /// The first cell in `from..=to` not known to be cleared.
     pub fn next_open_up(&self, from: u32, to: u32) -> Option<u32> {
-        let (mut w, mut mask) = (from as usize / 64, u64::MAX << (from % 64));
-        while w <= to as usize / 64 {
-            let bits = self.open(w) & mask;
+        let (w0, w1) = (from as usize / 64, to as usize / 64);
+        let words = self.known[w0..=w1].iter().zip(&self.confirmed[w0..=w1]);
+        let mut mask = u64::MAX << (from % 64);
+        for (w, (known, confirmed)) in (w0..).zip(words) {
+            let bits = (!known.load(Ordering::Acquire) | confirmed.load(Ordering::Relaxed)) & mask;
             if bits != 0 {
                 let g = (w * 64) as u32 + bits.trailing_zeros();
                 return (g <= to).then_some(g);
             }
-            (w, mask) = (w + 1, u64::MAX);
+            mask = u64::MAX;
         }
         None
     }

@@ -46,14 +46,21 @@ impl MinPyramid {
         while w > 1 || h > 1 {
             let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
             let below: &[f32] = levels.last().map_or(base, |l| &l.1);
-            let mut min = vec![f32::INFINITY; nw * nh];
-            for y in 0..h {
-                let row = &below[y * w..][..w];
-                let out = &mut min[(y / 2) * nw..][..nw];
-                for (x, &v) in row.iter().enumerate() {
-                    let v = if v.is_nan() { f32::NEG_INFINITY } else { v };
-                    let m = &mut out[x / 2];
-                    *m = m.min(v);
+            // Only the image itself may hold NaN; a NaN counts as the nearest value.
+            let nan_low = levels.is_empty();
+            let min4 = |a: f32, b: f32, c: f32, d: f32| {
+                let m = a.min(b).min(c.min(d));
+                if nan_low && (a + b + c + d).is_nan() { f32::NEG_INFINITY } else { m }
+            };
+            let mut min = Vec::with_capacity(nw * nh);
+            for by in 0..nh {
+                let r0 = &below[2 * by * w..][..w];
+                let r1 = if 2 * by + 1 < h { &below[(2 * by + 1) * w..][..w] } else { r0 };
+                let pairs = r0.chunks_exact(2).zip(r1.chunks_exact(2));
+                min.extend(pairs.map(|(a, b)| min4(a[0], a[1], b[0], b[1])));
+                if w % 2 == 1 {
+                    let (a, b) = (r0[w - 1], r1[w - 1]);
+                    min.push(min4(a, a, b, b));
                 }
             }
             levels.push((nw, min));
@@ -90,7 +97,9 @@ impl MinPyramid {
         if test.holds(self.value(base, level, bx, by)) {
             return true;
         }
-        if level == 0 {
+        // A block inside the rectangle holds the nearer value there.
+        let inside = |b: usize, lo: u32, hi: u32| (lo as usize) <= b << level && ((b + 1) << level) - 1 <= hi as usize;
+        if level == 0 || (inside(bx, rect.x0, rect.x1) && inside(by, rect.y0, rect.y1)) {
             return false;
         }
         // Some pixel of the block is nearer: look at the children that meet the rectangle.

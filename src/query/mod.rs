@@ -8,6 +8,7 @@ pub mod min_pyramid;
 pub mod monitored_volume;
 pub mod point_cell_distance;
 pub mod result;
+pub mod tiles;
 pub mod window;
 
 pub use control_point::{ControlPoint, load_points_csv, parse_points_csv, validate_points};
