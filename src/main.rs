@@ -68,6 +68,10 @@ enum Command {
         /// Adds GPU rows: auto when there is a hardware GPU, gpu for any adapter (lavapipe too).
         #[arg(long, default_value = "auto")]
         backend: Backend,
+        /// Only the stream run (the monitor fed by camera threads at 30 Hz while a controller
+        /// queries), on the CPU: 10 s, 2 s with --quick; with --out, stream.md and stream.json.
+        #[arg(long)]
+        stream_only: bool,
     },
 }
 
@@ -195,7 +199,8 @@ fn main() -> ExitCode {
         Command::Calibration { command: CalibrationCommand::Refine { input, output } } => {
             calibration_refine(&input, &output)
         }
-        Command::Bench { quick, json, out, backend } => depthgrid::bench::run(quick, json, out.as_deref(), backend),
+        Command::Bench { stream_only: true, quick, json, out, .. } => bench_stream(quick, json, out.as_deref()),
+        Command::Bench { quick, json, out, backend, .. } => depthgrid::bench::run(quick, json, out.as_deref(), backend),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -254,6 +259,26 @@ fn calibration_refine(args: &CalibrationArgs, output: &Path) -> Result<()> {
     std::fs::write(output, refined).map_err(|source| Error::Io { path: output.into(), source })?;
     print!("{}", report.table());
     println!("wrote the refined rig to {}", output.display());
+    Ok(())
+}
+
+/// `depthgrid bench --stream-only`: the JSON is `{"stream": {...}}`, as in the full report.
+fn bench_stream(quick: bool, json: bool, out: Option<&Path>) -> Result<()> {
+    use depthgrid::bench::stream::{StreamConfig, run};
+    let report = run(&StreamConfig::bundled(if quick { 2.0 } else { 10.0 }), &Target::Cpu)?;
+    let json_text =
+        serde_json::to_string_pretty(&serde_json::json!({ "stream": report })).expect("plain data serializes");
+    let markdown = report.markdown();
+    println!("{}", if json { &json_text } else { &markdown });
+    if let Some(dir) = out {
+        let write = |name: &str, text: &str| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| Error::Io { path, source })
+        };
+        std::fs::create_dir_all(dir).map_err(|source| Error::Io { path: dir.into(), source })?;
+        write("stream.md", &markdown)?;
+        write("stream.json", &json_text)?;
+    }
     Ok(())
 }
 

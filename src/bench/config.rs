@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use super::stream::StreamConfig;
 use super::timing::Repeat;
 
 /// The sweeps (each varies one parameter from the bundled setup: 2 cameras at
@@ -28,6 +29,8 @@ pub struct BenchConfig {
     /// The offline map build.
     pub map: Repeat,
     pub seed: u64,
+    /// The monitor fed by camera threads while a controller queries (`None`: not run).
+    pub stream: Option<StreamConfig>,
 }
 
 fn repeat(min_runs: usize, max_runs: usize, budget_ms: u64) -> Repeat {
@@ -49,6 +52,7 @@ impl BenchConfig {
             frame: repeat(3, 31, 2_000),
             map: repeat(3, 5, 3_000),
             seed: 0x6465_7074_6867_7264,
+            stream: Some(StreamConfig::bundled(10.0)),
         }
     }
 
@@ -64,6 +68,7 @@ impl BenchConfig {
             cycle: repeat(3, 31, 100),
             frame: repeat(1, 3, 0),
             map: repeat(1, 1, 0),
+            stream: Some(StreamConfig::bundled(2.0)),
             ..BenchConfig::full()
         }
     }
@@ -80,6 +85,11 @@ impl BenchConfig {
             cycle: repeat(1, 1, 0),
             frame: repeat(1, 1, 0),
             map: repeat(1, 1, 0),
+            stream: Some(StreamConfig {
+                size: (64, 48),
+                duration: std::time::Duration::from_millis(500),
+                ..StreamConfig::bundled(0.5)
+            }),
             ..BenchConfig::full()
         }
     }

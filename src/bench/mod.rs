@@ -9,6 +9,7 @@ pub mod machine;
 pub mod plot;
 pub mod report;
 pub mod run;
+pub mod stream;
 pub mod timing;
 
 pub use config::BenchConfig;

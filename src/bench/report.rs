@@ -147,6 +147,9 @@ pub struct Report {
     pub cases: Vec<CaseResult>,
     pub rigs: Vec<RigResult>,
     pub targets: Vec<Goal>,
+    /// The stream run ([`super::stream`]), with its own goals.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stream: Option<super::stream::StreamReport>,
 }
 
 fn ms(v: f64) -> String {
@@ -389,6 +392,9 @@ impl Report {
                 None => "-",
             };
             let _ = writeln!(s, "| {} | {} | {} | {met} |", t.name, t.target, t.measured);
+        }
+        if let Some(stream) = &self.stream {
+            s += &stream.markdown();
         }
         s
     }

@@ -247,12 +247,14 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
             baselines: builds,
         });
     }
+    let stream = config.stream.as_ref().map(|s| super::stream::run(s, &targets[0])).transpose()?;
     let report = Report {
         config: config.name.clone(),
         machine: Machine::detect(),
         cases: case_results.into_iter().map(|c| c.expect("every case measured")).collect(),
         rigs: rig_results,
         targets: Vec::new(),
+        stream,
     };
     Ok(report.with_targets())
 }
