@@ -74,6 +74,11 @@ impl<S: Into<String>> FromIterator<(S, f64)> for JointPositions {
 /// naming the file, the line and the joint.
 pub fn load_joints_csv(path: &Path) -> Result<JointPositions> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    parse_joints_csv(&text, path)
+}
+
+/// Parses a `joints.csv` (see [`load_joints_csv`]); `path` names it in errors.
+pub fn parse_joints_csv(text: &str, path: &Path) -> Result<JointPositions> {
     let err = |line: usize, joint: Option<&str>, message: String| Error::Joints {
         path: path.to_path_buf(),
         line: Some(line),

@@ -171,9 +171,20 @@ pub enum MeshReadError {
 /// Reads an STL (binary or ASCII) or OBJ file, chosen by its extension, in the file's own units.
 pub fn read_mesh_file(path: &Path) -> Result<RawMesh, MeshReadError> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "stl" | "obj") {
+        return Err(MeshReadError::Format(ext));
+    }
+    let bytes = std::fs::read(path).map_err(|e| MeshReadError::Unreadable(e.to_string()))?;
+    read_mesh_bytes(&bytes, &ext)
+}
+
+/// Reads an STL (binary or ASCII) or OBJ mesh from memory; `ext` names the format as a file
+/// extension would (`stl`, `obj`, any case). An OBJ's material libraries are not read.
+pub fn read_mesh_bytes(bytes: &[u8], ext: &str) -> Result<RawMesh, MeshReadError> {
+    let ext = ext.to_ascii_lowercase();
     let mesh = match ext.as_str() {
-        "stl" => read_stl(path)?,
-        "obj" => read_obj(path)?,
+        "stl" => read_stl(bytes)?,
+        "obj" => read_obj(bytes)?,
         _ => return Err(MeshReadError::Format(ext)),
     };
     if mesh.triangles.is_empty() {
@@ -185,9 +196,8 @@ pub fn read_mesh_file(path: &Path) -> Result<RawMesh, MeshReadError> {
     Ok(mesh)
 }
 
-fn read_stl(path: &Path) -> Result<RawMesh, MeshReadError> {
-    let file = std::fs::File::open(path).map_err(|e| MeshReadError::Unreadable(e.to_string()))?;
-    let mut reader = std::io::BufReader::new(file);
+fn read_stl(bytes: &[u8]) -> Result<RawMesh, MeshReadError> {
+    let mut reader = std::io::Cursor::new(bytes);
     let stl = stl_io::read_stl(&mut reader).map_err(|e| MeshReadError::Unreadable(format!("not a valid STL: {e}")))?;
     Ok(RawMesh {
         vertices: stl.vertices.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect(),
@@ -195,13 +205,14 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshReadError> {
     })
 }
 
-fn read_obj(path: &Path) -> Result<RawMesh, MeshReadError> {
+fn read_obj(bytes: &[u8]) -> Result<RawMesh, MeshReadError> {
     // Indices into the positions themselves (not split by normals or texture coordinates).
     let options =
         tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
-    // Materials are not needed; a missing .mtl file is no error here.
+    // Materials are not needed: no .mtl file is read, and a missing one is no error.
     let (models, _materials) =
-        tobj::load_obj(path, &options).map_err(|e| MeshReadError::Unreadable(format!("not a valid OBJ: {e}")))?;
+        tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| MeshReadError::Unreadable(format!("not a valid OBJ: {e}")))?;
     let mut mesh = RawMesh::default();
     for model in &models {
         let base = mesh.vertices.len() as u32;

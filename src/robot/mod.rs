@@ -12,6 +12,6 @@ pub mod posed;
 pub mod synthetic;
 
 pub use body::{BodyImage, render_body, render_body_with_threads};
-pub use joints::{JointPositions, load_joints_csv};
+pub use joints::{JointPositions, load_joints_csv, parse_joints_csv};
 pub use model::{GeometrySource, LoadOptions, RobotModel, RobotModelSpec};
 pub use posed::PosedRobot;
