@@ -8,7 +8,7 @@ cd "$(dirname "$0")"
 seconds="${1:-600}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(rig depth_image points_csv map)
+[ ${#targets[@]} -eq 0 ] && targets=(rig depth_image points_csv map urdf mesh joints_csv points)
 for t in "${targets[@]}"; do
     mkdir -p "corpus/$t"
     start=$(date +%s)

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use depthgrid::Error;
 use depthgrid::frame::DepthFormat;
+use depthgrid::robot::mesh::MeshReadError;
 
 #[path = "../fuzz/entry_points.rs"]
 mod entry_points;
@@ -51,13 +52,21 @@ fn expect(path: &Path) -> Expect {
 /// Checks one result against the file's name: `typed` says whether an error is the loader's own.
 #[track_caller]
 fn check(path: &Path, result: depthgrid::Result<()>, typed: fn(&Error) -> bool) {
+    check_with(path, result, |e| {
+        assert!(!e.to_string().trim().is_empty(), "{}: an empty message", path.display());
+        typed(e)
+    });
+}
+
+/// [`check`] for a loader with its own error type.
+#[track_caller]
+fn check_with<E: std::fmt::Debug>(path: &Path, result: Result<(), E>, typed: impl Fn(&E) -> bool) {
     match (expect(path), result) {
         (Expect::Ok | Expect::Either, Ok(())) => {}
         (Expect::Error | Expect::Either, Err(e)) => {
             assert!(typed(&e), "{}: an error of another kind: {e:?}", path.display());
-            assert!(!e.to_string().trim().is_empty(), "{}: an empty message", path.display());
         }
-        (Expect::Ok, Err(e)) => panic!("{}: refused: {e}", path.display()),
+        (Expect::Ok, Err(e)) => panic!("{}: refused: {e:?}", path.display()),
         (Expect::Error, Ok(())) => panic!("{}: accepted", path.display()),
     }
 }
@@ -111,4 +120,47 @@ fn map_corpus() {
 fn map_seed_is_current() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/malformed/map/ok-fuzz-rig.map");
     assert!(std::fs::read(&path).unwrap() == entry_points::valid_map(), "{} is stale", path.display());
+}
+
+#[test]
+fn urdf_corpus() {
+    for (path, bytes) in corpus("urdf") {
+        check(&path, entry_points::urdf(&bytes), |e| matches!(e, Error::Robot { .. } | Error::Io { .. }));
+    }
+}
+
+#[test]
+fn mesh_corpus() {
+    for (path, bytes) in corpus("mesh") {
+        let formats = match path.extension().and_then(|e| e.to_str()) {
+            Some(ext @ ("stl" | "obj")) => vec![ext],
+            // Not named for a format: neither reader may take it for a mesh.
+            _ => vec!["stl", "obj"],
+        };
+        for format in formats {
+            check_with(&path, entry_points::mesh(&bytes, format), |e| match e {
+                MeshReadError::Format(_) => false,
+                MeshReadError::Unreadable(m) => !m.trim().is_empty(),
+                MeshReadError::Empty => true,
+            });
+        }
+    }
+}
+
+#[test]
+fn joints_csv_corpus() {
+    for (path, bytes) in corpus("joints_csv") {
+        check(&path, entry_points::joints_csv(&bytes), |e| match e {
+            Error::Joints { path, .. } => path == Path::new("<fuzz joints>"),
+            Error::Io { .. } => true,
+            _ => false,
+        });
+    }
+}
+
+#[test]
+fn points_corpus() {
+    for (path, bytes) in corpus("points") {
+        check(&path, entry_points::points(&bytes), |e| matches!(e, Error::Points { .. } | Error::Io { .. }));
+    }
 }
