@@ -24,8 +24,9 @@ const MAX_AGE: Duration = Duration::from_millis(100);
 /// Joint 1's speed (rad/s): the arm moves visibly between frames.
 const RATE: f64 = 0.8;
 
+/// At least 3 s: every camera's long stall falls in them.
 fn seconds() -> f64 {
-    std::env::var("DEPTHGRID_SOAK_SECS").ok().and_then(|s| s.parse().ok()).unwrap_or(3.0)
+    std::env::var("DEPTHGRID_SOAK_SECS").ok().and_then(|s| s.parse().ok()).unwrap_or(3.0f64).max(3.0)
 }
 
 /// Submissions a camera thread refused, by kind (all expected).

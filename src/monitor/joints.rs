@@ -151,7 +151,8 @@ impl JointHistory {
         }
         let values = self.names.iter().map(|n| state.get(n).unwrap_or(f64::NAN)).collect();
         self.states.push_back((at, values));
-        while self.states.len() > MAX_STATES || self.states.front().is_some_and(|s| s.0 + self.keep < at) {
+        while self.states.len() > MAX_STATES || self.states.front().is_some_and(|s| s.0.saturating_add(self.keep) < at)
+        {
             self.states.pop_front();
         }
         Ok(())

@@ -269,13 +269,13 @@ impl Monitor {
 
     fn check_not_future(&self, at: Duration, subject: impl Fn() -> String) -> Result<()> {
         let now = self.now();
-        if at > now + self.shared.config.future_tolerance {
+        if at > now.saturating_add(self.shared.config.future_tolerance) {
             return Err(Error::Monitor {
                 subject: subject(),
                 message: format!(
                     "timestamp {:.6} s is {:.3} ms after the monitor's clock ({:.6} s): it would never age",
                     at.as_secs_f64(),
-                    (at - now).as_secs_f64() * 1e3,
+                    at.saturating_sub(now).as_secs_f64() * 1e3,
                     now.as_secs_f64()
                 ),
             });
