@@ -11,20 +11,24 @@ use depthgrid::bench::inputs::sampled_points;
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
 use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
+use depthgrid::frame::robot_body::load_robot_pose;
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
+use depthgrid::points::PointSet;
+use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions};
 use depthgrid::remap::{DepthKind, RemapTable};
 use depthgrid::rig::Rig;
 use depthgrid::robot::synthetic::{arm_joint_names, arm_urdf, write_mesh_arm};
-use depthgrid::robot::{BodyImage, BodyRenderer, JointPositions, LoadOptions, RobotModel, render_body};
+use depthgrid::robot::{BodyImage, BodyRenderer, JointPositions, LoadOptions, RobotModel, render_bodies};
 
 /// The bundled scene's files, loaded.
 fn bundled_inputs() -> (Rig, Frame, Vec<ControlPoint>) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
     let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
     let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
-    let points = load_points_csv(&dir.join("points.csv")).expect("bundled points");
+    let robot = load_robot_pose(&rig, &dir.join("frame")).expect("bundled joints");
+    let points =
+        PointSet::load(&dir.join("points.csv")).and_then(|set| set.resolve(robot.as_ref())).expect("bundled points");
     (rig, frame, points)
 }
 
@@ -170,8 +174,9 @@ fn remap_vga(c: &mut Criterion) {
 }
 
 /// The robot's body (entry and exit along every ray) for the bundled rig's two 640x480 cameras:
-/// a 6-link arm of URDF primitives (cylinders and spheres on a box) and the same arm as STL
-/// meshes of 15,000 triangles; and the forward kinematics with the world triangles it yields.
+/// the bundled arm (`assets/bundled/robot/arm.urdf` at the bundled frame's joints), a 6-link arm
+/// of URDF primitives (cylinders and spheres on a box) and the same arm as STL meshes of 15,000
+/// triangles; and the forward kinematics with the world triangles it yields.
 fn robot_body(c: &mut Criterion) {
     let rig = depthgrid::scene::bundled::rig();
     let joints: JointPositions = arm_joint_names(6).into_iter().zip([0.35, 0.8, 0.2, -1.1, 0.3, 0.9]).collect();
@@ -188,14 +193,29 @@ fn robot_body(c: &mut Criterion) {
             None
         }
     };
+    let bundled_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let bundled_rig = Rig::load(&bundled_dir.join("rig.toml")).expect("bundled rig");
+    let bundled_joints = depthgrid::robot::load_joints_csv(&bundled_dir.join("frame/joints.csv")).expect("joints");
+    let bundled_robot = bundled_rig.robot.as_ref().expect("the bundled rig has a robot");
     let mut group = c.benchmark_group("robot_body");
-    for (name, model) in [("primitive_arm", &primitive), ("mesh_arm", &mesh)] {
-        let posed = model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).expect("pose");
+    for (name, model, world_from_base, joints) in [
+        ("bundled_arm", &*bundled_robot.model, bundled_robot.world_from_base, &bundled_joints),
+        ("primitive_arm", &primitive, depthgrid::camera::Pose::IDENTITY, &joints),
+        ("mesh_arm", &mesh, depthgrid::camera::Pose::IDENTITY, &joints),
+    ] {
+        let posed = model.pose(&world_from_base, joints).expect("pose");
         eprintln!("bench: robot_body/{name}: {} triangles", posed.triangle_count());
-        // A renderer kept from frame to frame, writing into the same images.
+        // A renderer kept from frame to frame, writing into the same images: the cameras at once.
         let mut renderer = BodyRenderer::new();
         let mut images = vec![BodyImage::default(); rig.cameras.len()];
         group.bench_function(format!("{name}_2_cameras_640x480"), |b| {
+            b.iter(|| {
+                renderer.render_cameras(&posed, &rig.cameras, &mut images);
+                black_box(&images);
+            })
+        });
+        // The same renderer, one camera after the other, each on every thread.
+        group.bench_function(format!("{name}_2_cameras_640x480_in_turn"), |b| {
             b.iter(|| {
                 for (camera, image) in rig.cameras.iter().zip(&mut images) {
                     renderer.render(&posed, camera, image);
@@ -203,13 +223,9 @@ fn robot_body(c: &mut Criterion) {
                 black_box(&images);
             })
         });
-        // A new renderer and new images per call.
+        // A new renderer and new images per call (what `Frame::with_robot_body` does).
         group.bench_function(format!("{name}_2_cameras_640x480_fresh"), |b| {
-            b.iter(|| {
-                for camera in &rig.cameras {
-                    black_box(render_body(&posed, camera));
-                }
-            })
+            b.iter(|| black_box(render_bodies(&posed, &rig.cameras)))
         });
         // The GPU pass (host setup and binning, dispatch, readback) on the bench's adapter.
         if let Some(gpu) = &mut gpu {
@@ -222,7 +238,7 @@ fn robot_body(c: &mut Criterion) {
             });
         }
         group.bench_function(format!("{name}_pose"), |b| {
-            b.iter(|| black_box(model.pose(&depthgrid::camera::Pose::IDENTITY, &joints).unwrap()))
+            b.iter(|| black_box(model.pose(&world_from_base, joints).unwrap()))
         });
     }
     group.finish();

@@ -64,8 +64,20 @@ fn check(report: &Report, config: &BenchConfig, backends: &[&str]) {
         assert_eq!(r.baselines.len(), config.voxel_sizes.len() + 1);
         assert!(r.baselines.iter().all(|b| b.build.median_ms > 0.0 && b.memory_bytes > 0));
     }
-    assert_eq!(report.targets.len(), 6);
+    assert_eq!(report.targets.len(), 8);
     assert!(report.targets.iter().all(|t| markdown.contains(&t.name)));
+    // The robot's body: both robots on every backend that renders it (the CPU at least), each
+    // with its goal judged.
+    let robots: Vec<&str> = report.robot_body.iter().filter(|r| r.backend == "cpu").map(|r| r.robot.as_str()).collect();
+    assert_eq!(robots, ["bundled arm", "mesh arm (STL)"]);
+    for r in &report.robot_body {
+        assert!(r.median_ms > 0.0 && r.cameras == 2 && (r.width, r.height) == (640, 480), "{r:?}");
+        let row = format!("| {} | {} | 2 | 640x480 | {} |", r.robot, r.triangles, r.backend);
+        assert!(markdown.contains(&row), "markdown row `{row}` in\n{markdown}");
+    }
+    let mesh = report.robot_body.iter().find(|r| r.robot.starts_with("mesh")).unwrap();
+    assert!((14_000..=15_000).contains(&mesh.triangles), "{mesh:?}");
+    assert!(report.targets.iter().filter(|t| t.name.starts_with("robot body")).all(|t| t.met.is_some()));
 
     let json: serde_json::Value = serde_json::from_str(&report.to_json()).expect("the JSON parses");
     let cases = json["cases"].as_array().expect("cases");

@@ -21,8 +21,8 @@ use depthgrid::robot::body::{NEAR_M, TOUCH_M};
 use depthgrid::robot::mesh::TESSELLATION_ERROR_M;
 use depthgrid::robot::synthetic::{arm_urdf, random_arm_joints, write_mesh_arm};
 use depthgrid::robot::{
-    BodyImage, GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel, RobotModelSpec, load_joints_csv,
-    render_body, render_body_with_threads,
+    BodyImage, BodyRenderer, GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel, RobotModelSpec,
+    load_joints_csv, render_bodies, render_body, render_body_with_threads,
 };
 use depthgrid::scene::bundled::look_at;
 use depthgrid::scene::rng::SplitMix64;
@@ -552,6 +552,32 @@ fn the_result_does_not_depend_on_the_thread_count() {
     assert!(one.entry.iter().filter(|&&e| e > 0.0).count() > 2_000);
     for threads in [2, 3, 7] {
         assert!(render_body_with_threads(&posed, &cam, threads) == one, "{threads} threads");
+    }
+}
+
+#[test]
+fn cameras_rendered_at_once_equal_each_rendered_alone() {
+    let m = model(&arm_urdf(6));
+    let mut rng = SplitMix64::new(0xca3e7a5);
+    let cameras: Vec<Camera> = (0..3).map(|_| random_camera(&mut rng, DVec3::Z * 0.5)).collect();
+    let mut images = vec![BodyImage::default(); cameras.len()];
+    for threads in [1, 2, 3, 5] {
+        // One renderer across frames and thread splits: nothing of the last frame may remain.
+        let mut renderer = BodyRenderer::with_threads(threads);
+        for frame in 0..2 {
+            let posed = m.pose(&Pose::IDENTITY, &random_arm_joints(6, 2.0, &mut rng)).unwrap();
+            for count in [cameras.len(), 2] {
+                renderer.render_cameras(&posed, &cameras[..count], &mut images[..count]);
+                for (k, camera) in cameras[..count].iter().enumerate() {
+                    let alone = render_body_with_threads(&posed, camera, 1);
+                    assert!(alone.entry.iter().any(|&e| e > 0.0), "camera {k} sees the arm");
+                    assert!(images[k] == alone, "{threads} threads, frame {frame}, {count} cameras: camera {k}");
+                }
+            }
+        }
+        let posed = m.pose(&Pose::IDENTITY, &random_arm_joints(6, 2.0, &mut rng)).unwrap();
+        let fresh = render_bodies(&posed, &cameras);
+        assert!(fresh.iter().zip(&cameras).all(|(image, c)| *image == render_body_with_threads(&posed, c, 1)));
     }
 }
 

@@ -31,6 +31,8 @@ pub struct BenchConfig {
     pub seed: u64,
     /// The monitor fed by camera threads while a controller queries (`None`: not run).
     pub stream: Option<StreamConfig>,
+    /// The robot's body for every camera of the bundled rig, at 640x480 (`None`: not run).
+    pub robot_body: Option<Repeat>,
 }
 
 fn repeat(min_runs: usize, max_runs: usize, budget_ms: u64) -> Repeat {
@@ -53,6 +55,7 @@ impl BenchConfig {
             map: repeat(3, 5, 3_000),
             seed: 0x6465_7074_6867_7264,
             stream: Some(StreamConfig::bundled(10.0)),
+            robot_body: Some(repeat(5, 201, 1_000)),
         }
     }
 
@@ -69,6 +72,7 @@ impl BenchConfig {
             frame: repeat(1, 3, 0),
             map: repeat(1, 1, 0),
             stream: Some(StreamConfig::bundled(2.0)),
+            robot_body: Some(repeat(3, 31, 100)),
             ..BenchConfig::full()
         }
     }
@@ -90,6 +94,7 @@ impl BenchConfig {
                 duration: std::time::Duration::from_millis(500),
                 ..StreamConfig::bundled(0.5)
             }),
+            robot_body: Some(repeat(1, 1, 0)),
             ..BenchConfig::full()
         }
     }

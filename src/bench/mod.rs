@@ -8,6 +8,7 @@ pub mod inputs;
 pub mod machine;
 pub mod plot;
 pub mod report;
+pub mod robot_body;
 pub mod run;
 pub mod stream;
 pub mod timing;

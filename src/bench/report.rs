@@ -150,6 +150,21 @@ pub struct Report {
     /// The stream run ([`super::stream`]), with its own goals.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stream: Option<super::stream::StreamReport>,
+    /// The robot's body for every camera ([`super::robot_body`]).
+    pub robot_body: Vec<RobotBodyTiming>,
+}
+
+/// One robot's body for every camera of the bundled rig on one backend: the median of frames
+/// rendered by a renderer kept from frame to frame.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RobotBodyTiming {
+    pub robot: String,
+    pub triangles: usize,
+    pub cameras: usize,
+    pub width: u32,
+    pub height: u32,
+    pub backend: String,
+    pub median_ms: f64,
 }
 
 fn ms(v: f64) -> String {
@@ -255,6 +270,16 @@ impl Report {
             _ => None,
         };
         targets.push(check("cycle time from 2 to 4 cameras", "<= 1.3x", growth, &|r| r <= 1.3));
+        for (robot, wanted) in [("bundled arm", 2.0), ("mesh arm (STL)", 5.0)] {
+            let row = self.robot_body.iter().find(|r| r.robot == robot && r.backend == "cpu");
+            let value = row.map(|r| (r.median_ms, format!("{} ms ({} triangles)", ms(r.median_ms), r.triangles)));
+            targets.push(check(
+                &format!("robot body, {robot}, every camera, CPU"),
+                &format!("<= {wanted} ms"),
+                value,
+                &|v| v <= wanted,
+            ));
+        }
         self.targets = targets;
         self
     }
@@ -395,6 +420,23 @@ impl Report {
         }
         if let Some(stream) = &self.stream {
             s += &stream.markdown();
+        }
+        if !self.robot_body.is_empty() {
+            s += "\nThe robot's body (entry and exit along every pixel ray) for every camera, a renderer kept from \
+                  frame to frame:\n\n| robot | triangles | cameras | image | backend | median ms |\n|---|---:|---:|---|---|---:|\n";
+            for r in &self.robot_body {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {}x{} | {} | {} |",
+                    r.robot,
+                    r.triangles,
+                    r.cameras,
+                    r.width,
+                    r.height,
+                    r.backend,
+                    ms(r.median_ms)
+                );
+            }
         }
         s
     }

@@ -248,6 +248,10 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
         });
     }
     let stream = config.stream.as_ref().map(|s| super::stream::run(s, &targets[0])).transpose()?;
+    let robot_body = match config.robot_body {
+        Some(repeat) => super::robot_body::run(repeat, targets)?,
+        None => Vec::new(),
+    };
     let report = Report {
         config: config.name.clone(),
         machine: Machine::detect(),
@@ -255,6 +259,7 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
         rigs: rig_results,
         targets: Vec::new(),
         stream,
+        robot_body,
     };
     Ok(report.with_targets())
 }

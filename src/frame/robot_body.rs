@@ -1,5 +1,5 @@
 //! The robot's body in a frame, from its model: per camera, where each pixel's ray enters the
-//! robot and where it leaves it again ([`crate::robot::render_body`]), at the frame's joint
+//! robot and where it leaves it again ([`crate::robot::render_bodies`]), at the frame's joint
 //! positions. Measured depths within the robot tolerance of the entry are the robot; the space
 //! between entry and exit is the robot in every camera, never an obstacle.
 
@@ -8,7 +8,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::frame::{DepthImage, Frame};
 use crate::rig::Rig;
-use crate::robot::{JointPositions, PosedRobot, load_joints_csv, render_body};
+use crate::robot::{JointPositions, PosedRobot, load_joints_csv, render_bodies};
 
 /// The joint positions file of a frames folder.
 pub const JOINTS_FILE: &str = "joints.csv";
@@ -17,11 +17,9 @@ impl Frame {
     /// The frame with each camera's robot entry and exit depths rendered from `robot` (the
     /// rig's robot posed at this frame's joint positions), in place of any robot images.
     pub fn with_robot_body(mut self, rig: &Rig, robot: &PosedRobot) -> Frame {
-        for (camera, f) in rig.cameras.iter().zip(&mut self.cameras) {
-            let body = render_body(robot, camera);
-            let image = |metres| DepthImage::from_metres(body.width, body.height, metres);
-            f.robot = image(body.entry.clone());
-            f.robot_exit = image(body.exit);
+        for (body, f) in render_bodies(robot, &rig.cameras).into_iter().zip(&mut self.cameras) {
+            f.robot = DepthImage::from_metres(body.width, body.height, body.entry);
+            f.robot_exit = DepthImage::from_metres(body.width, body.height, body.exit);
         }
         self
     }

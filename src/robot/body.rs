@@ -105,6 +105,14 @@ pub fn render_body(robot: &PosedRobot, camera: &Camera) -> BodyImage {
     image
 }
 
+/// The robot's body as each camera sees it, on every available core (up to 8): the cameras at
+/// once, each on its share of the threads ([`BodyRenderer::render_cameras`]).
+pub fn render_bodies(robot: &PosedRobot, cameras: &[Camera]) -> Vec<BodyImage> {
+    let mut images = vec![BodyImage::default(); cameras.len()];
+    BodyRenderer::new().render_cameras(robot, cameras, &mut images);
+    images
+}
+
 /// [`render_body`] on `threads` threads; the result does not depend on their number.
 pub fn render_body_with_threads(robot: &PosedRobot, camera: &Camera, threads: usize) -> BodyImage {
     let mut image = BodyImage::default();
@@ -120,6 +128,8 @@ pub struct BodyRenderer {
     /// Per thread, per band of rows, the hits its triangles gave.
     buckets: Vec<Vec<Vec<BandHit>>>,
     scratch: Vec<BandScratch>,
+    /// One renderer per camera rendered at once by [`BodyRenderer::render_cameras`].
+    per_camera: Vec<BodyRenderer>,
 }
 
 /// A hit in a band: depth, `row in band << ROW_SHIFT | column`, facing.
@@ -152,7 +162,39 @@ impl BodyRenderer {
             vertices: Vec::new(),
             buckets: vec![Vec::new(); threads],
             scratch: (0..threads).map(|_| BandScratch::default()).collect(),
+            per_camera: Vec::new(),
         }
+    }
+
+    /// Writes the robot's body as each of `cameras` sees it into the matching `images` (one per
+    /// camera). Cameras render at once, each on its share of the threads: a camera alone on a
+    /// thread needs no hand-over between the phases, which costs more than it saves at 640x480.
+    /// The images are those [`BodyRenderer::render`] gives, whatever the thread count.
+    pub fn render_cameras(&mut self, robot: &PosedRobot, cameras: &[Camera], images: &mut [BodyImage]) {
+        assert_eq!(cameras.len(), images.len(), "one image per camera");
+        let at_once = cameras.len().min(self.threads);
+        if at_once <= 1 {
+            for (camera, image) in cameras.iter().zip(images) {
+                self.render(robot, camera, image);
+            }
+            return;
+        }
+        let share = self.threads / at_once;
+        if self.per_camera.len() != at_once || self.per_camera[0].threads != share {
+            self.per_camera = (0..at_once).map(|_| BodyRenderer::with_threads(share)).collect();
+        }
+        let mut jobs: Vec<Vec<(&Camera, &mut BodyImage)>> = (0..at_once).map(|_| Vec::new()).collect();
+        for (i, job) in cameras.iter().zip(images).enumerate() {
+            jobs[i % at_once].push(job);
+        }
+        std::thread::scope(|s| {
+            let mut work = self.per_camera.iter_mut().zip(jobs);
+            let (mine, my_jobs) = work.next().expect("two renderers or more");
+            for (renderer, jobs) in work {
+                s.spawn(move || jobs.into_iter().for_each(|(camera, image)| renderer.render(robot, camera, image)));
+            }
+            my_jobs.into_iter().for_each(|(camera, image)| mine.render(robot, camera, image));
+        });
     }
 
     /// Writes the robot's body as `camera` sees it into `image`, resized to the camera's.

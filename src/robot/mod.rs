@@ -11,7 +11,7 @@ pub mod posed;
 #[cfg(feature = "scene")]
 pub mod synthetic;
 
-pub use body::{BodyImage, BodyRenderer, render_body, render_body_with_threads};
+pub use body::{BodyImage, BodyRenderer, render_bodies, render_body, render_body_with_threads};
 pub use joints::{JointPositions, load_joints_csv, parse_joints_csv};
 pub use model::{GeometrySource, LoadOptions, RobotModel, RobotModelSpec};
 pub use posed::PosedRobot;
