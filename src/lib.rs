@@ -8,6 +8,7 @@
 
 #![allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(a < b)` is how a NaN is turned away")]
 
+pub mod avoidance;
 pub mod camera;
 pub mod distortion;
 pub mod engine;

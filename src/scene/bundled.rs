@@ -203,7 +203,7 @@ const RIGHT_ARM: usize = 2;
 /// A standing person (robot = false) on the floor at `feet`, facing the horizontal direction
 /// `facing`, with the right hand at `right_hand` (the arm is clamped to 0.62 m) and the left arm
 /// hanging. Body 1.7 m tall: a capsule trunk of radius 0.16 m and a head of radius 0.11 m.
-fn person(feet: DVec3, facing: DVec3, right_hand: DVec3) -> Vec<Primitive> {
+pub fn person(feet: DVec3, facing: DVec3, right_hand: DVec3) -> Vec<Primitive> {
     let facing = DVec3::new(facing.x, facing.y, 0.0).normalize();
     let right = facing.cross(DVec3::Z);
     let up = |z: f64| DVec3::new(feet.x, feet.y, feet.z + z);
@@ -226,7 +226,7 @@ fn person(feet: DVec3, facing: DVec3, right_hand: DVec3) -> Vec<Primitive> {
 
 /// The room: the floor, three walls 1 m outside the workspace (so that every pixel measures
 /// something, as indoors) and a table beside the robot (behind it from both cameras).
-fn room() -> Vec<Primitive> {
+pub fn room() -> Vec<Primitive> {
     let plane = |point: DVec3, normal: DVec3| Primitive::obstacle(Plane { point, normal });
     vec![
         plane(DVec3::new(0.0, 0.0, FLOOR_Z), DVec3::Z),
@@ -261,7 +261,7 @@ pub fn scene() -> (Rig, Scene, Vec<ControlPoint>) {
     (rig(), Scene { primitives, robot: Some(posed) }, points)
 }
 
-fn smoothstep(t: f64, t0: f64, t1: f64) -> f64 {
+pub fn smoothstep(t: f64, t0: f64, t1: f64) -> f64 {
     let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
 }

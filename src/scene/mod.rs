@@ -1,6 +1,7 @@
 //! Synthetic scenes and depth frames: solid primitives in the world frame, exact ray-cast depth
 //! images, Kinect-like noise, and the paper's experimental setup bundled as assets.
 
+pub mod avoid;
 pub mod bundled;
 pub mod depth_png;
 pub mod noise;
