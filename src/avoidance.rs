@@ -111,7 +111,8 @@ pub fn enforce_constraints(qdot: &mut [f64], constraints: &[Constraint], null: &
             }
             worst = worst.max(excess);
             let projected: Vec<f64> = (0..n).map(|i| dot(&null[i * n..(i + 1) * n], &c.row)).collect();
-            let direction = if dot(&projected, &projected) > 0.01 * dot(&c.row, &c.row) { projected } else { c.row.clone() };
+            let direction =
+                if dot(&projected, &projected) > 0.01 * dot(&c.row, &c.row) { projected } else { c.row.clone() };
             let gain = dot(&c.row, &direction);
             if !(gain > 1e-12) {
                 continue;

@@ -100,7 +100,11 @@ impl Chain {
                 urdf_rs::JointType::Fixed => Motion::Fixed,
                 _ => Motion::Rotation(DVec3::from_array(j.axis.xyz.0).normalize()),
             };
-            joints.push(ChainJoint { child: link.clone(), origin: pose_from_origin(j.origin.xyz.0, j.origin.rpy.0), motion });
+            joints.push(ChainJoint {
+                child: link.clone(),
+                origin: pose_from_origin(j.origin.xyz.0, j.origin.rpy.0),
+                motion,
+            });
             link = j.parent.link.clone();
         }
         joints.reverse();
@@ -320,9 +324,8 @@ pub struct Scenario {
     /// Control period (seconds) and camera period (seconds).
     pub control_dt: f64,
     pub camera_dt: f64,
-    /// The padding of the robot's body in the frames (metres): the explicit assumption that
-    /// nothing is within it of the robot's surface, so that the silhouette's mixed pixels are not
-    /// read as an obstacle touching the link.
+    /// The padding of the robot's body in the frames (metres). 0 by default: with 0.02 m the
+    /// measured surface of the exact solids lies inside the padded body and every point reads 0.
     pub body_padding: f64,
     /// The start pose (on the hexagon's vertex 0).
     pub q0: [f64; DOF],
@@ -352,7 +355,7 @@ impl Scenario {
             controller: Controller::default(),
             control_dt: 0.002,
             camera_dt: 1.0 / 30.0,
-            body_padding: 0.02,
+            body_padding: 0.0,
             q0,
             hand_target,
             feet_stop,
@@ -483,7 +486,11 @@ pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> R
         for p in &spec.points {
             let Anchor::Link { link, offset } = &p.anchor else { unreachable!("the bundled points are on links") };
             let i = pose.link(link).expect("the bundled points' links are on the chain");
-            points.push(ControlPoint { id: p.id.clone(), position: pose.links[i].1.transform_point(*offset), rho: p.rho });
+            points.push(ControlPoint {
+                id: p.id.clone(),
+                position: pose.links[i].1.transform_point(*offset),
+                rho: p.rho,
+            });
             links.push((link.as_str(), p.radius.unwrap_or(0.0)));
         }
         let started = Instant::now();
@@ -664,7 +671,8 @@ mod tests {
         let mut rng = SplitMix64::new(13);
         let q = bundled::STATIC_JOINTS;
         let caps = chain.capsules(&chain.pose(&q));
-        let solids = robot_primitives(ARM_URDF, &arm_urdf_path(), GeometrySource::Visual, &bundled::posed_arm(q)).unwrap();
+        let solids =
+            robot_primitives(ARM_URDF, &arm_urdf_path(), GeometrySource::Visual, &bundled::posed_arm(q)).unwrap();
         let scene = Scene::new(solids.into_iter().filter(|p| !matches!(p.shape, Shape::Cuboid(_))).collect());
         for _ in 0..500 {
             let p = rng.vec(-1.0, 1.0) + DVec3::new(0.0, 0.0, 0.5);
