@@ -324,9 +324,8 @@ pub struct Scenario {
     /// Control period (seconds) and camera period (seconds).
     pub control_dt: f64,
     pub camera_dt: f64,
-    /// The padding of the robot's body in the frames (metres): the explicit assumption that
-    /// nothing is within it of the robot's surface, so that the silhouette's mixed pixels are not
-    /// read as an obstacle touching the link.
+    /// The padding of the robot's body in the frames (metres). 0 by default: with 0.02 m the
+    /// measured surface of the exact solids lies inside the padded body and every point reads 0.
     pub body_padding: f64,
     /// The start pose (on the hexagon's vertex 0).
     pub q0: [f64; DOF],
@@ -356,7 +355,7 @@ impl Scenario {
             controller: Controller::default(),
             control_dt: 0.002,
             camera_dt: 1.0 / 30.0,
-            body_padding: 0.02,
+            body_padding: 0.0,
             q0,
             hand_target,
             feet_stop,
