@@ -38,6 +38,18 @@ enum Command {
         /// Where the query runs: a hardware GPU if there is one (auto), a GPU adapter, or the CPU.
         #[arg(long, default_value = "auto")]
         backend: Backend,
+        /// The paper's experiment simulated instead (Sec. VIII, Fig. 15): the bundled arm's end
+        /// effector follows a hexagon at 0.4 m/s under a 500 Hz loop, a person walks in and
+        /// reaches toward it, both cameras capture at 30 Hz, the distances come from the monitor
+        /// at every tick; writes avoid.png and avoid.csv to --out.
+        #[arg(long)]
+        avoid: bool,
+        /// With --avoid: the shortened run (6.5 s, the test's) instead of the full one (16 s).
+        #[arg(long, requires = "avoid")]
+        short: bool,
+        /// With --avoid: the folder for avoid.png and avoid.csv.
+        #[arg(long, default_value = "avoid", requires = "avoid")]
+        out: PathBuf,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -190,8 +202,16 @@ fn bundled_dir() -> PathBuf {
 fn main() -> ExitCode {
     quiet_vulkan_layers();
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Demo { scene: bundled_dir(), backend: Backend::Auto }) {
-        Command::Demo { scene, backend } => demo(&scene, backend),
+    let default = Command::Demo {
+        scene: bundled_dir(),
+        backend: Backend::Auto,
+        avoid: false,
+        short: false,
+        out: PathBuf::from("avoid"),
+    };
+    let result = match cli.command.unwrap_or(default) {
+        Command::Demo { avoid: true, short, out, backend, .. } => demo_avoid(&out, short, backend),
+        Command::Demo { scene, backend, .. } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
         Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
         Command::Scene { command: SceneCommand::Write { dir } } => {
@@ -646,5 +666,63 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
         1e3 / cycle.median_ms,
         first_ms
     );
+    Ok(())
+}
+
+/// `depthgrid demo --avoid`: the simulated experiment on the bundled scene, its summary printed,
+/// its plot and CSV written to `out`.
+fn demo_avoid(out: &Path, short: bool, backend: Backend) -> Result<()> {
+    use depthgrid::scene::avoid::{MonitorSource, Scenario, Timeline, run};
+    let rig = depthgrid::scene::bundled::rig();
+    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+    let choice = Target::choose(backend)?;
+    let scenario = Scenario::bundled(if short { Timeline::SHORT } else { Timeline::FULL });
+    println!(
+        "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own clocks, \
+         the distances from the monitor on {}",
+        scenario.timeline.end,
+        scenario.control_dt * 1e3,
+        scenario.camera_dt * 1e3,
+        choice.target.describe()
+    );
+    let mut source = MonitorSource::new(&rig, map, choice.target, QueryOptions::default())?;
+    let started = Instant::now();
+    let result = run(&scenario, &rig, &mut source)?;
+    let deadline_ms = scenario.control_dt * 1e3;
+    let s = result.summary(deadline_ms);
+    let mut frame_ms = source.frame_ms.clone();
+    frame_ms.sort_by(f64::total_cmp);
+    let frame_median = frame_ms.get(frame_ms.len() / 2).copied().unwrap_or(f64::NAN);
+    println!(
+        "{} ticks, {} principal frames, in {:.1} s of wall clock (rendering the scene: {:.1} s)\n\
+         loop rate of the queries: {:.0} Hz (median {:.3} ms, p99 {:.3} ms, max {:.3} ms)\n\
+         ticks within their {deadline_ms} ms deadline: {:.1} %\n\
+         a frame, submitted to ready in the monitor: median {frame_median:.1} ms\n\
+         answers unknown (stale or no frame): {}\n\
+         closest approach of the arm's surface to the person's: {:.3} m at {:.2} s\n\
+         largest repulsive speed {:.2} m/s; ticks stopped {}",
+        s.ticks,
+        s.frames,
+        started.elapsed().as_secs_f64(),
+        result.render_s,
+        s.loop_rate_hz,
+        s.query_median_ms,
+        s.query_p99_ms,
+        s.query_max_ms,
+        s.met_deadline * 100.0,
+        source.unknown_answers,
+        s.min_surface_distance,
+        s.min_surface_t,
+        s.max_repulsion,
+        s.stopped_ticks
+    );
+    std::fs::create_dir_all(out).map_err(|source| Error::Io { path: out.into(), source })?;
+    let write = |name: &str, bytes: &[u8]| {
+        let path = out.join(name);
+        std::fs::write(&path, bytes).map_err(|source| Error::Io { path, source })
+    };
+    write("avoid.csv", result.to_csv().as_bytes())?;
+    write("avoid.png", &depthgrid::bench::avoid_plot::avoid_png(&result, depthgrid::scene::bundled::RHO))?;
+    println!("wrote avoid.csv and avoid.png to {}", out.display());
     Ok(())
 }

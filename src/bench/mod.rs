@@ -3,6 +3,7 @@
 //! image size, and the offline map build's time and memory. Inputs are generated from a fixed
 //! seed before any timing; every number is the median of several runs.
 
+pub mod avoid_plot;
 pub mod config;
 pub mod inputs;
 pub mod machine;

@@ -11,7 +11,7 @@ use super::report::{CaseResult, Report, Sweep};
 /// Size of the plot (pixels).
 pub const SIZE: (u32, u32) = (1200, 860);
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// A curve: its name and `(x, ms)` points.
 struct Series {
@@ -54,7 +54,7 @@ fn series(report: &Report, sweep: Sweep) -> Vec<Series> {
     out
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is a constant of the build: failing to read it is a bug, not an input error.
@@ -63,7 +63,7 @@ fn register_font() {
     });
 }
 
-type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+pub(crate) type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
@@ -150,7 +150,7 @@ pub fn scaling_png(report: &Report) -> Vec<u8> {
     encode_png(w, h, &rgb)
 }
 
-fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
+pub(crate) fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, width, height);
     encoder.set_color(png::ColorType::Rgb);

@@ -11,21 +11,24 @@
 //! per tick; nothing else of the simulation is timed.
 
 use std::f64::consts::PI;
+use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::{DMat3, DVec3};
 
 use crate::avoidance::{BodyConstraint, Constraint, Repulsion, enforce_constraints, needs_stop};
 use crate::camera::Pose;
-use crate::engine::Engine;
-use crate::error::Result;
-use crate::frame::{Frame, RobotShadow};
+use crate::engine::{Engine, Target};
+use crate::error::{Error, Result};
+use crate::frame::{CameraFrame, DepthImage, Frame, RobotShadow};
+use crate::map::DepthGridMap;
+use crate::monitor::{JointState, ManualClock, Monitor, MonitorConfig, UrdfRenderer};
 use crate::points::Anchor;
 use crate::query::{ControlPoint, PointResult, QueryOptions};
 use crate::rig::Rig;
 use crate::robot::kinematics::{Motion, child_pose, pose_from_origin};
-use crate::robot::{GeometrySource, LoadOptions, PosedRobot, RobotModel};
+use crate::robot::{GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel};
 
 use super::bundled::{self, ARM_URDF, FLOOR_Z, arm_joints, arm_urdf_path, noise_seed};
 use super::primitive::{Capsule, Shape};
@@ -36,28 +39,134 @@ use super::world::{Primitive, Scene};
 pub const DOF: usize = 7;
 
 /// Where the run gets its distances: the one boundary between the controller and the monitor.
-/// A frame is given when it is captured (simulated time `t`, seconds); `distances` answers for the
-/// points at tick time `t` from the latest frame given.
+/// Each camera's image is given when it is captured (simulated time `t`, seconds), with the arm
+/// as it was posed then; the joint positions at every control tick; `distances` answers for the
+/// points at tick time `t`.
 pub trait DistanceSource {
-    fn submit_frame(&mut self, t: f64, frame: Frame) -> Result<()>;
+    fn submit_image(&mut self, t: f64, camera: usize, depth: DepthImage, arm: &PosedRobot) -> Result<()>;
+    fn submit_joints(&mut self, _t: f64, _joints: &JointPositions) -> Result<()> {
+        Ok(())
+    }
     fn distances(&mut self, t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>>;
 }
 
-/// A [`DistanceSource`] on an [`Engine`] in the same thread: a frame's evidence is made when the
-/// frame is submitted.
+/// A [`DistanceSource`] on an [`Engine`] in the same thread: each principal image makes a frame
+/// with every camera's newest image, the robot's body rendered in all of them at the principal
+/// image's pose (one pose for every camera: a secondary image from another instant then shows the
+/// arm where the body is not; [`MonitorSource`] renders each image at its own pose).
 pub struct EngineSource {
-    pub engine: Engine,
-    pub shadow: RobotShadow,
-    pub options: QueryOptions,
+    rig: Rig,
+    engine: Engine,
+    shadow: RobotShadow,
+    options: QueryOptions,
+    latest: Vec<Option<DepthImage>>,
+}
+
+impl EngineSource {
+    pub fn new(rig: &Rig, engine: Engine, shadow: RobotShadow, options: QueryOptions) -> EngineSource {
+        EngineSource { rig: rig.clone(), engine, shadow, options, latest: vec![None; rig.cameras.len()] }
+    }
 }
 
 impl DistanceSource for EngineSource {
-    fn submit_frame(&mut self, _t: f64, frame: Frame) -> Result<()> {
+    fn submit_image(&mut self, _t: f64, camera: usize, depth: DepthImage, arm: &PosedRobot) -> Result<()> {
+        self.latest[camera] = Some(depth);
+        if camera != 0 || self.latest.iter().any(Option::is_none) {
+            return Ok(());
+        }
+        let cameras = self
+            .latest
+            .iter()
+            .map(|d| CameraFrame {
+                depth: d.clone().expect("every camera has an image"),
+                robot: None,
+                robot_exit: None,
+            })
+            .collect();
+        let frame = Frame::new(&self.rig, cameras, Path::new("<simulated>"))?.with_robot_body(&self.rig, arm);
         self.engine.new_frame(&frame, self.shadow)
     }
 
     fn distances(&mut self, _t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>> {
         self.engine.evaluate(points, &self.options)
+    }
+}
+
+/// A [`DistanceSource`] on a [`Monitor`] run on the simulation's time: its clock is a
+/// [`ManualClock`] set to each tick's time, the joints are submitted at every tick and each
+/// image at its capture instant; the monitor renders the robot's body in each image at the
+/// joint state interpolated at the image's timestamp. After a principal image the run waits (wall
+/// clock) until the monitor has built the frame with it, so that the simulated controller sees
+/// each frame from its capture on, whatever this machine's speed; [`MonitorSource::frame_ms`]
+/// keeps how long each frame took (a real controller gets it that much later).
+pub struct MonitorSource {
+    monitor: Monitor,
+    clock: Arc<ManualClock>,
+    options: QueryOptions,
+    /// Wall time from each principal image's submission to its frame being ready (milliseconds).
+    pub frame_ms: Vec<f64>,
+    /// Answers that were [`crate::monitor::Unknown`] (every point at distance 0).
+    pub unknown_answers: usize,
+}
+
+impl MonitorSource {
+    /// A monitor on `target` for `rig`, whose robot (the rig's URDF) it renders itself.
+    pub fn new(rig: &Rig, map: Arc<DepthGridMap>, target: Target, options: QueryOptions) -> Result<MonitorSource> {
+        let clock = Arc::new(ManualClock::new(Duration::ZERO));
+        let renderer = UrdfRenderer::new(rig).ok_or_else(|| Error::Option {
+            option: "avoid".into(),
+            message: "the run's rig has no robot URDF for the monitor to render".into(),
+        })?;
+        let monitor = Monitor::builder(map)
+            .target(target)
+            .config(MonitorConfig::new(rig))
+            .renderer(Arc::new(renderer))
+            .clock(clock.clone())
+            .start()?;
+        Ok(MonitorSource { monitor, clock, options, frame_ms: Vec::new(), unknown_answers: 0 })
+    }
+
+    fn at(t: f64) -> Duration {
+        Duration::from_secs_f64(t.max(0.0))
+    }
+}
+
+impl DistanceSource for MonitorSource {
+    fn submit_image(&mut self, t: f64, camera: usize, depth: DepthImage, _arm: &PosedRobot) -> Result<()> {
+        self.clock.set(Self::at(t));
+        let before = self.monitor.health().frames;
+        let started = Instant::now();
+        self.monitor.submit_frame(camera, Self::at(t), depth)?;
+        if camera == 0 {
+            loop {
+                let health = self.monitor.health();
+                if health.frames > before {
+                    break;
+                }
+                if !health.worker_running {
+                    return Err(Error::Option {
+                        option: "avoid".into(),
+                        message: format!("the monitor's worker stopped: {:?}", health.last_failure),
+                    });
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            self.frame_ms.push(started.elapsed().as_secs_f64() * 1e3);
+        }
+        Ok(())
+    }
+
+    fn submit_joints(&mut self, t: f64, joints: &JointPositions) -> Result<()> {
+        self.clock.set(Self::at(t));
+        let state: JointState = joints.iter().fold(JointState::new(), |s, (name, q)| s.with(name, q));
+        self.monitor.submit_joints(Self::at(t), &state)
+    }
+
+    fn distances(&mut self, t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>> {
+        self.clock.set(Self::at(t));
+        let answer = self.monitor.query(points, &self.options)?;
+        self.unknown_answers += usize::from(answer.unknown.is_some());
+        Ok(answer.points)
     }
 }
 
@@ -390,7 +499,7 @@ pub struct Tick {
     pub surface_distance: f64,
     /// Wall clock of the query (milliseconds).
     pub query_ms: f64,
-    /// Frames captured so far.
+    /// Principal images captured so far.
     pub frames: usize,
     /// Whether the tick stopped the arm ([`needs_stop`]).
     pub stopped: bool,
@@ -452,11 +561,21 @@ pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> R
     let mut ticks = Vec::new();
     let (mut render_s, mut submit_s) = (0.0, 0.0);
     let steps = (scenario.timeline.end / scenario.control_dt).round() as usize;
+    // Per camera, the next capture's number; camera k captures at (n + k / cameras) camera
+    // periods: each on its own clock, none in step with another.
+    let mut captured = vec![0usize; rig.cameras.len()];
+    let offset = |k: usize| k as f64 / rig.cameras.len() as f64 * scenario.camera_dt;
+    let noise = bundled::bundled_noise();
     let mut frames = 0usize;
     for step in 0..steps {
         let t = step as f64 * scenario.control_dt;
         let pose = chain.pose(&q);
-        if frames as f64 * scenario.camera_dt <= t + 1e-9 {
+        let joints = arm_joints(q);
+        source.submit_joints(t, &joints)?;
+        for (k, camera) in rig.cameras.iter().enumerate() {
+            if (captured[k] as f64 * scenario.camera_dt + offset(k)) > t + 1e-9 {
+                continue;
+            }
             let started = Instant::now();
             let posed = bundled::posed_arm(q);
             let mut primitives = bundled::room();
@@ -465,20 +584,19 @@ pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> R
                     .expect("the bundled URDF has primitive geometry only"),
             );
             primitives.extend(scenario.person(t));
-            let body: PosedRobot =
-                model.pose(&Pose::IDENTITY, &arm_joints(q)).expect("every bundled joint has a position");
-            let scene = Scene { primitives, robot: Some(Arc::new(body)) };
-            let noise = bundled::bundled_noise();
-            let k = frames as u64;
-            let frame = scene.frame(rig, |camera, r| {
-                let seed = noise_seed(&camera.name) ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+            let body: PosedRobot = model.pose(&Pose::IDENTITY, &joints).expect("every bundled joint has a position");
+            let scene = Scene::new(primitives);
+            let n = captured[k] as u64;
+            let image = scene.camera_frame(camera, |r| {
+                let seed = noise_seed(&camera.name) ^ n.wrapping_mul(0x9e37_79b9_7f4a_7c15);
                 noise.apply(&mut r.depth, r.width, r.height, seed);
             });
             let rendered = Instant::now();
-            source.submit_frame(t, frame)?;
+            source.submit_image(t, k, image.depth, &body)?;
             render_s += (rendered - started).as_secs_f64();
             submit_s += rendered.elapsed().as_secs_f64();
-            frames += 1;
+            captured[k] += 1;
+            frames += usize::from(k == 0);
         }
         // The control points at the current pose, from the chain's link poses.
         let mut points = Vec::with_capacity(spec.points.len());
