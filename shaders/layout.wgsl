@@ -33,7 +33,7 @@ struct MapParams {
     pad1: u32,
 }
 
-// What the query needs of one secondary camera (storage array).
+// What the query needs of one secondary camera.
 struct Secondary {
     origin: vec4<f32>,
     width: u32,
@@ -69,6 +69,11 @@ struct EvidenceParams {
     total_pixels: u32,
     pad0: u32,
     pad1: u32,
+}
+
+// The secondary cameras as the query reads them (uniform), rig order, principal excluded.
+struct QuerySecondaries {
+    cameras: array<Secondary, MAX_SECONDARIES>,
 }
 
 // The query's constants for one cycle (uniform). Principal camera frame, metres.

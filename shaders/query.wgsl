@@ -1,24 +1,23 @@
-// Every control point's surveillance window, one workgroup per WIN x WIN tile of it, one
+// Every control point's surveillance window, one workgroup per WIN x WIN block of it, one
 // invocation per principal pixel. CPU twin: src/gpu/cpu/query.rs; core: Query::evaluate_point,
 // nearest_obstacle_depth and is_confirmed in src/query/evaluate.rs (module doc there for the
-// semantics), without the per-frame verdict memo. Per tile the hits are reduced with workgroup
-// atomics into one Accum; query_reduce.wgsl reduces the tiles of each point.
+// semantics). With the conservative test and every secondary camera (the default options) a
+// gray cell's verdict is kept in `verdicts` for the frame (cleared with each upload): judged
+// once however many points and cycles ask, and cells judged cleared are skipped 16 at a time.
+// Per block the hits are reduced into one Accum; query_reduce.wgsl reduces the blocks of each
+// point.
 
 @group(0) @binding(0) var<uniform> params: QueryParams;
 @group(0) @binding(1) var<storage, read> boundaries: array<f32>;
-@group(0) @binding(2) var<storage, read> secondaries: array<Secondary>;
+@group(0) @binding(2) var<uniform> secondaries: QuerySecondaries;
 @group(0) @binding(3) var<storage, read> rays: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> visible: array<vec2<f32>>;
 @group(0) @binding(5) var<storage, read> evidence_depth: array<f32>;
 @group(0) @binding(6) var<storage, read> observed: array<u32>;
 @group(0) @binding(7) var<storage, read> points: array<PointJob>;
 @group(0) @binding(8) var<storage, read_write> partials: array<Accum>;
-
-var<workgroup> wg_best: atomic<u32>;
-var<workgroup> wg_key: atomic<u32>;
-var<workgroup> wg_count: atomic<u32>;
-var<workgroup> wg_sum: array<atomic<i32>, 3>;
-var<workgroup> wg_nearest: vec3<f32>;
+// Per principal pixel, memo_words(cells) words of 2-bit verdicts (MEMO_CLEARED, MEMO_CONFIRMED).
+@group(0) @binding(9) var<storage, read_write> verdicts: array<atomic<u32>>;
 
 // Eq. (5)'s ray for one column (see ColumnRay in src/query/point_cell_distance.rs). `h2` is
 // taken as |p - t* u|^2, which keeps its precision in f32 where |p|^2 - |u|^2 t*^2 cancels.
@@ -119,7 +118,7 @@ fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
         if (params.disabled_secondaries & (1u << s)) != 0u {
             continue;
         }
-        let sec = secondaries[s];
+        let sec = secondaries.cameras[s];
         // may_see: the column's visible interval, with its margin.
         let vis = visible[sec.visible_offset + pixel];
         let margin = VISIBLE_MARGIN * far_t;
@@ -189,9 +188,86 @@ fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
     return true;
 }
 
+// Whether the verdict memo serves this cycle's options: the conservative test, every camera.
+fn memoized() -> bool {
+    return params.confirmation == CONFIRMATION_CONSERVATIVE && params.principal_only == 0u && params.disabled_secondaries == 0u;
+}
+
+fn memo_word(pixel: u32, gd: u32) -> u32 {
+    return pixel * ((params.cells + MEMO_CELLS_PER_WORD - 1u) / MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD;
+}
+
+// is_confirmed through the memo when it serves the options.
+fn confirmed(gx: u32, gy: u32, gd: u32) -> bool {
+    if !memoized() {
+        return is_confirmed(gx, gy, gd);
+    }
+    let w = memo_word(gy * params.principal.width + gx, gd);
+    let shift = 2u * (gd % MEMO_CELLS_PER_WORD);
+    let state = (atomicLoad(&verdicts[w]) >> shift) & 3u;
+    if state != 0u {
+        return state == MEMO_CONFIRMED;
+    }
+    let c = is_confirmed(gx, gy, gd);
+    atomicOr(&verdicts[w], select(MEMO_CLEARED, MEMO_CONFIRMED, c) << shift);
+    return c;
+}
+
+// Of a memo word, one bit per cell (at its field's low bit) where the cell is not known cleared.
+fn open_bits(word: u32) -> u32 {
+    return (~word | (word >> 1u)) & 0x55555555u;
+}
+
+// The first cell of g..=to not known cleared (to + 1 when none); g itself if not memoized.
+// Loops exit by their condition only, no break or return inside (the way software adapters
+// compile divergent loops best).
+fn next_open_up(pixel: u32, g: u32, to: u32) -> u32 {
+    if !memoized() {
+        return g;
+    }
+    var c = g;
+    var found = to + 1u;
+    while c <= to && found > to {
+        let shift = 2u * (c % MEMO_CELLS_PER_WORD);
+        let bits = open_bits(atomicLoad(&verdicts[memo_word(pixel, c)])) >> shift;
+        if bits != 0u {
+            found = min(c + countTrailingZeros(bits) / 2u, to + 1u);
+        }
+        c = c - c % MEMO_CELLS_PER_WORD + MEMO_CELLS_PER_WORD;
+    }
+    return found;
+}
+
+// The last cell of to..=g (g >= to) not known cleared (NO_CELL when none); g itself if not
+// memoized.
+fn next_open_down(pixel: u32, g: u32, to: u32) -> u32 {
+    if !memoized() {
+        return g;
+    }
+    var c = g;
+    var found = NO_CELL;
+    var searching = true;
+    while searching {
+        let shift = 2u * (MEMO_CELLS_PER_WORD - 1u - c % MEMO_CELLS_PER_WORD);
+        let bits = open_bits(atomicLoad(&verdicts[memo_word(pixel, c)])) << shift;
+        let first = c - c % MEMO_CELLS_PER_WORD;
+        if bits != 0u {
+            let open = c - countLeadingZeros(bits) / 2u;
+            if open >= to {
+                found = open;
+            }
+            searching = false;
+        } else {
+            searching = first > 0u && first - 1u >= to;
+        }
+        c = first - 1u;
+    }
+    return found;
+}
+
 fn candidate(ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
     let t = clamp(ray.t_star, max(near(g), a), min(far(g), b));
-    let obstacle = in_workspace(ray.u * t) && (surface == g || is_confirmed(gx, gy, g));
+    let obstacle = in_workspace(ray.u * t) && (surface == g || confirmed(gx, gy, g));
     return Found(obstacle, t);
 }
 
@@ -210,32 +286,39 @@ fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32,
     let g_lo = cell_of_depth_clamped(a);
     let g_hi = cell_of_depth_clamped(b);
     let g_c = cell_of_depth_clamped(clamp(ray.t_star, a, b));
+    // Cells known cleared are passed over (the surface is an obstacle whatever its verdict).
     var up = Found(false, 0.0);
-    for (var g = g_c; g <= g_hi; g++) {
-        let c = candidate(ray, a, b, g, surface, gx, gy);
-        if c.found {
-            up = c;
-            break;
+    var g = g_c;
+    while g <= g_hi && !up.found {
+        if g != surface {
+            g = next_open_up(pixel, g, g_hi);
         }
+        if g <= g_hi {
+            up = candidate(ray, a, b, g, surface, gx, gy);
+        }
+        g += 1u;
     }
     var limit_down = infinity();
     if up.found {
         limit_down = up.t - ray.t_star;
     }
     var down = Found(false, 0.0);
-    var g = g_c;
-    loop {
-        if g <= g_lo {
-            break;
-        }
+    g = g_c;
+    var walking = g > g_lo;
+    while walking {
         g -= 1u;
-        if !(ray.t_star - min(far(g), b) < limit_down) {
-            break;
+        if g != surface {
+            var open = next_open_down(pixel, g, g_lo);
+            // The surface below is an obstacle whatever a verdict says.
+            if surface != NO_CELL && surface >= g_lo && surface <= g && (open == NO_CELL || surface > open) {
+                open = surface;
+            }
+            g = open;
         }
-        let c = candidate(ray, a, b, g, surface, gx, gy);
-        if c.found {
-            down = c;
-            break;
+        walking = g != NO_CELL && ray.t_star - min(far(g), b) < limit_down;
+        if walking {
+            down = candidate(ray, a, b, g, surface, gx, gy);
+            walking = !down.found && g > g_lo;
         }
     }
     if up.found && down.found {
@@ -286,7 +369,8 @@ fn scan_key(gx: u32, gy: u32) -> u32 {
     return ((gy / TILE) * params.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE;
 }
 
-// Eq. (10), quantized for the integer atomics: round(v * SUM_SCALE), ties to even.
+// Eq. (10), quantized so that sums do not depend on their order: round(v * SUM_SCALE), ties to
+// even.
 fn direction_fixed(p: vec3<f32>, o: vec3<f32>) -> vec3<i32> {
     let v = o - p;
     let l = sqrt(dot(v, v));
@@ -312,19 +396,32 @@ fn find_point(job: u32) -> u32 {
     return lo;
 }
 
+// Whether every ray of block x0..=x1, y0..=y1 passes farther than rho from the point, so that
+// no pixel of it can give a hit: a plane of the block's pyramid, with a margin for f32
+// rounding; behind the camera the rays are at least p.z away.
+fn block_misses(point: PointJob, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
+    let c = params.principal;
+    let mx = vec2<f32>((f32(x0) - 0.5 - c.cx) / c.fx, (f32(x1) + 0.5 - c.cx) / c.fx);
+    let my = vec2<f32>((f32(y0) - 0.5 - c.cy) / c.fy, (f32(y1) + 0.5 - c.cy) / c.fy);
+    let p = point.p;
+    let vx = max(max(mx.x * p.z - p.x, 0.0) / sqrt(1.0 + mx.x * mx.x), max(p.x - mx.y * p.z, 0.0) / sqrt(1.0 + mx.y * mx.y));
+    let vy = max(max(my.x * p.z - p.y, 0.0) / sqrt(1.0 + my.x * my.x), max(p.y - my.y * p.z, 0.0) / sqrt(1.0 + my.y * my.y));
+    let bound = min(max(vx, vy), p.z);
+    return bound * bound > point.rho * point.rho * BLOCK_MARGIN;
+}
+
+// Per invocation its pixel's hit: the point and distance (inf: none), the quantized
+// direction, the scan key.
+var<workgroup> wg_hit: array<vec4<f32>, WIN_PIXELS>;
+var<workgroup> wg_dir: array<vec3<i32>, WIN_PIXELS>;
+var<workgroup> wg_key: array<u32, WIN_PIXELS>;
+
+// One workgroup per WIN x WIN block of a point's window, one invocation per pixel; one barrier,
+// then the first invocation reduces the block in invocation order (barriers are what software
+// adapters run slowly, so there is only the one).
 @compute @workgroup_size(WIN, WIN)
 fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let job = flat_workgroup(wid, nwg);
-    if li == 0u {
-        atomicStore(&wg_best, INF_BITS);
-        atomicStore(&wg_key, NO_HIT);
-        atomicStore(&wg_count, 0u);
-        atomicStore(&wg_sum[0], 0);
-        atomicStore(&wg_sum[1], 0);
-        atomicStore(&wg_sum[2], 0);
-        wg_nearest = vec3<f32>(0.0);
-    }
-    workgroupBarrier();
     var hit = PixelHit(false, 0.0, vec3<f32>(0.0));
     var key = NO_HIT;
     var p = vec3<f32>(0.0);
@@ -332,33 +429,39 @@ fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: ve
         let point = points[find_point(job)];
         p = point.p;
         let tile = job - point.job_offset;
-        let gx = point.x0 + (tile % point.tiles_x) * WIN + lid.x;
-        let gy = point.y0 + (tile / point.tiles_x) * WIN + lid.y;
-        if gx <= point.x1 && gy <= point.y1 {
+        let x0 = point.x0 + (tile % point.tiles_x) * WIN;
+        let y0 = point.y0 + (tile / point.tiles_x) * WIN;
+        let gx = x0 + lid.x;
+        let gy = y0 + lid.y;
+        if gx <= point.x1 && gy <= point.y1 && !block_misses(point, x0, y0, min(x0 + WIN - 1u, point.x1), min(y0 + WIN - 1u, point.y1)) {
             hit = evaluate_pixel(point, gx, gy);
             key = scan_key(gx, gy);
         }
     }
-    if hit.found {
-        atomicMin(&wg_best, bitcast<u32>(hit.d));
-        atomicAdd(&wg_count, 1u);
-        let q = direction_fixed(p, hit.o);
-        atomicAdd(&wg_sum[0], q.x);
-        atomicAdd(&wg_sum[1], q.y);
-        atomicAdd(&wg_sum[2], q.z);
-    }
-    workgroupBarrier();
-    let best = atomicLoad(&wg_best);
-    if hit.found && bitcast<u32>(hit.d) == best {
-        atomicMin(&wg_key, key);
-    }
-    workgroupBarrier();
-    if hit.found && key == atomicLoad(&wg_key) {
-        wg_nearest = hit.o;
-    }
+    wg_hit[li] = select(vec4<f32>(0.0, 0.0, 0.0, infinity()), vec4<f32>(hit.o, hit.d), hit.found);
+    wg_dir[li] = select(vec3<i32>(0), direction_fixed(p, hit.o), hit.found);
+    wg_key[li] = select(NO_HIT, key, hit.found);
     workgroupBarrier();
     if li == 0u && job < params.job_count {
-        let sum = vec3<f32>(f32(atomicLoad(&wg_sum[0])), f32(atomicLoad(&wg_sum[1])), f32(atomicLoad(&wg_sum[2]))) / SUM_SCALE;
-        partials[job] = Accum(wg_nearest, bitcast<f32>(best), sum, atomicLoad(&wg_count), atomicLoad(&wg_key), 0u, 0u, 0u);
+        var best = INF_BITS;
+        var nearest_key = NO_HIT;
+        var count = 0u;
+        var sum = vec3<i32>(0);
+        var nearest = vec3<f32>(0.0);
+        for (var k = 0u; k < WIN_PIXELS; k++) {
+            let kk = wg_key[k];
+            if kk != NO_HIT {
+                count += 1u;
+                sum += wg_dir[k];
+                // The nearest, ties to the lowest scan key.
+                let bits = bitcast<u32>(wg_hit[k].w);
+                if bits < best || (bits == best && kk < nearest_key) {
+                    best = bits;
+                    nearest_key = kk;
+                    nearest = wg_hit[k].xyz;
+                }
+            }
+        }
+        partials[job] = Accum(nearest, bitcast<f32>(best), vec3<f32>(sum) / SUM_SCALE, count, nearest_key, 0u, 0u, 0u);
     }
 }

@@ -599,6 +599,46 @@ fn bundled_scene_cycle_equals_core() {
 }
 
 #[test]
+fn the_verdict_memo_is_filled_once_per_frame_equal_to_the_twins() {
+    let mut judged = 0;
+    for seed in 0..3u64 {
+        let mut rng = Rng::new(0x6d65_6d6f + seed);
+        let rig = random_rig(&mut rng);
+        let scene = random_scene(&mut rng);
+        let frame = render_frame(&rig, &scene, &mut rng, 0.03, seed % 2 == 0);
+        let map = DepthGridMap::build(&rig, &mut |_| {});
+        let points = random_points(&rig, &mut rng, 16);
+        let shadow = RobotShadow::default();
+        let mut gpu_query = engine(&map);
+        let mut twin = CpuTwin::new(&map).expect("twin");
+        gpu_query.upload_frame(&frame, shadow).expect("upload");
+        twin.upload_frame(&frame, shadow).expect("twin upload");
+        let tables = gpu_query.read_map().expect("map readback");
+        (twin.rays, twin.visible) = (tables.corner_rays, tables.visible);
+        twin.evidence_depth = gpu_query.read_evidence().expect("evidence readback").depth;
+        let options = QueryOptions::default();
+        let first = gpu_query.evaluate_accums(&points, &options).expect("GPU cycle").to_vec();
+        let after_first = gpu_query.read_verdicts().expect("memo readback");
+        let second = gpu_query.evaluate_accums(&points, &options).expect("GPU cycle").to_vec();
+        // The second cycle on the frame judges nothing again and answers the same.
+        assert_eq!(gpu_query.read_verdicts().expect("memo readback"), after_first, "seed {seed}");
+        assert_eq!(
+            bytemuck::cast_slice::<Accum, u8>(&first),
+            bytemuck::cast_slice::<Accum, u8>(&second),
+            "seed {seed}"
+        );
+        twin.evaluate_accums(&points, &options).expect("twin cycle");
+        let twin_memo: Vec<u32> = twin.verdicts.iter().map(|v| v.load(std::sync::atomic::Ordering::Relaxed)).collect();
+        assert_eq!(after_first, twin_memo, "seed {seed}: the GPU's verdicts against the twin's");
+        judged += after_first.iter().map(|w| (0..16).filter(|f| (w >> (2 * f)) & 3 != 0).count()).sum::<usize>();
+        // A new frame starts with nothing judged.
+        gpu_query.upload_frame(&frame, shadow).expect("upload");
+        assert!(gpu_query.read_verdicts().expect("memo readback").iter().all(|&w| w == 0), "seed {seed}");
+    }
+    assert!(judged > 1000, "only {judged} cells judged: the memo was hardly used");
+}
+
+#[test]
 fn errors_are_typed() {
     let mut rng = Rng::new(0x6572_7200);
     let rig = random_rig(&mut rng);

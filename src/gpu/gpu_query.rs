@@ -1,8 +1,9 @@
 //! [`GpuQuery`]: the depth grid map in storage buffers and every control point evaluated in one
 //! dispatch per cycle, on a device the host lends (or [`super::GpuContext`]'s own).
 //!
-//! Per cycle: the points' jobs go up (`write_buffer`), `query` runs one workgroup per window
-//! tile, `query_reduce` one invocation per point, the accumulators come back, and the host
+//! Per frame: the depth words go up, `frame_evidence` computes what each pixel says and the
+//! query's verdict memo is cleared. Per cycle: the points' jobs go up (`write_buffer`), `query`
+//! runs one workgroup per window tile (judging each gray cell once per frame into the memo), `query_reduce` one invocation per point, the accumulators come back, and the host
 //! finishes each point in f64 ([`Plan::finish`]). Each pass is a type of [`super::pass`]; buffers
 //! grow to the largest cycle seen and are reused: nothing is allocated per frame once sized.
 
@@ -90,7 +91,7 @@ impl GpuQuery {
             map.record(&mut encoder);
             queue.submit([encoder.finish()]);
             let evidence = FrameEvidencePass::new(device, &plan, &limits)?;
-            let query = QueryPass::new(device, queue, &plan, (&map, &evidence), (16, 64));
+            let query = QueryPass::new(device, queue, &plan, (&map, &evidence), (16, 64), &limits)?;
             let reduce = QueryReducePass::new(device, &query);
             Ok(GpuQuery {
                 device: device.clone(),
@@ -151,6 +152,7 @@ impl GpuQuery {
             let mut encoder =
                 self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame_evidence") });
             self.evidence.record(&mut encoder);
+            self.query.clear_memo(&mut encoder);
             self.queue.submit([encoder.finish()]);
         })?;
         self.frame_ready = true;
@@ -233,6 +235,15 @@ impl GpuQuery {
         self.check_lost()?;
         result?;
         Ok(&self.scratch.accums)
+    }
+
+    /// Reads the frame's verdict memo back (tests, inspection): per principal pixel,
+    /// [`super::layout::memo_words`] words of 2-bit verdicts.
+    pub fn read_verdicts(&self) -> Result<Vec<u32>, GpuError> {
+        let mut v =
+            vec![0u32; self.plan.pixels() as usize * super::layout::memo_words(self.plan.grid.cells()) as usize];
+        self.read_buffer(&self.query.verdicts, &mut v)?;
+        Ok(v)
     }
 
     /// Reads the map's tables back (tests, inspection).

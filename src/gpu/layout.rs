@@ -7,16 +7,28 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::query::frame_cache::TILE as SCAN_TILE;
 
-/// Side of the window tiles a query workgroup covers (pixels); `WIN × WIN` invocations.
-pub const WIN: u32 = 16;
+/// Side of the window blocks a query workgroup covers (pixels); `WIN × WIN` invocations.
+pub const WIN: u32 = 8;
+/// Pixels (invocations) per query workgroup.
+pub const WIN_PIXELS: u32 = WIN * WIN;
+/// The query's block test skips a block only when its rays pass farther than `rho` by this
+/// factor on the squared distance: far beyond the f32 rounding of the per-pixel test.
+pub const BLOCK_MARGIN: f32 = 1.001;
 /// Invocations of the one-dimensional passes.
 pub const WG_LINEAR: u32 = 64;
 /// Side of the CPU scan's tiles (pixels): the order nearest-cell ties are broken in.
 pub const TILE: u32 = SCAN_TILE as u32;
 /// Cameras a rig may have on the GPU path (the size of [`EvidenceParams::cameras`]).
 pub const MAX_CAMERAS: usize = 8;
-/// Fixed-point scale of the direction sums in workgroup atomics: a tile holds at most
-/// `WIN² = 256` unit terms, `256 × 2²² = 2³⁰` fits an `i32`.
+/// Secondary cameras of such a rig (the size of [`QuerySecondaries::cameras`]).
+pub const MAX_SECONDARIES: usize = MAX_CAMERAS - 1;
+/// Cells per word of the query's per-frame verdict memo: 2 bits each (0 not judged, 1 cleared,
+/// 3 confirmed), written at once so that a reader sees both.
+pub const MEMO_CELLS_PER_WORD: u32 = 16;
+pub const MEMO_CLEARED: u32 = 1;
+pub const MEMO_CONFIRMED: u32 = 3;
+/// Fixed-point scale of the direction sums, so that they do not depend on the order of the
+/// terms: a block holds at most `WIN² = 64` unit terms, `64 × 2²² = 2²⁸` fits an `i32`.
 pub const SUM_SCALE: f32 = (1u32 << 22) as f32;
 /// Points closer than this to camera `k`'s plane (metres) are not seen by it (`src/map.rs`).
 pub const MIN_DEPTH_K: f32 = crate::map::MIN_DEPTH_K as f32;
@@ -42,9 +54,15 @@ enum Value {
 
 const CONSTANTS: &[(&str, Value)] = &[
     ("WIN", Value::U32(WIN)),
+    ("WIN_PIXELS", Value::U32(WIN_PIXELS)),
+    ("BLOCK_MARGIN", Value::F32(BLOCK_MARGIN)),
     ("WG_LINEAR", Value::U32(WG_LINEAR)),
     ("TILE", Value::U32(TILE)),
     ("MAX_CAMERAS", Value::U32(MAX_CAMERAS as u32)),
+    ("MAX_SECONDARIES", Value::U32(MAX_SECONDARIES as u32)),
+    ("MEMO_CELLS_PER_WORD", Value::U32(MEMO_CELLS_PER_WORD)),
+    ("MEMO_CLEARED", Value::U32(MEMO_CLEARED)),
+    ("MEMO_CONFIRMED", Value::U32(MEMO_CONFIRMED)),
     ("SUM_SCALE", Value::F32(SUM_SCALE)),
     ("MIN_DEPTH_K", Value::F32(MIN_DEPTH_K)),
     ("VISIBLE_MARGIN", Value::F32(VISIBLE_MARGIN)),
@@ -143,6 +161,18 @@ pub struct Secondary {
     pub pad0: u32,
     pub pad1: u32,
     pub pad2: u32,
+}
+
+/// WGSL `QuerySecondaries`: every secondary camera of the rig, unused entries zero.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct QuerySecondaries {
+    pub cameras: [Secondary; MAX_SECONDARIES],
+}
+
+/// The verdict memo's words per principal pixel for a grid of `cells` cells.
+pub fn memo_words(cells: u32) -> u32 {
+    cells.div_ceil(MEMO_CELLS_PER_WORD)
 }
 
 /// WGSL `EvidenceCamera`: a camera's slice of the frame buffers and its depth noise

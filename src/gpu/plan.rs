@@ -135,6 +135,13 @@ impl Plan {
         self.principal.width * self.principal.height
     }
 
+    /// The secondary cameras as `query.wgsl` reads them (uniform).
+    pub fn query_secondaries(&self) -> QuerySecondaries {
+        let mut q = QuerySecondaries::default();
+        q.cameras[..self.secondaries.len()].copy_from_slice(&self.secondaries);
+        q
+    }
+
     /// The evidence pass's parameters for a frame with `has_robot[k]` per camera.
     pub fn evidence_params(&self, shadow: RobotShadow, has_robot: &[bool]) -> EvidenceParams {
         let mut cameras = [EvidenceCamera::default(); MAX_CAMERAS];

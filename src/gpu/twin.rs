@@ -2,22 +2,27 @@
 //! with the same host steps ([`Plan`]) as [`super::GpuQuery`]. Its results are what the GPU's
 //! must equal exactly; the core CPU query ([`crate::query::Query`]) is the f64 reference.
 
+use std::sync::atomic::AtomicU32;
+
 use crate::frame::{Frame, RobotShadow};
 use crate::map::DepthGridMap;
 use crate::query::{ControlPoint, PointResult, QueryOptions};
 
 use super::cpu;
 use super::error::GpuError;
-use super::layout::{Accum, PointJob};
+use super::layout::{Accum, PointJob, QuerySecondaries, memo_words};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct CpuTwin {
     pub plan: Plan,
     pub rays: Vec<[f32; 4]>,
     pub visible: Vec<[f32; 2]>,
     pub evidence_depth: Vec<f32>,
     pub observed: Vec<u32>,
+    /// `query.wgsl`'s per-frame verdict memo, cleared with each frame.
+    pub verdicts: Vec<AtomicU32>,
+    secondaries: QuerySecondaries,
     frame_ready: bool,
     words: FrameWords,
     jobs: Vec<PointJob>,
@@ -39,12 +44,16 @@ impl CpuTwin {
         }
         let evidence_depth = vec![0.0; plan.total_pixels as usize];
         let observed = vec![0; plan.pixels() as usize];
+        let verdicts =
+            (0..plan.pixels() as usize * memo_words(plan.grid.cells()) as usize).map(|_| AtomicU32::new(0)).collect();
         Ok(CpuTwin {
+            secondaries: plan.query_secondaries(),
             plan,
             rays,
             visible,
             evidence_depth,
             observed,
+            verdicts,
             frame_ready: false,
             words: FrameWords::default(),
             jobs: Vec::new(),
@@ -77,6 +86,7 @@ impl CpuTwin {
             &mut self.evidence_depth,
             &mut self.observed,
         );
+        self.verdicts.iter_mut().for_each(|v| *v.get_mut() = 0);
         self.frame_ready = true;
     }
 
@@ -95,12 +105,13 @@ impl CpuTwin {
         let bindings = cpu::QueryBindings {
             params: &params,
             boundaries: &self.plan.boundaries,
-            secondaries: &self.plan.secondaries,
+            secondaries: &self.secondaries,
             rays: &self.rays,
             visible: &self.visible,
             evidence_depth: &self.evidence_depth,
             observed: &self.observed,
             points: &self.jobs,
+            verdicts: &self.verdicts,
         };
         cpu::query(&bindings, &mut self.partials);
         cpu::query_reduce(&params, &self.jobs, &self.partials, &mut self.accums);

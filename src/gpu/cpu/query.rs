@@ -1,6 +1,8 @@
 //! CPU twin of `shaders/query.wgsl`, line for line in f32: the same functions, the same walk,
-//! and the workgroup reduction done the way the atomics leave it (order-independent: min of the
-//! distance bits, lowest key among the nearest, integer sums).
+//! the same per-frame verdict memo, and the workgroup reduction done the way the atomics leave
+//! it (order-independent: min of the distance bits, lowest key among the nearest, integer sums).
+
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use glam::Vec3;
 
@@ -10,12 +12,14 @@ use crate::gpu::layout::*;
 pub struct QueryBindings<'a> {
     pub params: &'a QueryParams,
     pub boundaries: &'a [f32],
-    pub secondaries: &'a [Secondary],
+    pub secondaries: &'a QuerySecondaries,
     pub rays: &'a [[f32; 4]],
     pub visible: &'a [[f32; 2]],
     pub evidence_depth: &'a [f32],
     pub observed: &'a [u32],
     pub points: &'a [PointJob],
+    /// Per principal pixel, [`memo_words`] words of 2-bit verdicts.
+    pub verdicts: &'a [AtomicU32],
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -125,7 +129,7 @@ impl QueryBindings<'_> {
             if (params.disabled_secondaries & (1 << s)) != 0 {
                 continue;
             }
-            let sec = self.secondaries[s];
+            let sec = self.secondaries.cameras[s];
             let vis = self.visible[(sec.visible_offset + pixel) as usize];
             let margin = VISIBLE_MARGIN * far_t;
             if !(near_t >= vis[0] - margin && far_t <= vis[1] + margin) {
@@ -194,10 +198,78 @@ impl QueryBindings<'_> {
         true
     }
 
+    fn memoized(&self) -> bool {
+        let params = self.params;
+        params.confirmation == CONFIRMATION_CONSERVATIVE
+            && params.principal_only == 0
+            && params.disabled_secondaries == 0
+    }
+
+    fn memo_word(&self, pixel: u32, gd: u32) -> usize {
+        (pixel * self.params.cells.div_ceil(MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD) as usize
+    }
+
+    fn confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
+        if !self.memoized() {
+            return self.is_confirmed(gx, gy, gd);
+        }
+        let w = self.memo_word(gy * self.params.principal.width + gx, gd);
+        let shift = 2 * (gd % MEMO_CELLS_PER_WORD);
+        let state = (self.verdicts[w].load(Ordering::Relaxed) >> shift) & 3;
+        if state != 0 {
+            return state == MEMO_CONFIRMED;
+        }
+        let c = self.is_confirmed(gx, gy, gd);
+        self.verdicts[w].fetch_or((if c { MEMO_CONFIRMED } else { MEMO_CLEARED }) << shift, Ordering::Relaxed);
+        c
+    }
+
+    fn next_open_up(&self, pixel: u32, g: u32, to: u32) -> u32 {
+        if !self.memoized() {
+            return g;
+        }
+        let mut c = g;
+        let mut found = to + 1;
+        while c <= to && found > to {
+            let shift = 2 * (c % MEMO_CELLS_PER_WORD);
+            let bits = open_bits(self.verdicts[self.memo_word(pixel, c)].load(Ordering::Relaxed)) >> shift;
+            if bits != 0 {
+                found = (c + bits.trailing_zeros() / 2).min(to + 1);
+            }
+            c = c - c % MEMO_CELLS_PER_WORD + MEMO_CELLS_PER_WORD;
+        }
+        found
+    }
+
+    fn next_open_down(&self, pixel: u32, g: u32, to: u32) -> u32 {
+        if !self.memoized() {
+            return g;
+        }
+        let mut c = g;
+        let mut found = NO_CELL;
+        let mut searching = true;
+        while searching {
+            let shift = 2 * (MEMO_CELLS_PER_WORD - 1 - c % MEMO_CELLS_PER_WORD);
+            let bits = open_bits(self.verdicts[self.memo_word(pixel, c)].load(Ordering::Relaxed)) << shift;
+            let first = c - c % MEMO_CELLS_PER_WORD;
+            if bits != 0 {
+                let open = c - bits.leading_zeros() / 2;
+                if open >= to {
+                    found = open;
+                }
+                searching = false;
+            } else {
+                searching = first > 0 && first - 1 >= to;
+            }
+            c = first.wrapping_sub(1);
+        }
+        found
+    }
+
     #[expect(clippy::too_many_arguments, reason = "the shader function's parameters, one by one")]
     fn candidate(&self, ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
         let t = clamp(ray.t_star, self.near(g).max(a), self.far(g).min(b));
-        let obstacle = self.in_workspace(ray.u * t) && (surface == g || self.is_confirmed(gx, gy, g));
+        let obstacle = self.in_workspace(ray.u * t) && (surface == g || self.confirmed(gx, gy, g));
         Found { found: obstacle, t }
     }
 
@@ -226,31 +298,36 @@ impl QueryBindings<'_> {
         let g_hi = self.cell_of_depth_clamped(b);
         let g_c = self.cell_of_depth_clamped(clamp(ray.t_star, a, b));
         let mut up = Found { found: false, t: 0.0 };
-        for g in g_c..=g_hi {
-            let c = self.candidate(ray, a, b, g, surface, gx, gy);
-            if c.found {
-                up = c;
-                break;
+        let mut g = g_c;
+        while g <= g_hi && !up.found {
+            if g != surface {
+                g = self.next_open_up(pixel, g, g_hi);
             }
+            if g <= g_hi {
+                up = self.candidate(ray, a, b, g, surface, gx, gy);
+            }
+            g += 1;
         }
         let mut limit_down = f32::INFINITY;
         if up.found {
             limit_down = up.t - ray.t_star;
         }
         let mut down = Found { found: false, t: 0.0 };
-        let mut g = g_c;
-        loop {
-            if g <= g_lo {
-                break;
-            }
+        g = g_c;
+        let mut walking = g > g_lo;
+        while walking {
             g -= 1;
-            if !(ray.t_star - self.far(g).min(b) < limit_down) {
-                break;
+            if g != surface {
+                let mut open = self.next_open_down(pixel, g, g_lo);
+                if surface != NO_CELL && surface >= g_lo && surface <= g && (open == NO_CELL || surface > open) {
+                    open = surface;
+                }
+                g = open;
             }
-            let c = self.candidate(ray, a, b, g, surface, gx, gy);
-            if c.found {
-                down = c;
-                break;
+            walking = g != NO_CELL && ray.t_star - self.far(g).min(b) < limit_down;
+            if walking {
+                down = self.candidate(ray, a, b, g, surface, gx, gy);
+                walking = !down.found && g > g_lo;
             }
         }
         if up.found && down.found {
@@ -314,6 +391,10 @@ impl QueryBindings<'_> {
     }
 }
 
+fn open_bits(word: u32) -> u32 {
+    (!word | (word >> 1)) & 0x5555_5555
+}
+
 fn direction_fixed(p: Vec3, o: Vec3) -> [i32; 3] {
     let v = o - p;
     let l = v.dot(v).sqrt();
@@ -324,44 +405,63 @@ fn direction_fixed(p: Vec3, o: Vec3) -> [i32; 3] {
     (dir * SUM_SCALE).to_array().map(|c| c.round_ties_even() as i32)
 }
 
-/// Twin of the `query` entry point: one [`Accum`] per job (window tile) into `partials`.
+impl QueryBindings<'_> {
+    fn block_misses(&self, point: &PointJob, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
+        let c = self.params.principal;
+        let mx = ((x0 as f32 - 0.5 - c.cx) / c.fx, (x1 as f32 + 0.5 - c.cx) / c.fx);
+        let my = ((y0 as f32 - 0.5 - c.cy) / c.fy, (y1 as f32 + 0.5 - c.cy) / c.fy);
+        let p = Vec3::from(point.p);
+        let vx = ((mx.0 * p.z - p.x).max(0.0) / (1.0 + mx.0 * mx.0).sqrt())
+            .max((p.x - mx.1 * p.z).max(0.0) / (1.0 + mx.1 * mx.1).sqrt());
+        let vy = ((my.0 * p.z - p.y).max(0.0) / (1.0 + my.0 * my.0).sqrt())
+            .max((p.y - my.1 * p.z).max(0.0) / (1.0 + my.1 * my.1).sqrt());
+        let bound = vx.max(vy).min(p.z);
+        bound * bound > point.rho * point.rho * BLOCK_MARGIN
+    }
+}
+
+/// Twin of the `query` entry point: one [`Accum`] per job (window block) into `partials`, the
+/// block's pixels reduced in invocation order as the first invocation does after the barrier.
 pub fn query(bindings: &QueryBindings, partials: &mut [Accum]) {
     let params = bindings.params;
     for job in 0..params.job_count {
         let point = bindings.points[bindings.find_point(job)];
         let p = Vec3::from(point.p);
         let tile = job - point.job_offset;
-        let mut hits = Vec::new();
-        for ly in 0..WIN {
-            for lx in 0..WIN {
-                let gx = point.x0 + (tile % point.tiles_x) * WIN + lx;
-                let gy = point.y0 + (tile / point.tiles_x) * WIN + ly;
-                if gx <= point.x1 && gy <= point.y1 {
-                    let hit = bindings.evaluate_pixel(&point, gx, gy);
-                    if hit.found {
-                        hits.push((hit, bindings.scan_key(gx, gy)));
-                    }
+        let x0 = point.x0 + (tile % point.tiles_x) * WIN;
+        let y0 = point.y0 + (tile / point.tiles_x) * WIN;
+        let misses = bindings.block_misses(&point, x0, y0, (x0 + WIN - 1).min(point.x1), (y0 + WIN - 1).min(point.y1));
+        let mut best = INF_BITS;
+        let mut nearest_key = NO_HIT;
+        let mut count = 0u32;
+        let mut sum = [0i32; 3];
+        let mut nearest = Vec3::ZERO;
+        for li in 0..WIN_PIXELS {
+            let (gx, gy) = (x0 + li % WIN, y0 + li / WIN);
+            if gx > point.x1 || gy > point.y1 || misses {
+                continue;
+            }
+            let hit = bindings.evaluate_pixel(&point, gx, gy);
+            if hit.found {
+                count += 1;
+                let q = direction_fixed(p, hit.o);
+                for c in 0..3 {
+                    sum[c] = sum[c].wrapping_add(q[c]);
+                }
+                let (bits, key) = (hit.d.to_bits(), bindings.scan_key(gx, gy));
+                if bits < best || (bits == best && key < nearest_key) {
+                    best = bits;
+                    nearest_key = key;
+                    nearest = hit.o;
                 }
             }
         }
-        // The workgroup atomics: count, integer direction sums, min of the distance bits, then
-        // the lowest key among the hits at that distance.
-        let mut sum = [0i32; 3];
-        for (hit, _) in &hits {
-            let q = direction_fixed(p, hit.o);
-            for c in 0..3 {
-                sum[c] = sum[c].wrapping_add(q[c]);
-            }
-        }
-        let best = hits.iter().map(|(h, _)| h.d.to_bits()).fold(INF_BITS, u32::min);
-        let key = hits.iter().filter(|(h, _)| h.d.to_bits() == best).map(|(_, k)| *k).fold(NO_HIT, u32::min);
-        let nearest = hits.iter().find(|(_, k)| *k == key).map_or(Vec3::ZERO, |(h, _)| h.o);
         partials[job as usize] = Accum {
             nearest: nearest.to_array(),
             best: f32::from_bits(best),
             sum: sum.map(|s| s as f32 / SUM_SCALE),
-            count: hits.len() as u32,
-            key,
+            count,
+            key: nearest_key,
             pad0: 0,
             pad1: 0,
             pad2: 0,

@@ -1,11 +1,15 @@
 //! `query.wgsl` on the host: every point's window tiles against the map and the frame's evidence
-//! (twin: `gpu::cpu::query`). Its job buffers grow to the largest cycle seen.
+//! (twin: `gpu::cpu::query`). Its job buffers grow to the largest cycle seen; its verdict memo
+//! holds the frame's judged gray cells and is cleared with each frame ([`QueryPass::clear_memo`]).
 
 use super::super::bindings::QUERY_ENTRY;
 use super::super::error::GpuError;
-use super::super::layout::{Accum, PointJob, QueryParams, Secondary};
+use super::super::layout::{Accum, PointJob, QueryParams, QuerySecondaries, memo_words};
 use super::super::plan::Plan;
-use super::{ComputePipeline, FrameEvidencePass, MapBuildPass, STORAGE, UNIFORM, binding_limit, buffer, dispatch_grid};
+use super::{
+    ComputePipeline, FrameEvidencePass, MapBuildPass, STORAGE, UNIFORM, binding_limit, buffer, check_binding,
+    dispatch_grid,
+};
 
 pub struct QueryPass {
     pipeline: ComputePipeline,
@@ -15,8 +19,10 @@ pub struct QueryPass {
     secondaries: wgpu::Buffer,
     /// The points' jobs, up to `point_capacity`.
     pub points: wgpu::Buffer,
-    /// Per tile, its accumulators, up to `job_capacity`.
+    /// Per window block, its accumulators, up to `job_capacity`.
     pub partials: wgpu::Buffer,
+    /// Per principal pixel, [`memo_words`] words of the frame's gray-cell verdicts.
+    pub verdicts: wgpu::Buffer,
     bind: wgpu::BindGroup,
     pub point_capacity: u32,
     pub job_capacity: u32,
@@ -31,32 +37,42 @@ impl QueryPass {
         plan: &Plan,
         (map, evidence): (&MapBuildPass, &FrameEvidencePass),
         (points, jobs): (u32, u32),
-    ) -> Self {
+        limits: &wgpu::Limits,
+    ) -> Result<Self, GpuError> {
         let pipeline = ComputePipeline::new(device, &QUERY_ENTRY);
         let params = buffer(device, "query params", size_of::<QueryParams>() as u64, UNIFORM);
         let boundaries = buffer(device, "grid boundaries", plan.boundaries.len() as u64 * 4, STORAGE);
         queue.write_buffer(&boundaries, 0, bytemuck::cast_slice(&plan.boundaries));
-        let secondaries = buffer(
-            device,
-            "secondary cameras",
-            (plan.secondaries.len().max(1) * size_of::<Secondary>()) as u64,
-            STORAGE,
-        );
-        queue.write_buffer(&secondaries, 0, bytemuck::cast_slice(&plan.secondaries));
+        let secondaries = buffer(device, "secondary cameras", size_of::<QuerySecondaries>() as u64, UNIFORM);
+        queue.write_buffer(&secondaries, 0, bytemuck::bytes_of(&plan.query_secondaries()));
+        let memo_size = plan.pixels() as u64 * memo_words(plan.grid.cells()) as u64 * 4;
+        let verdicts =
+            buffer(device, "gray-cell verdicts", check_binding(limits, "the verdict memo", memo_size)?, STORAGE);
         let (point_buffer, partials) = job_buffers(device, points, jobs);
-        let bind =
-            bind(&pipeline, device, [&params, &boundaries, &secondaries], (map, evidence), (&point_buffer, &partials));
-        QueryPass {
+        let bind = bind(
+            &pipeline,
+            device,
+            [&params, &boundaries, &secondaries],
+            (map, evidence),
+            (&point_buffer, &partials, &verdicts),
+        );
+        Ok(QueryPass {
             pipeline,
             params,
             boundaries,
             secondaries,
             points: point_buffer,
             partials,
+            verdicts,
             bind,
             point_capacity: points,
             job_capacity: jobs,
-        }
+        })
+    }
+
+    /// Records the clearing of the verdict memo: a new frame's cells are not judged yet.
+    pub fn clear_memo(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.clear_buffer(&self.verdicts, 0, None);
     }
 
     /// Room for `points` and `jobs` at least (powers of two, so growing is rare); whether the
@@ -90,7 +106,7 @@ impl QueryPass {
             device,
             [&self.params, &self.boundaries, &self.secondaries],
             inputs,
-            (&self.points, &self.partials),
+            (&self.points, &self.partials, &self.verdicts),
         );
         Ok(true)
     }
@@ -100,7 +116,7 @@ impl QueryPass {
         queue.write_buffer(&self.points, 0, bytemuck::cast_slice(jobs));
     }
 
-    /// Records one workgroup per job (tile); nothing when there are none.
+    /// Records one workgroup per job (window block); nothing when there are none.
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder, jobs: u32, limits: &wgpu::Limits) -> Result<(), GpuError> {
         if jobs > 0 {
             self.pipeline.record(encoder, &self.bind, dispatch_grid(jobs, limits)?);
@@ -121,7 +137,7 @@ fn bind(
     device: &wgpu::Device,
     [params, boundaries, secondaries]: [&wgpu::Buffer; 3],
     (map, evidence): (&MapBuildPass, &FrameEvidencePass),
-    (points, partials): (&wgpu::Buffer, &wgpu::Buffer),
+    (points, partials, verdicts): (&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer),
 ) -> wgpu::BindGroup {
     pipeline.bind(
         device,
@@ -135,6 +151,7 @@ fn bind(
             ("observed", &evidence.observed),
             ("points", points),
             ("partials", partials),
+            ("verdicts", verdicts),
         ],
     )
 }
