@@ -14,7 +14,7 @@ use crate::map::{DepthGridMap, Footprint, SecondaryMap, SliceBounds};
 use crate::query::evaluate::{Confirmation, QueryOptions, SecondaryVerdict};
 use crate::query::frame_cache::FrameCache;
 use crate::query::min_pyramid::{Beyond, Rect};
-use crate::query::tiles::TileViews;
+use crate::query::tiles::{TileSummary, TileViews};
 
 /// A cell of the grid: principal pixel `(gx, gy)`, depth index `gd`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -120,10 +120,16 @@ impl<'a> Judge<'a> {
     /// Whether tile `(tx, ty)` has no obstacle cell within `g0..=g1` (no observed surface, and
     /// gray space some secondary camera clears in blocks), judged once per block and frame into
     /// the frame's tile state (which serves the memoized options only).
-    pub fn tile_cleared(&mut self, views: &TileViews, (tx, ty): (usize, usize), g0: u32, g1: u32) -> bool {
+    pub fn tile_cleared(
+        &mut self,
+        views: &TileViews,
+        (tx, ty): (usize, usize),
+        summary: &TileSummary,
+        (g0, g1): (u32, u32),
+    ) -> bool {
         let tiles = &self.cache.tiles;
         let tile = ty * views.grid.tiles_x + tx;
-        let (b0, b1) = match tiles.blocks_to_clear(tile, g0, g1) {
+        let (b0, b1) = match tiles.blocks_to_clear(summary, g0, g1) {
             Ok(blocks) => blocks,
             Err(skippable) => return skippable,
         };
@@ -133,17 +139,23 @@ impl<'a> Judge<'a> {
             }
             let Some(b) = tiles.next_unknown(tile, b0, b1) else { continue };
             let end = (b..=b1).take_while(|&e| tiles.next_unknown(tile, e, e).is_some()).last().unwrap_or(b);
-            self.judge_blocks(views, (tx, ty), b, end);
+            self.judge_blocks(views, (tx, ty), summary, (b, end));
         }
     }
 
     /// Judges blocks `b0..=b1` of tile `(tx, ty)`: cleared as a whole, or halved down to single
     /// blocks.
-    fn judge_blocks(&mut self, views: &TileViews, (tx, ty): (usize, usize), b0: u32, b1: u32) {
+    fn judge_blocks(
+        &mut self,
+        views: &TileViews,
+        (tx, ty): (usize, usize),
+        summary: &TileSummary,
+        (b0, b1): (u32, u32),
+    ) {
         let tiles = &self.cache.tiles;
         let tile = ty * views.grid.tiles_x + tx;
         let region = views.grid.region(tx, ty);
-        let (g0, g1) = tiles.block_cells(tile, (b0, b1), self.map.grid().cells());
+        let (g0, g1) = tiles.block_cells(summary, (b0, b1), self.map.grid().cells());
         let grid = self.map.grid();
         for s in 0..self.map.secondaries().len() {
             let secondary = &self.map.secondaries()[s];
@@ -162,8 +174,8 @@ impl<'a> Judge<'a> {
             return;
         }
         let mid = b0 + (b1 - b0) / 2;
-        self.judge_blocks(views, (tx, ty), b0, mid);
-        self.judge_blocks(views, (tx, ty), mid + 1, b1);
+        self.judge_blocks(views, (tx, ty), summary, (b0, mid));
+        self.judge_blocks(views, (tx, ty), summary, (mid + 1, b1));
     }
 
     /// Judges cells of `g0..=g1` in column `(gx, gy)`, none judged yet this frame, into the

@@ -255,6 +255,15 @@ impl<'m> Query<'m> {
         }
     }
 
+    /// Makes the per-frame state for `evidence` now (the secondary cameras' block minima, what
+    /// each tile of principal pixels says), so that the first cycle on it need not; a cycle
+    /// makes it itself when this was not called.
+    pub fn prepare_frame(&self, evidence: &Evidence) -> Result<()> {
+        self.check_evidence(evidence)?;
+        self.frame_cache(evidence);
+        Ok(())
+    }
+
     /// Evaluates every control point (validated first).
     pub fn evaluate(
         &self,
@@ -407,7 +416,8 @@ impl<'m> Query<'m> {
         let tiles_x = width.div_ceil(TILE);
         for ty in tile_rows {
             for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
-                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
+                let summary = cache.tiles.summary(evidence, grid, ty * tiles_x + tx);
+                if summary.min_occupied_from as f64 >= p.z + limit {
                     continue;
                 }
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
@@ -417,12 +427,12 @@ impl<'m> Query<'m> {
                 let mx = ((x0 as f64 - 0.5 - i.cx) * self.inv_fx, (x1 as f64 + 0.5 - i.cx) * self.inv_fx);
                 let my = ((y0 as f64 - 0.5 - i.cy) * self.inv_fy, (y1 as f64 + 0.5 - i.cy) * self.inv_fy);
                 let Some((za, zb)) = block_depth_range(p, limit, mx, my) else { continue };
-                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= zb {
+                if summary.min_occupied_from as f64 >= zb {
                     continue;
                 }
                 if memo {
                     let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
-                    if judge.tile_cleared(&self.tiles, (tx, ty), g0, g1) {
+                    if judge.tile_cleared(&self.tiles, (tx, ty), summary, (g0, g1)) {
                         continue;
                     }
                 }

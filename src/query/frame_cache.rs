@@ -39,7 +39,7 @@ impl FrameCache {
             .collect();
         FrameCache {
             evidence: evidence.id(),
-            tiles: TileState::new(evidence, TileGrid::new(width, height), map.grid()),
+            tiles: TileState::new(TileGrid::new(width, height), map.grid()),
             free_minima,
             verdicts: CellVerdicts::new(width, height, map.grid().cells()),
         }

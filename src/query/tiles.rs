@@ -84,17 +84,13 @@ impl TileViews {
     }
 }
 
-/// What one frame says of each tile as a whole, and which of its blocks of cells some secondary
+/// What one frame says of each tile as a whole (made when a scan first asks, from the
+/// evidence it is given, always the frame's), and which of its blocks of cells some secondary
 /// camera clears (conservative test, every secondary camera), judged on demand.
 #[derive(Debug)]
 pub struct TileState {
-    /// Minimum of `occupied_from` over each tile (metres).
-    pub min_occupied_from: Vec<f32>,
-    /// Per tile, cells `[first, last]` that hold the observed surfaces of its pixels (`first >
-    /// last` when none).
-    surface_cells: Vec<[u32; 2]>,
-    /// Per tile, the first cell not free for every pixel (the cell of the least `occupied_from`).
-    first_gray: Vec<u32>,
+    tiles: TileGrid,
+    summaries: Vec<OnceLock<TileSummary>>,
     /// Cells per block: at most 64 blocks per tile.
     block_cells: u32,
     /// Per tile, bit `b`: block `b` judged; block `b` cleared.
@@ -102,6 +98,18 @@ pub struct TileState {
     cleared: Vec<AtomicU64>,
     /// Per tile, its columns' cells, made when a scan first reads them.
     columns: Vec<OnceLock<Box<[ColumnCells; TILE * TILE]>>>,
+}
+
+/// One tile's pixels as a whole.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TileSummary {
+    /// The least `occupied_from` (metres).
+    pub min_occupied_from: f32,
+    /// Cells `[first, last]` that hold the observed surfaces of its pixels (`first > last` when
+    /// none).
+    surface_cells: [u32; 2],
+    /// The first cell not free for every pixel (the cell of the least `occupied_from`).
+    first_gray: u32,
 }
 
 /// What a scan needs of one column before any point: the cell where it stops being free
@@ -116,98 +124,65 @@ pub struct ColumnCells {
 pub const NO_SURFACE: u32 = u32::MAX;
 
 impl TileState {
-    pub fn new(evidence: &Evidence, tiles: TileGrid, grid: &DepthGrid) -> Self {
+    pub fn new(tiles: TileGrid, grid: &DepthGrid) -> Self {
         let n = tiles.count();
-        let mut min_occupied_from = vec![f32::INFINITY; n];
-        // Per tile, the least and greatest observed surface at or beyond the grid's near plane.
-        let mut surfaces = vec![[f32::INFINITY, f32::NEG_INFINITY]; n];
-        let d_min = grid.d_min();
-        let starts = evidence.occupied_from().chunks_exact(tiles.width);
-        let observed = evidence.observed().chunks_exact(tiles.width);
-        for (y, (row, seen)) in starts.zip(observed).enumerate() {
-            let base = (y / TILE) * tiles.tiles_x;
-            let chunks = row.chunks(TILE).zip(seen.chunks(TILE));
-            for ((starts, seen), (m, s)) in chunks.zip(min_occupied_from[base..].iter_mut().zip(&mut surfaces[base..]))
-            {
-                for (&start, &seen) in starts.iter().zip(seen) {
-                    // As `f32::min`: a NaN is passed over.
-                    if start < *m {
-                        *m = start;
-                    }
-                    if seen && start as f64 >= d_min {
-                        if start < s[0] {
-                            s[0] = start;
-                        }
-                        if start > s[1] {
-                            s[1] = start;
-                        }
-                    }
-                }
-            }
-        }
-        let cell = |d: f32| grid.cell_of_depth_clamped(d as f64);
-        // The cell of a depth is monotone in it: the extremes' cells bound every pixel's.
-        let surface_cells =
-            surfaces.iter().map(|&[lo, hi]| if lo <= hi { [cell(lo), cell(hi)] } else { [1, 0] }).collect();
-        let first_gray = min_occupied_from.iter().map(|&m| cell(m)).collect();
-        let block_cells = grid.cells().div_ceil(64).max(1);
         TileState {
-            min_occupied_from,
-            surface_cells,
-            first_gray,
-            block_cells,
+            tiles,
+            summaries: (0..n).map(|_| OnceLock::new()).collect(),
+            block_cells: grid.cells().div_ceil(64).max(1),
             known: (0..n).map(|_| AtomicU64::new(0)).collect(),
             cleared: (0..n).map(|_| AtomicU64::new(0)).collect(),
             columns: (0..n).map(|_| OnceLock::new()).collect(),
         }
     }
 
-    /// The [`ColumnCells`] of tile `(tx, ty)`'s columns, row-major within the tile (those past
-    /// the image's edge left default).
-    pub fn columns(
-        &self,
-        evidence: &Evidence,
-        tiles: TileGrid,
-        grid: &DepthGrid,
-        (tx, ty): (usize, usize),
-    ) -> &[ColumnCells] {
-        self.columns[ty * tiles.tiles_x + tx]
-            .get_or_init(|| {
-                let (x0, y0, x1, y1) = tiles.region(tx, ty);
-                let mut cells = Box::new([ColumnCells::default(); TILE * TILE]);
-                for y in y0..=y1 {
-                    for x in x0..=x1 {
-                        let pixel = y as usize * tiles.width + x as usize;
-                        let start = evidence.occupied_from()[pixel] as f64;
-                        let seen = evidence.observed()[pixel] && start >= grid.d_min();
-                        cells[(y - y0) as usize * TILE + (x - x0) as usize] = ColumnCells {
-                            first: grid.cell_of_depth_clamped(start.max(grid.d_min())),
-                            surface: if seen { grid.cell_of_depth_clamped(start) } else { NO_SURFACE },
-                        };
+    /// Tile `tile`'s summary (`evidence` is the frame's).
+    pub fn summary(&self, evidence: &Evidence, grid: &DepthGrid, tile: usize) -> &TileSummary {
+        self.summaries[tile].get_or_init(|| {
+            let (x0, y0, x1, y1) = self.tiles.region(tile % self.tiles.tiles_x, tile / self.tiles.tiles_x);
+            let (mut least, mut lo, mut hi) = (f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+            let d_min = grid.d_min();
+            for y in y0 as usize..=y1 as usize {
+                let row = y * self.tiles.width;
+                let range = row + x0 as usize..=row + x1 as usize;
+                for (&start, &seen) in evidence.occupied_from()[range.clone()].iter().zip(&evidence.observed()[range]) {
+                    // As `f32::min`: a NaN is passed over.
+                    if start < least {
+                        least = start;
+                    }
+                    if seen && start as f64 >= d_min {
+                        lo = lo.min(start);
+                        hi = hi.max(start);
                     }
                 }
-                cells
-            })
-            .as_slice()
+            }
+            let cell = |d: f32| grid.cell_of_depth_clamped(d as f64);
+            // The cell of a depth is monotone in it: the extremes' cells bound every pixel's.
+            TileSummary {
+                min_occupied_from: least,
+                surface_cells: if lo <= hi { [cell(lo), cell(hi)] } else { [1, 0] },
+                first_gray: cell(least),
+            }
+        })
     }
 
     /// The gray cells of `tile` within `g0..=g1` that must be cleared for it to be skipped, as
     /// blocks `(b0, b1)`; `Err(skippable)` when the answer needs no judging.
-    pub fn blocks_to_clear(&self, tile: usize, g0: u32, g1: u32) -> Result<(u32, u32), bool> {
-        let g0 = g0.max(self.first_gray[tile]);
+    pub fn blocks_to_clear(&self, summary: &TileSummary, g0: u32, g1: u32) -> Result<(u32, u32), bool> {
+        let g0 = g0.max(summary.first_gray);
         if g0 > g1 {
             return Err(true);
         }
-        let [s0, s1] = self.surface_cells[tile];
+        let [s0, s1] = summary.surface_cells;
         if s0 <= g1 && g0 <= s1 {
             return Err(false);
         }
         Ok((g0 / self.block_cells, g1 / self.block_cells))
     }
 
-    /// The cells of blocks `b0..=b1` of `tile` that are not free for every pixel.
-    pub fn block_cells(&self, tile: usize, (b0, b1): (u32, u32), cells: u32) -> (u32, u32) {
-        ((b0 * self.block_cells).max(self.first_gray[tile]), ((b1 + 1) * self.block_cells).min(cells) - 1)
+    /// The cells of blocks `b0..=b1` of a tile that are not free for every pixel.
+    pub fn block_cells(&self, summary: &TileSummary, (b0, b1): (u32, u32), cells: u32) -> (u32, u32) {
+        ((b0 * self.block_cells).max(summary.first_gray), ((b1 + 1) * self.block_cells).min(cells) - 1)
     }
 
     fn mask(b0: u32, b1: u32) -> u64 {
@@ -241,6 +216,35 @@ impl TileState {
             self.cleared[tile].fetch_or(mask, Ordering::Relaxed);
         }
         self.known[tile].fetch_or(mask, Ordering::Release);
+    }
+
+    /// The [`ColumnCells`] of tile `(tx, ty)`'s columns, row-major within the tile (those past
+    /// the image's edge left default).
+    pub fn columns(
+        &self,
+        evidence: &Evidence,
+        tiles: TileGrid,
+        grid: &DepthGrid,
+        (tx, ty): (usize, usize),
+    ) -> &[ColumnCells] {
+        self.columns[ty * tiles.tiles_x + tx]
+            .get_or_init(|| {
+                let (x0, y0, x1, y1) = tiles.region(tx, ty);
+                let mut cells = Box::new([ColumnCells::default(); TILE * TILE]);
+                for y in y0..=y1 {
+                    for x in x0..=x1 {
+                        let pixel = y as usize * tiles.width + x as usize;
+                        let start = evidence.occupied_from()[pixel] as f64;
+                        let seen = evidence.observed()[pixel] && start >= grid.d_min();
+                        cells[(y - y0) as usize * TILE + (x - x0) as usize] = ColumnCells {
+                            first: grid.cell_of_depth_clamped(start.max(grid.d_min())),
+                            surface: if seen { grid.cell_of_depth_clamped(start) } else { NO_SURFACE },
+                        };
+                    }
+                }
+                cells
+            })
+            .as_slice()
     }
 }
 
