@@ -191,13 +191,19 @@ impl Engine {
         self.frames
     }
 
-    /// Takes a new frame (metres, the map's rig): what its pixels say, once per frame. A frame
-    /// refused here leaves the engine with no frame: stale answers are never given.
+    /// Takes a new frame (metres, the map's rig): what its pixels say and the query's per-frame
+    /// state, once per frame. A frame refused here leaves the engine with no frame: stale answers
+    /// are never given.
     pub fn new_frame(&mut self, frame: &Frame, shadow: RobotShadow) -> Result<()> {
         self.ready = false;
         frame.check(self.map.rig(), std::path::Path::new("<frame>"))?;
         match &mut self.path {
-            Path::Cpu { evidence, .. } => *evidence = Some(Arc::new(Evidence::new(self.map.rig(), frame, shadow))),
+            Path::Cpu { query, evidence } => {
+                // The query's per-frame state is made here, once, not in the first cycle.
+                let made = Arc::new(Evidence::new(self.map.rig(), frame, shadow));
+                query.prepare_frame(&made)?;
+                *evidence = Some(made);
+            }
             Path::Gpu(gpu) => gpu.upload_frame(frame, shadow)?,
             Path::Twin(twin) => twin.upload_frame(frame, shadow)?,
         }

@@ -39,8 +39,21 @@ pub struct CycleTiming {
     pub backend: String,
     /// `Query::evaluate` on a frame already evaluated once (its verdicts memoized).
     pub warm: Timing,
-    /// A new frame: `Evidence::new` and the first `Query::evaluate`.
+    /// A new frame: `Engine::new_frame` (evidence and the per-frame state) and the first
+    /// `Engine::evaluate`.
     pub new_frame: Timing,
+    /// The new frame stage by stage, each on a fresh frame: for the CPU `evidence`
+    /// (`Evidence::new`), `per-frame state` (`Query::prepare_frame`: block minima, tiles) and
+    /// `first answer` (the first cycle, judging the gray cells it needs); for a GPU or the twin
+    /// `upload + evidence` and `first answer`.
+    pub stages: Vec<StageTiming>,
+}
+
+/// One stage of a new frame.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct StageTiming {
+    pub name: String,
+    pub timing: Timing,
 }
 
 /// A baseline on one case: its per-frame build and the query of the case's points.
@@ -146,7 +159,11 @@ pub struct Report {
     pub machine: Machine,
     pub cases: Vec<CaseResult>,
     pub rigs: Vec<RigResult>,
+    /// The goals of the benchmark issue (cycle rate, baselines, map).
     pub targets: Vec<Goal>,
+    /// The goals of the per-frame performance issue: a new frame's cost, its scaling, the GPU
+    /// path against the CPU path.
+    pub frame_targets: Vec<Goal>,
 }
 
 fn ms(v: f64) -> String {
@@ -253,7 +270,62 @@ impl Report {
         };
         targets.push(check("cycle time from 2 to 4 cameras", "<= 1.3x", growth, &|r| r <= 1.3));
         self.targets = targets;
+        self.frame_targets = self.frame_goals();
         self
+    }
+
+    /// The per-frame goals, from the CPU rows (and the GPU rows where there are some).
+    fn frame_goals(&self) -> Vec<Goal> {
+        fn cpu(c: &CaseResult) -> Option<(&CaseResult, usize)> {
+            c.cycles.iter().position(|t| t.backend == "cpu").map(|k| (c, k))
+        }
+        let check = |name: &str, target: &str, value: Option<(f64, String)>, ok: &dyn Fn(f64) -> bool| Goal {
+            name: name.into(),
+            target: target.into(),
+            measured: value.as_ref().map_or("not measured".into(), |v| v.1.clone()),
+            met: value.map(|v| ok(v.0)),
+        };
+        let base = self.cases.iter().find(|c| c.is_base()).and_then(cpu);
+        let new_frame = |(c, k): (&CaseResult, usize)| c.cycles[k].new_frame.median_ms;
+        let mut goals = vec![check(
+            "new frame (evidence, per-frame state, first answer), bundled scene",
+            "<= 5 ms",
+            base.map(|b| (new_frame(b), format!("{} ms", ms(new_frame(b))))),
+            &|v| v <= 5.0,
+        )];
+        let warm = base
+            .map(|(c, k)| (c.cycles[k].warm.per_second(), format!("{} cycles/s", rate(c.cycles[k].warm.per_second()))));
+        goals.push(check("warm cycle, bundled scene", ">= 3000 cycles/s", warm, &|r| r >= 3000.0));
+        for (baseline, min) in [("k-d tree", 3.0), ("voxel 2 cm", 100.0)] {
+            let value = base.and_then(|(c, k)| {
+                c.baseline(baseline)
+                    .map(|b| (c.ratio(k, b), format!("{} ({} ms)", times(c.ratio(k, b)), ms(c.baselines[b].total_ms))))
+            });
+            goals.push(check(&format!("new frame faster than {baseline}"), &format!(">= {min:.0}x"), value, &|r| {
+                r >= min
+            }));
+        }
+        for (n, limit) in [(100, 10.0), (1000, 40.0)] {
+            let case = self.cases.iter().find(|c| c.sweep == Sweep::Points && c.points == n).and_then(cpu);
+            let value = case.map(|b| (new_frame(b), format!("{} ms", ms(new_frame(b)))));
+            goals.push(check(&format!("{n} points, new frame"), &format!("<= {limit:.0} ms"), value, &|v| v <= limit));
+        }
+        let cameras = |n: usize| self.cases.iter().find(|c| c.sweep == Sweep::Cameras && c.cameras == n).and_then(cpu);
+        let growth = cameras(2).zip(cameras(4)).map(|(a, b)| {
+            let r = new_frame(b) / new_frame(a);
+            (r, format!("{r:.2}x ({} -> {} ms)", ms(new_frame(a)), ms(new_frame(b))))
+        });
+        goals.push(check("new frame from 2 to 4 cameras", "<= 1.3x", growth, &|r| r <= 1.3));
+        let gpu = self.cases.iter().find(|c| c.is_base()).and_then(|c| {
+            let (k, g) = (cpu(c)?.1, c.cycles.iter().position(|t| t.backend.starts_with("gpu"))?);
+            let (warm, new) = (
+                c.cycles[g].warm.median_ms / c.cycles[k].warm.median_ms,
+                c.cycles[g].new_frame.median_ms / c.cycles[k].new_frame.median_ms,
+            );
+            Some((warm.max(new), format!("{}: {} warm, {} new frame", c.cycles[g].backend, times(warm), times(new))))
+        });
+        goals.push(check("GPU path against the CPU path, bundled scene (time ratio)", "<= 5x", gpu, &|r| r <= 5.0));
+        goals
     }
 
     /// Every baseline measured in some case, in the order first met.
@@ -285,7 +357,7 @@ impl Report {
         let _ = writeln!(
             s,
             "Medians in ms. *warm*: `Query::evaluate` on a frame already evaluated; *new frame*: \
-             `Evidence::new` + first `evaluate`. A baseline's time is its per-frame build + query; its \
+             `Engine::new_frame` (evidence, per-frame state) + first `evaluate`. A baseline's time is its per-frame build + query; its \
              ratio is that over the new-frame time. *vs 300 Hz*: warm cycles/s over the paper's rate.\n"
         );
         let mut header = "| sweep | cameras | image | points | rho m | backend | warm ms | cycles/s | vs 300 Hz | new frame ms | frames/s |".to_string();
@@ -381,14 +453,36 @@ impl Report {
             }
             s.push('\n');
         }
-        let _ = writeln!(s, "\nPerformance goals:\n\n| target | wanted | measured | met |\n|---|---|---|---|");
-        for t in &self.targets {
-            let met = match t.met {
-                Some(true) => "yes",
-                Some(false) => "**no**",
-                None => "-",
-            };
-            let _ = writeln!(s, "| {} | {} | {} | {met} |", t.name, t.target, t.measured);
+        let _ = writeln!(s, "\nA new frame by stage (ms), each stage on a fresh frame:\n");
+        let _ = writeln!(s, "| case | backend | stages (ms) | new frame ms |\n|---|---|---|---:|");
+        for c in &self.cases {
+            let case = format!(
+                "{} sweep: {} cameras, {}x{}, {} {} points, rho {:.1}",
+                c.sweep.name(),
+                c.cameras,
+                c.width,
+                c.height,
+                c.points,
+                c.points_source,
+                c.rho
+            );
+            for t in &c.cycles {
+                let stages: Vec<String> =
+                    t.stages.iter().map(|st| format!("{} {}", st.name, ms(st.timing.median_ms))).collect();
+                let _ =
+                    writeln!(s, "| {case} | {} | {} | {} |", t.backend, stages.join(", "), ms(t.new_frame.median_ms));
+            }
+        }
+        for (title, goals) in [("Performance goals", &self.targets), ("Per-frame goals", &self.frame_targets)] {
+            let _ = writeln!(s, "\n{title}:\n\n| target | wanted | measured | met |\n|---|---|---|---|");
+            for t in goals {
+                let met = match t.met {
+                    Some(true) => "yes",
+                    Some(false) => "**no**",
+                    None => "-",
+                };
+                let _ = writeln!(s, "| {} | {} | {} | {met} |", t.name, t.target, t.measured);
+            }
         }
         s
     }

@@ -7,18 +7,19 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::baseline::{PointCloud, PointCloudTree, VoxelGrid};
-use crate::engine::{Backend, Target};
+use crate::engine::{Backend, Engine, Target};
 use crate::error::Error;
-use crate::frame::RobotShadow;
+use crate::frame::{Evidence, Frame, RobotShadow};
 use crate::map::DepthGridMap;
-use crate::query::{ControlPoint, PointResult, QueryOptions, Status};
+use crate::query::{ControlPoint, PointResult, Query, QueryOptions, Status};
+use crate::rig::Rig;
 
 use super::config::BenchConfig;
 use super::inputs::{Frames, bundled_points, rig, sampled_points};
 use super::machine::Machine;
 use super::plot::scaling_png;
-use super::report::{BaselineBuild, BaselineTiming, CaseResult, CycleTiming, Report, RigResult, Sweep};
-use super::timing::measure;
+use super::report::{BaselineBuild, BaselineTiming, CaseResult, CycleTiming, Report, RigResult, StageTiming, Sweep};
+use super::timing::{measure, measure_after};
 
 /// `depthgrid bench [--quick] [--json] [--out DIR]`: runs the full (or quick) bench on the CPU
 /// and, when `backend` picks one, a GPU; prints the markdown tables (or the JSON), and with `out`
@@ -188,7 +189,11 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
                 if let Some(e) = failed {
                     return Err(e);
                 }
-                cycles.push(CycleTiming { backend: name, warm, new_frame });
+                let stages = match engine.target() {
+                    Target::Cpu => cpu_stages(config, rig, &map, frame, points, &options)?,
+                    _ => engine_stages(config, engine, frame, points, &options)?,
+                };
+                cycles.push(CycleTiming { backend: name, warm, new_frame, stages });
             }
             let mut baselines = Vec::new();
             for (grid, build) in grids.iter().zip(&builds) {
@@ -253,6 +258,89 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
         cases: case_results.into_iter().map(|c| c.expect("every case measured")).collect(),
         rigs: rig_results,
         targets: Vec::new(),
+        frame_targets: Vec::new(),
     };
     Ok(report.with_targets())
+}
+
+fn stage(name: &str, timing: crate::bench::timing::Timing) -> StageTiming {
+    StageTiming { name: name.into(), timing }
+}
+
+/// The CPU path's new frame stage by stage (the same calls `Engine::new_frame` and the first
+/// `Engine::evaluate` make), each on a fresh evidence.
+fn cpu_stages(
+    config: &BenchConfig,
+    rig: &Rig,
+    map: &Arc<DepthGridMap>,
+    frame: &Frame,
+    points: &[ControlPoint],
+    options: &QueryOptions,
+) -> Result<Vec<StageTiming>, Error> {
+    let shadow = RobotShadow::default();
+    let query = Query::shared(map.clone());
+    let evidence = measure(config.cycle, || {
+        black_box(Evidence::new(rig, frame, shadow));
+    });
+    // (the evidence of the run, the first error met)
+    let mut state: (Evidence, Option<Error>) = (Evidence::new(rig, frame, shadow), None);
+    let fresh = |(e, _): &mut (Evidence, Option<Error>)| *e = Evidence::new(rig, frame, shadow);
+    let per_frame = measure_after(config.cycle, &mut state, fresh, |(e, failed)| {
+        if let Err(err) = query.prepare_frame(e) {
+            *failed = Some(err);
+        }
+    });
+    let prepared = |(e, failed): &mut (Evidence, Option<Error>)| {
+        *e = Evidence::new(rig, frame, shadow);
+        if let Err(err) = query.prepare_frame(e) {
+            *failed = Some(err);
+        }
+    };
+    let first = measure_after(config.cycle, &mut state, prepared, |(e, failed)| {
+        if let Err(err) = query.evaluate(e, points, options) {
+            *failed = Some(err);
+        }
+    });
+    match state.1 {
+        Some(e) => Err(e),
+        None => {
+            Ok(vec![stage("evidence", evidence), stage("per-frame state", per_frame), stage("first answer", first)])
+        }
+    }
+}
+
+/// A GPU or twin engine's new frame in its two stages, each on a fresh upload.
+fn engine_stages(
+    config: &BenchConfig,
+    engine: &mut Engine,
+    frame: &Frame,
+    points: &[ControlPoint],
+    options: &QueryOptions,
+) -> Result<Vec<StageTiming>, Error> {
+    let shadow = RobotShadow::default();
+    let mut failed = None;
+    let upload = measure(config.cycle, || {
+        if let Err(e) = engine.new_frame(frame, shadow) {
+            failed = Some(e);
+        }
+    });
+    let mut state = (engine, None);
+    let first = measure_after(
+        config.cycle,
+        &mut state,
+        |(engine, failed)| {
+            if let Err(e) = engine.new_frame(frame, shadow) {
+                *failed = Some(e);
+            }
+        },
+        |(engine, failed)| {
+            if let Err(e) = engine.evaluate(points, options) {
+                *failed = Some(e);
+            }
+        },
+    );
+    match failed.or(state.1) {
+        Some(e) => Err(e),
+        None => Ok(vec![stage("upload + evidence", upload), stage("first answer", first)]),
+    }
 }

@@ -47,3 +47,29 @@ pub fn measure(repeat: Repeat, mut f: impl FnMut()) -> Timing {
     let mid = if runs % 2 == 1 { times[runs / 2] } else { (times[runs / 2 - 1] + times[runs / 2]) / 2 };
     Timing { median_ms: mid.as_secs_f64() * 1e3, runs }
 }
+
+/// As [`measure`], but each run first calls `setup` on `state`, untimed, and times `f` alone:
+/// a stage that needs a fresh input every run (the first cycle of a new frame).
+pub fn measure_after<T>(
+    repeat: Repeat,
+    state: &mut T,
+    mut setup: impl FnMut(&mut T),
+    mut f: impl FnMut(&mut T),
+) -> Timing {
+    let mut run = || {
+        setup(state);
+        let t = Instant::now();
+        f(state);
+        t.elapsed()
+    };
+    let warm_up = run();
+    if repeat.min_runs <= 1 && warm_up >= repeat.budget {
+        return Timing { median_ms: warm_up.as_secs_f64() * 1e3, runs: 1 };
+    }
+    let fit = (repeat.budget.as_secs_f64() / warm_up.as_secs_f64().max(1e-9)) as usize;
+    let runs = fit.clamp(repeat.min_runs.max(1), repeat.max_runs.max(repeat.min_runs).max(1));
+    let mut times: Vec<Duration> = (0..runs).map(|_| run()).collect();
+    times.sort();
+    let mid = if runs % 2 == 1 { times[runs / 2] } else { (times[runs / 2 - 1] + times[runs / 2]) / 2 };
+    Timing { median_ms: mid.as_secs_f64() * 1e3, runs }
+}
