@@ -86,27 +86,50 @@ impl MinPyramid {
         debug_assert!(rect.x0 <= rect.x1 && rect.y0 <= rect.y1);
         debug_assert!((rect.x1 as usize) < self.width && (rect.y1 as usize) < self.height);
         let span = (rect.x1 - rect.x0).max(rect.y1 - rect.y0) + 1;
-        // The level whose blocks are at least as wide as the rectangle: at most 2 × 2 of them.
-        let level = (u32::BITS - (span - 1).leading_zeros()).min(self.levels.len() as u32) as usize;
-        let (bx0, bx1) = (rect.x0 as usize >> level, rect.x1 as usize >> level);
-        let (by0, by1) = (rect.y0 as usize >> level, rect.y1 as usize >> level);
-        (by0..=by1).all(|by| (bx0..=bx1).all(|bx| self.block_passes(base, level, bx, by, rect, test)))
+        // Blocks a quarter of the rectangle's span: a few of them cover it, and little of them
+        // lies outside it (a nearer value there costs a descent).
+        let level = (u32::BITS - (span - 1).leading_zeros()).saturating_sub(2).min(self.levels.len() as u32) as usize;
+        self.blocks_pass(
+            base,
+            level,
+            rect,
+            (rect.x0 as usize >> level, rect.x1 as usize >> level),
+            (rect.y0 as usize >> level, rect.y1 as usize >> level),
+            test,
+        )
     }
 
-    fn block_passes(&self, base: &[f32], level: usize, bx: usize, by: usize, rect: Rect, test: Beyond) -> bool {
-        if test.holds(self.value(base, level, bx, by)) {
-            return true;
-        }
-        // A block inside the rectangle holds the nearer value there.
+    /// Whether every pixel of `rect` in blocks `bx0..=bx1` × `by0..=by1` of `level` passes.
+    fn blocks_pass(
+        &self,
+        base: &[f32],
+        level: usize,
+        rect: Rect,
+        (bx0, bx1): (usize, usize),
+        (by0, by1): (usize, usize),
+        test: Beyond,
+    ) -> bool {
         let inside = |b: usize, lo: u32, hi: u32| (lo as usize) <= b << level && ((b + 1) << level) - 1 <= hi as usize;
-        if level == 0 || (inside(bx, rect.x0, rect.x1) && inside(by, rect.y0, rect.y1)) {
-            return false;
+        for by in by0..=by1 {
+            let inside_y = inside(by, rect.y0, rect.y1);
+            for bx in bx0..=bx1 {
+                if test.holds(self.value(base, level, bx, by)) {
+                    continue;
+                }
+                // A block inside the rectangle holds the nearer value there.
+                if level == 0 || (inside_y && inside(bx, rect.x0, rect.x1)) {
+                    return false;
+                }
+                // Some pixel of the block is nearer: look at the children that meet the rectangle.
+                let l = level - 1;
+                let cx = ((2 * bx).max(rect.x0 as usize >> l), (2 * bx + 1).min(rect.x1 as usize >> l));
+                let cy = ((2 * by).max(rect.y0 as usize >> l), (2 * by + 1).min(rect.y1 as usize >> l));
+                if !self.blocks_pass(base, l, rect, cx, cy, test) {
+                    return false;
+                }
+            }
         }
-        // Some pixel of the block is nearer: look at the children that meet the rectangle.
-        let l = level - 1;
-        let (cx0, cx1) = ((2 * bx).max(rect.x0 as usize >> l), (2 * bx + 1).min(rect.x1 as usize >> l));
-        let (cy0, cy1) = ((2 * by).max(rect.y0 as usize >> l), (2 * by + 1).min(rect.y1 as usize >> l));
-        (cy0..=cy1).all(|cy| (cx0..=cx1).all(|cx| self.block_passes(base, l, cx, cy, rect, test)))
+        true
     }
 }
 
