@@ -11,10 +11,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use depthgrid::Error;
-use depthgrid::frame::{DepthImage, RobotShadow};
+use depthgrid::frame::{DepthImage, Evidence, Frame, RobotShadow};
 use depthgrid::monitor::{
-    CameraState, JointHistory, JointSource, ManualClock, Monitor, MonitorConfig, RobotImage, RobotRenderer, Unknown,
-    Warning,
+    Answer, CameraState, JointHistory, JointSource, ManualClock, Monitor, MonitorConfig, RobotImage, RobotRenderer,
+    Unknown, Warning, camera_frame,
 };
 use depthgrid::query::{ControlPoint, QueryOptions, Status};
 use glam::DVec3;
@@ -114,6 +114,62 @@ fn answers_equal_a_fresh_engine_on_the_named_frame() {
     assert_eq!(json["frame"]["cameras"][0]["seq"], 1);
     assert_eq!(json["cameras"][1]["age"].as_f64(), Some(0.003));
     assert_eq!(json["frame"]["cameras"][0]["robot"]["robot"], "rendered");
+}
+
+/// `frame_of` gives the frame an answer was computed from while the queries still answer from
+/// it: the images submitted (invalid values `0`), the robot rendered at the joint state the
+/// answer names, and the evidence a fresh `Evidence::new` makes of that frame. Once a later
+/// query takes a newer frame, the old answer gets `None` and the new one its own frame.
+#[test]
+fn frame_of_gives_the_frame_and_evidence_an_answer_used() {
+    let mut s = Setup::with_arm();
+    let q = q_at(Duration::ZERO, 0.0);
+    let t0 = s.clock.now_for_test();
+    s.monitor.submit_joints(t0 - 2 * MS, &joint_state(q)).unwrap();
+    s.monitor.submit_joints(t0 + MS, &joint_state(q)).unwrap();
+    let mut d0 = s.scene.depth(0, q);
+    // A NaN and a negative depth: the frame holds them as invalid (0).
+    (d0.metres[0], d0.metres[1]) = (f32::NAN, -1.0);
+    s.submit(1, t0 - 3 * MS, s.scene.depth(1, q));
+    let seq = s.submit(0, t0, d0);
+    let a = wait_for(&s.monitor, &s.points, &options(), seq);
+    let view = s.monitor.frame_of(&a).expect("the answer's frame is current");
+    assert!(Arc::ptr_eq(&view.info, a.frame.as_ref().unwrap()));
+
+    let rig = s.scene.map.rig();
+    let renderer = s.renderer();
+    let cameras = (0..2)
+        .map(|k| {
+            let input = &a.frame.as_ref().unwrap().cameras[k];
+            let submitted = &s.images[&(k, input.seq.unwrap())];
+            let metres = submitted.metres.iter().map(|&v| if v.is_finite() && v > 0.0 { v } else { 0.0 }).collect();
+            let depth = DepthImage { metres, ..submitted.clone() };
+            let (entry, exit) = renderer.render_body(&input.joints.as_ref().unwrap().state, k).unwrap().unwrap();
+            camera_frame(&depth, Some(&entry), exit.as_ref())
+        })
+        .collect();
+    let rebuilt = Frame::new(rig, cameras, std::path::Path::new("<test>")).unwrap();
+    assert!(*view.frame == rebuilt, "the view's frame is the submitted images with the robot rendered");
+    assert_eq!((view.frame.cameras[0].depth.metres[0], view.frame.cameras[0].depth.metres[1]), (0.0, 0.0));
+    let evidence = view.evidence.as_ref().expect("a CPU engine shares its evidence");
+    let fresh = Evidence::new(rig, &rebuilt, RobotShadow::default());
+    assert_eq!(evidence.kinds(), fresh.kinds());
+    assert_eq!(evidence.free_until(), fresh.free_until());
+    assert_eq!(evidence.observed(), fresh.observed());
+    assert_eq!(evidence.occupied_from(), fresh.occupied_from());
+
+    // A newer frame: the old answer's view ends with the next query, the held one keeps its data.
+    let t1 = t0 + 10 * MS;
+    s.clock.set(t1);
+    s.monitor.submit_joints(t1, &joint_state(q)).unwrap();
+    let seq = s.submit(0, t1, s.scene.depth(0, q));
+    let b = wait_for(&s.monitor, &s.points, &options(), seq);
+    assert!(s.monitor.frame_of(&a).is_none(), "a replaced frame is not given");
+    let newer = s.monitor.frame_of(&b).expect("the new answer's frame");
+    assert_eq!(newer.info.number, view.info.number + 1);
+    assert!(*view.frame == rebuilt, "a view held stays as it was");
+    let none = s.monitor.query(&[], &options()).unwrap();
+    assert!(s.monitor.frame_of(&Answer { frame: None, ..none }).is_none());
 }
 
 /// A moving arm: each camera's image shows it where it was at that image's timestamp, while

@@ -4,6 +4,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use crate::frame::{Evidence, Frame};
 use crate::query::PointResult;
 
 use super::joints::JointSample;
@@ -95,6 +96,20 @@ pub struct FrameInfo {
     pub cameras: Vec<CameraInput>,
     /// What was wrong with the inputs, found as the frame was built.
     pub warnings: Vec<Warning>,
+}
+
+/// The frame an answer was computed from, as [`super::Monitor::frame_of`] gives it.
+#[derive(Clone, Debug)]
+pub struct FrameView {
+    /// What the answer's `frame` names (the same `Arc`).
+    pub info: Arc<FrameInfo>,
+    /// The engine's frame: each camera's depth on its virtual pinhole camera (metres, invalid
+    /// `0`; an all-invalid image for a camera with none yet) and the robot's images as rendered
+    /// for it.
+    pub frame: Arc<Frame>,
+    /// What each pixel says, as the engine computed it: on a CPU engine; `None` on a GPU, whose
+    /// evidence stays on the device.
+    pub evidence: Option<Arc<Evidence>>,
 }
 
 /// One camera's part of a frame.

@@ -45,7 +45,7 @@ use crate::frame::DepthImage;
 use crate::map::DepthGridMap;
 use crate::query::{ControlPoint, PointResult, QueryOptions, Status, validate_points};
 
-pub use answer::{Answer, CameraInput, CameraState, CameraStatus, FrameInfo, RobotImage, Unknown, Warning};
+pub use answer::{Answer, CameraInput, CameraState, CameraStatus, FrameInfo, FrameView, RobotImage, Unknown, Warning};
 pub use assemble::camera_frame;
 pub use clock::{Clock, ManualClock, SystemClock};
 pub use config::{DEFAULT_MAX_AGE, MonitorConfig};
@@ -87,7 +87,7 @@ impl Shared {
     /// One more engine, when every one is in use (after one was lost to a panic).
     fn new_engine(&self) -> Option<Prepared> {
         match self.target.engine(self.map.clone()) {
-            Ok(engine) => Some(Prepared { engine, info: None }),
+            Ok(engine) => Some(Prepared { engine, info: None, frame: None }),
             Err(e) => {
                 self.record_failure(format!("a new engine: {e}"));
                 None
@@ -161,7 +161,7 @@ impl MonitorBuilder {
         let config = self.config.unwrap_or_else(|| MonitorConfig::new(rig));
         config.validate(rig)?;
         let engines = (0..ENGINES)
-            .map(|_| self.target.engine(self.map.clone()).map(|engine| Prepared { engine, info: None }))
+            .map(|_| self.target.engine(self.map.clone()).map(|engine| Prepared { engine, info: None, frame: None }))
             .collect::<Result<Vec<_>>>()?;
         let shared = Arc::new(Shared {
             inbox: Inbox::new(rig.cameras.len()),
@@ -349,6 +349,19 @@ impl Monitor {
         }
         let points = current.engine.evaluate(points, &options)?;
         Ok(Answer { at, points, unknown: None, frame: Some(info), cameras, warnings })
+    }
+
+    /// The frame `answer` was computed from, with the engine's evidence of it, for a host that
+    /// also shows what the cameras saw (the inspector's live mode). `None` for an answer with
+    /// no frame, or once a later query has taken a newer frame. It locks the query side only,
+    /// so it waits for a query running on another thread but never holds up a submitter or the
+    /// worker, and it never takes a newer frame itself.
+    pub fn frame_of(&self, answer: &Answer) -> Option<FrameView> {
+        let named = answer.frame.as_ref()?;
+        let q = lock(&self.query);
+        let current = q.current.as_ref()?;
+        let info = current.info.as_ref().filter(|info| Arc::ptr_eq(info, named))?;
+        Some(FrameView { info: info.clone(), frame: current.frame.clone()?, evidence: current.engine.evidence() })
     }
 
     /// Counts of what was submitted, processed and refused.

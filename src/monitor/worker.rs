@@ -6,6 +6,7 @@ use std::sync::atomic::Ordering;
 use std::sync::{Arc, PoisonError};
 
 use crate::engine::Engine;
+use crate::frame::Frame;
 
 use super::Shared;
 use super::answer::FrameInfo;
@@ -15,6 +16,8 @@ use super::assemble::{CameraImage, frame};
 pub(super) struct Prepared {
     pub engine: Engine,
     pub info: Option<Arc<FrameInfo>>,
+    /// The frame itself, kept for [`super::Monitor::frame_of`].
+    pub frame: Option<Arc<Frame>>,
 }
 
 pub(super) fn run(shared: Arc<Shared>) {
@@ -44,6 +47,7 @@ pub(super) fn run(shared: Arc<Shared>) {
                 continue;
             }
         };
+        let frame = Arc::new(frame);
         let Some(mut prepared) = shared.exchange.checkout().or_else(|| shared.new_engine()) else { continue };
         number += 1;
         let info = Arc::new(FrameInfo { number, cameras, warnings });
@@ -63,12 +67,13 @@ pub(super) fn run(shared: Arc<Shared>) {
         match result {
             Ok(Ok(())) => {
                 prepared.info = Some(info);
+                prepared.frame = Some(frame);
                 shared.exchange.publish(prepared);
                 shared.frames.fetch_add(1, Ordering::Relaxed);
             }
             Ok(Err(e)) => {
                 shared.record_failure(e.to_string());
-                prepared.info = None;
+                (prepared.info, prepared.frame) = (None, None);
                 shared.exchange.give_back(prepared);
             }
             Err(_) => shared.record_failure("the engine panicked on a frame; that engine was dropped".into()),
