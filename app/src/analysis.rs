@@ -162,7 +162,8 @@ pub struct Analysis {
     pub results: Vec<PointResult>,
     /// Wall time of [`Query::evaluate`] for all points, by the clock given.
     pub query_time: Duration,
-    pub slices: Vec<Slice>,
+    /// Shared, so that live mode's answers carry them cheaply.
+    pub slices: Vec<Arc<Slice>>,
     pub calibration: Option<Calibration>,
 }
 
@@ -247,8 +248,35 @@ impl Analysis {
         Ok(())
     }
 
+    /// The analysis of a frame whose evidence was made elsewhere (live mode: the monitor's),
+    /// without results until [`Analysis::set_results`].
+    pub fn from_parts(frame: Arc<Frame>, evidence: Arc<Evidence>, generation: u64) -> Self {
+        Analysis {
+            generation,
+            frame,
+            evidence,
+            points: Vec::new(),
+            settings: Settings { row_gy: 0, depth_gd: 0, rho: 0.0, disabled_secondaries: 0 },
+            results: Vec::new(),
+            query_time: Duration::ZERO,
+            slices: Vec::new(),
+            calibration: None,
+        }
+    }
+
+    /// Results computed elsewhere (the monitor's) for `points` with `settings`.
+    pub fn set_results(
+        &mut self,
+        points: Vec<ControlPoint>,
+        settings: Settings,
+        results: Vec<PointResult>,
+        query_time: Duration,
+    ) {
+        (self.points, self.settings, self.results, self.query_time) = (points, settings, results, query_time);
+    }
+
     pub fn slice(&self, key: SliceKey) -> Option<&Slice> {
-        self.slices.iter().find(|s| s.key == key)
+        self.slices.iter().find(|s| s.key == key).map(|s| &**s)
     }
 
     /// The slice for `key`, computed now if missing.
@@ -260,7 +288,7 @@ impl Analysis {
         if self.slices.len() >= 8 {
             self.slices.remove(0);
         }
-        self.slices.push(Slice::compute(map, &self.evidence, key));
+        self.slices.push(Arc::new(Slice::compute(map, &self.evidence, key)));
         self.slices.last().expect("just pushed")
     }
 

@@ -1,32 +1,11 @@
-//! Time, read through a [`Clock`] so that tests with a [`MockClock`] see the same animation time
-//! and the same measured query rate on every run.
+//! Time: the monitor's [`Clock`] (`depthgrid::monitor`), so that live mode's cameras, joints and
+//! queries and the measured query times all read one clock. Tests drive live mode with a
+//! [`ManualClock`] and the static views with a [`MockClock`].
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-/// A monotonic time source.
-pub trait Clock: Send + Sync {
-    /// Time since the clock's own origin.
-    fn now(&self) -> Duration;
-}
-
-/// The system's monotonic clock.
-#[derive(Debug)]
-pub struct SystemClock {
-    origin: Instant,
-}
-
-impl Default for SystemClock {
-    fn default() -> Self {
-        SystemClock { origin: Instant::now() }
-    }
-}
-
-impl Clock for SystemClock {
-    fn now(&self) -> Duration {
-        self.origin.elapsed()
-    }
-}
+pub use depthgrid::monitor::{Clock, ManualClock, SystemClock};
 
 /// A clock for tests: it reads `now` and then moves it on by `tick`, so that each measured
 /// interval is a whole number of ticks.

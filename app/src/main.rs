@@ -1,10 +1,12 @@
 //! The inspector's binary: parses the command line and runs [`depthgrid_inspector`].
 
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Parser;
 use depthgrid_inspector::args::Args;
+use depthgrid_inspector::clock::ManualClock;
 use depthgrid_inspector::{Inspector, View, app, screenshot};
 
 fn main() -> ExitCode {
@@ -18,7 +20,21 @@ fn main() -> ExitCode {
     inspector.view = view;
     if let Some(t) = args.live {
         inspector.live_start_t = t;
-        inspector.start_live(None);
+        if args.screenshot.is_some() {
+            // The first frame at t, on a clock stepped by hand, cameras paused: the same picture every time.
+            let clock = ManualClock::new(Duration::ZERO);
+            inspector.clock = Arc::new(clock.clone());
+            inspector.start_live(None);
+            if !inspector.step_live_to_first_frame(&clock, Duration::from_secs(120)) {
+                eprintln!("depthgrid-inspector: live mode gave no answer within 120 s");
+                return ExitCode::FAILURE;
+            }
+            if let Some(live) = &inspector.live {
+                live.set_paused(true);
+            }
+        } else {
+            inspector.start_live(None);
+        }
     }
     let Some(path) = &args.screenshot else {
         return match app::run(inspector) {
@@ -36,14 +52,6 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    if inspector.live.is_some() {
-        // One frame of the animation, paused, so that the picture is that frame.
-        inspector.sync();
-        inspector.wait_for_live_frame(Duration::from_secs(60));
-        if let Some(live) = &mut inspector.live {
-            live.paused = true;
-        }
-    }
     if inspector.view == View::Calibration && inspector.live.is_none() {
         inspector.wait_for_calibration(Duration::from_secs(120));
     }

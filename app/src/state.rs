@@ -10,9 +10,10 @@ use depthgrid::map::{DepthGridMap, Footprint};
 use depthgrid::query::{CellState, ControlPoint, Query};
 
 use crate::analysis::{Analysis, Calibration, Evaluator, Settings, Slice, SliceAxis, SliceKey, calibration_of};
-use crate::clock::{Clock, SystemClock};
+use crate::clock::{Clock, ManualClock, SystemClock};
 use crate::inputs::{InputPaths, Inputs};
-use crate::live::{Live, LiveRequest};
+use crate::live::source::{last_tick_at_or_before, tick};
+use crate::live::{AnimatedScene, Live, LiveAnswer, LiveConfig, LiveRequest};
 use crate::textures::Textures;
 
 /// The views, as `--view` names them.
@@ -124,6 +125,8 @@ pub struct Inspector {
     pub live: Option<Live>,
     /// Animation time at which live mode starts (seconds).
     pub live_start_t: f64,
+    /// Every camera's maximum age in live mode (the monitor's `max_age`).
+    pub live_max_age: Duration,
     pub hovered: Option<HoveredCell>,
     /// The widest an image is drawn (points); smaller for small snapshots.
     pub max_image_width: f32,
@@ -147,6 +150,7 @@ impl Inspector {
             clock,
             live: None,
             live_start_t: 0.0,
+            live_max_age: depthgrid::monitor::DEFAULT_MAX_AGE,
             hovered: None,
             max_image_width: 640.0,
             textures: Textures::default(),
@@ -227,6 +231,9 @@ impl Inspector {
 
     /// The query's backend, for display.
     pub fn backend(&self) -> String {
+        if self.live.is_some() {
+            return "the monitor's cpu engines".into();
+        }
         self.data.as_ref().map_or("cpu".into(), |d| d.evaluator.engine.target().describe())
     }
 
@@ -273,28 +280,20 @@ impl Inspector {
     }
 
     /// Brings the analysis up to date with the settings and the view, before drawing: in live
-    /// mode by taking the worker's latest frame and asking for the next, otherwise by computing
-    /// here what is missing (the query takes milliseconds, a slice a few tens of them).
+    /// mode by taking the query thread's newest answer and asking for the next (never waiting),
+    /// otherwise by computing here what is missing (the query takes milliseconds, a slice a few
+    /// tens of them).
     pub fn sync(&mut self) {
         let Some(data) = &mut self.data else { return };
         if let Some(live) = &mut self.live {
-            if let Some(frame) = live.receive(Duration::ZERO) {
-                data.points = frame.points.clone();
-                data.analysis = frame.analysis.clone();
-                data.source = format!("bundled scene, live, t = {:.2} s", frame.t);
+            if let Some(answer) = live.receive() {
+                take_live_answer(data, answer);
             }
-            let request = || LiveRequest {
+            live.request(LiveRequest {
                 settings: self.settings,
                 slices: wanted(self.view, self.settings),
                 calibration: self.view == View::Calibration,
-            };
-            live.request(request);
-            // Slices drawn until the worker's next frame brings the new ones.
-            if live.paused {
-                for key in wanted(self.view, self.settings) {
-                    data.analysis.ensure_slice(&data.map, key);
-                }
-            }
+            });
             return;
         }
         if data.analysis.settings != self.settings
@@ -340,8 +339,8 @@ impl Inspector {
         }
     }
 
-    /// Starts live mode on the bundled scene (loaded first if something else is shown); `wake`
-    /// repaints the window when a frame is ready.
+    /// Starts live mode on the monitor, playing the animated bundled scene (loaded first if
+    /// something else is shown); `wake` repaints the window when an answer is ready.
     pub fn start_live(&mut self, wake: Option<egui::Context>) {
         let bundled_rig = depthgrid::scene::bundled::rig();
         if self.data.as_ref().is_none_or(|d| *d.map.rig() != bundled_rig) {
@@ -349,38 +348,81 @@ impl Inspector {
         }
         let Some(data) = &self.data else { return };
         let generation = self.next_generation + 1_000_000;
-        self.next_generation = generation;
-        let wake: Box<dyn Fn() + Send> = match wake {
+        // Frames are numbered from 1; a restart starts past every earlier generation.
+        self.next_generation = generation + 1_000_000;
+        let wake: Box<dyn Fn() + Send + Sync> = match wake {
             Some(ctx) => Box::new(move || ctx.request_repaint()),
             None => Box::new(|| {}),
         };
-        self.live = Some(Live::start(data.map.clone(), self.clock.clone(), self.live_start_t, generation, wake));
+        let config =
+            LiveConfig { max_age: self.live_max_age, t_offset: self.live_start_t, first_generation: generation };
+        let source = Arc::new(AnimatedScene::new(data.map.rig().clone()));
+        match Live::start(data.map.clone(), source, self.clock.clone(), config, wake) {
+            Ok(live) => self.live = Some(live),
+            Err(e) => self.error = Some(format!("live mode: {e}")),
+        }
     }
 
     pub fn stop_live(&mut self) {
         self.live = None;
     }
 
-    /// Blocks until the worker's frame in flight arrives (for tests and screenshots); `false` on
-    /// timeout or when not live.
-    pub fn wait_for_live_frame(&mut self, timeout: Duration) -> bool {
-        let Some(live) = &mut self.live else { return false };
-        if !live.in_flight {
-            let (settings, view) = (self.settings, self.view);
-            live.request_now(|| LiveRequest {
-                settings,
-                slices: wanted(view, settings),
-                calibration: view == View::Calibration,
-            });
+    /// Takes answers until one satisfies `done` (tests and screenshots: this waits, the window
+    /// never does); `false` on timeout or when not live.
+    pub fn wait_for_live_answer(&mut self, timeout: Duration, done: impl Fn(&LiveAnswer) -> bool) -> bool {
+        let start = std::time::Instant::now();
+        while self.live.is_some() {
+            self.sync();
+            if self.live.as_ref().and_then(|l| l.latest.as_ref()).is_some_and(&done) {
+                return true;
+            }
+            if start.elapsed() > timeout {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(2));
         }
-        let Some(frame) = live.receive(timeout) else { return false };
-        let frame = frame.clone();
-        if let Some(data) = &mut self.data {
-            data.points = frame.points;
-            data.analysis = frame.analysis;
-            data.source = format!("bundled scene, live, t = {:.2} s", frame.t);
+        false
+    }
+
+    /// Steps `clock` (the inspector's, live mode just started on it) through each camera's
+    /// first tick, secondaries first, with the joint state of the tick before each, and waits
+    /// for the answer from the first frame: every camera's first image, the robot rendered in
+    /// each. The same picture every time (tests, screenshots). `false` on timeout.
+    pub fn step_live_to_first_frame(&mut self, clock: &ManualClock, timeout: Duration) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        let Some(live) = &self.live else { return false };
+        let wait = |done: &dyn Fn() -> bool| {
+            while !done() {
+                if std::time::Instant::now() > deadline {
+                    return false;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            true
+        };
+        let start = live.start_time();
+        let cameras = live.monitor().map().rig().cameras.len();
+        let mut order: Vec<usize> = (0..cameras).collect();
+        order.sort_by_key(|&k| (live.camera_phase(k), std::cmp::Reverse(k)));
+        let joint_hz = live.source().joint_hz();
+        for k in order {
+            let phase = live.camera_phase(k);
+            let joint_at = start + tick(joint_hz, Duration::ZERO, last_tick_at_or_before(joint_hz, phase));
+            clock.set(joint_at);
+            if !wait(&|| live.joint_activity().last_at >= Some(joint_at)) {
+                return false;
+            }
+            clock.set(start + phase);
+            if !wait(&|| live.camera_activity(k).submitted >= 1) {
+                return false;
+            }
         }
-        true
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        self.wait_for_live_answer(left, |a| {
+            a.answer.frame.as_ref().is_some_and(|f| {
+                f.cameras.iter().all(|c| c.seq == Some(1) && c.robot == depthgrid::monitor::RobotImage::Rendered)
+            })
+        })
     }
 
     /// What the library says of cell `(gx, gy, gd)` with the current settings.
@@ -398,6 +440,15 @@ impl Inspector {
     pub fn slice(&self, key: SliceKey) -> Option<&Slice> {
         self.data.as_ref()?.analysis.slice(key)
     }
+}
+
+/// Shows a live answer: its frame's analysis, once there is one.
+fn take_live_answer(data: &mut Data, answer: &LiveAnswer) {
+    if let Some(analysis) = &answer.analysis {
+        data.analysis = analysis.clone();
+        data.points = answer.points.clone();
+    }
+    data.source = format!("live: bundled scene, t = {:.2} s", answer.t);
 }
 
 fn row_key(settings: Settings) -> SliceKey {

@@ -9,8 +9,8 @@ use depthgrid::calibration::Verdict;
 use depthgrid::camera::Pose;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{PrincipalView, Query, QueryOptions};
-use depthgrid_inspector::analysis::{SliceAxis, SliceKey};
-use depthgrid_inspector::clock::MockClock;
+use depthgrid_inspector::analysis::{CellClass, SliceAxis, SliceKey};
+use depthgrid_inspector::clock::{ManualClock, MockClock};
 use depthgrid_inspector::{GpuDevice, InputPaths, Inputs, Inspector, InspectorApp, View};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
@@ -158,7 +158,13 @@ fn hovering_a_cell_shows_its_indices_span_and_verdicts() {
     harness.hover_at(at);
     harness.run();
 
-    // What is shown is the library's own answer for that cell, asked here without the inspector.
+    // The cell is the one under the pointer: the slice image starts one item spacing below its
+    // count label, 0.625 points per cell.
+    let spacing = harness.ctx.global_style().spacing.item_spacing.y;
+    let (u, v) = ((at.x - image.left()) / 0.625, (at.y - image.bottom() - spacing) / 0.625);
+    assert!((cell.gx as f32 - u).abs() <= 1.0 && (cell.gd as f32 - v).abs() <= 1.0, "({u}, {v}) vs {cell:?}");
+    // What is shown is the library's answer for that cell, asked here without the inspector,
+    // and the colour the slice draws there is that answer's class.
     let state = &harness.state().state;
     let data = state.data.as_ref().unwrap();
     assert_eq!(cell.gy, state.settings.row_gy);
@@ -167,10 +173,20 @@ fn hovering_a_cell_shows_its_indices_span_and_verdicts() {
     let options = QueryOptions { disabled_secondaries: state.settings.disabled_secondaries, ..QueryOptions::default() };
     let library = Query::new(&data.map).cell_state(&data.analysis.evidence, cell.gx, cell.gy, cell.gd, &options);
     assert_eq!(cell.state, library);
+    let drawn = state.slice(state.row_key()).expect("the row slice is drawn").class_at(cell.gx, cell.gd);
+    assert_eq!(drawn, CellClass::of(&library), "the slice's colour at the hovered cell");
     let footprints: Vec<_> = data.map.secondaries().iter().map(|s| s.footprint(cell.gx, cell.gy, near, far)).collect();
     assert_eq!(cell.footprints, footprints);
     harness.get_by_label(&format!("cell (gx, gy, gd) = ({}, {}, {})", cell.gx, cell.gy, cell.gd));
     harness.get_by_label(&format!("depth {:.3}–{:.3} m in right", cell.near, cell.far));
+    harness.get_by_label(if library.obstacle { "obstacle: yes" } else { "obstacle: no" });
+    let principal = match library.principal {
+        PrincipalView::Free => "right: free (in front of the measured surface)",
+        PrincipalView::Surface => "right: the measured surface",
+        PrincipalView::Robot => "right: the robot",
+        PrincipalView::Gray => "right: gray area (hidden or unknown)",
+    };
+    harness.get_by_label(principal);
     harness.get_by_label_contains("left: ");
 }
 
@@ -243,23 +259,104 @@ fn the_bundled_files_load_from_command_line_paths() {
     assert!(error.contains("rig.toml") && error.contains("header"), "{error}");
 }
 
-#[test]
-fn live_mode_shows_the_measured_query_rate_with_a_mocked_clock() {
-    let mut inspector = inspector(bundled(), View::Principal);
+const MS: Duration = Duration::from_millis(1);
+
+/// Live mode on a clock stepped by hand, at its first frame (every camera's first image, the
+/// robot rendered), its cameras paused.
+fn live_inspector(clock: &ManualClock) -> Inspector {
+    let mut inspector = Inspector::new(Ok(bundled()), Arc::new(clock.clone()));
+    inspector.view = View::Principal;
+    inspector.max_image_width = 400.0;
     inspector.live_start_t = 5.0;
     inspector.start_live(None);
-    inspector.live.as_mut().unwrap().paused = true;
-    assert!(inspector.wait_for_live_frame(Duration::from_secs(120)), "the worker sends a frame");
-    let mut harness = harness(inspector, 720.0, 640.0);
-    let live = harness.state().state.live.as_ref().unwrap();
-    let frame = live.latest.as_ref().unwrap();
-    // The clock reads once at the start, once per frame, and twice around the query: 1 ms apart.
-    assert!((frame.t - 5.001).abs() < 1e-9, "t = {}", frame.t);
-    assert_eq!(frame.analysis.query_time, Duration::from_millis(1));
-    harness.get_by_label_contains("query rate: 1000 cycles/s");
-    harness.get_by_label_contains("t = 5.00 s; frame");
-    assert_eq!(frame.analysis.results.len(), 9);
+    assert!(inspector.step_live_to_first_frame(clock, Duration::from_secs(120)), "the first frame is answered");
+    inspector.live.as_ref().unwrap().set_paused(true);
+    inspector
+}
+
+/// Sets the clock and waits for the first answer asked at that time.
+fn answer_at(harness: &mut Harness<'_, InspectorApp>, clock: &ManualClock, at: Duration) -> depthgrid::monitor::Answer {
+    clock.set(at);
+    let state = &mut harness.state_mut().state;
+    assert!(state.wait_for_live_answer(Duration::from_secs(60), |a| a.answer.at == at), "an answer at {at:?}");
+    harness.run();
+    harness.state().state.live.as_ref().unwrap().latest.as_ref().unwrap().answer.clone()
+}
+
+/// Live mode answers from the monitor: the answer names each camera's image stamped at its
+/// tick, equals a fresh engine's on the frame the views draw, and the ages shown are the clock's
+/// time since those ticks. With the cameras paused the principal goes stale: the first answer
+/// asked past its maximum age is unknown for every point, and the window says so.
+#[test]
+fn live_mode_answers_from_the_monitor_and_shows_a_paused_camera_go_stale() {
+    let clock = ManualClock::new(Duration::ZERO);
+    let inspector = live_inspector(&clock);
+    let live = inspector.live.as_ref().unwrap();
+    let (start, max_age) = (live.start_time(), live.config().max_age);
+    let ticks = [start + live.camera_phase(0), start + live.camera_phase(1)];
+    assert!(ticks[1] < ticks[0], "the secondary's first image comes first");
+    let latest = live.latest.as_ref().unwrap();
+    let a = &latest.answer;
+    let frame = a.frame.as_ref().unwrap();
+    assert_eq!((frame.cameras[0].at, frame.cameras[1].at), (Some(ticks[0]), Some(ticks[1])));
+    assert_eq!(a.at, ticks[0]);
+    assert_eq!((a.cameras[0].age, a.cameras[1].age), (Some(Duration::ZERO), Some(ticks[0] - ticks[1])));
+    assert_eq!(a.unknown, None);
+    assert_eq!(a.points.len(), 9);
+    // The frame the views draw is the one the answer was computed from.
+    let analysis = latest.analysis.as_ref().expect("the answer's frame");
+    let mut engine = depthgrid::Engine::cpu(Arc::new(DepthGridMap::build(&bundled().rig, &mut |_| {})));
+    engine.new_frame(&analysis.frame, depthgrid::frame::RobotShadow::default()).unwrap();
+    let options = inspector.settings.query_options();
+    assert_eq!(engine.evaluate(&latest.points, &options).unwrap(), a.points);
+    assert_eq!(analysis.results, a.points);
+
+    let mut harness = harness(inspector, 720.0, 900.0);
+    harness.get_by_label("status: evaluated (9 points)");
     harness.snapshot("live_principal");
+
+    // 50 ms on: every age is 50 ms more, as shown.
+    let at = ticks[0] + 50 * MS;
+    let a = answer_at(&mut harness, &clock, at);
+    assert_eq!(a.unknown, None);
+    assert_eq!((a.cameras[0].age, a.cameras[1].age), (Some(at - ticks[0]), Some(at - ticks[1])));
+    let ms = |d: Duration| format!("{:.1} ms old", d.as_secs_f64() * 1e3);
+    harness.get_by_label(&ms(at - ticks[0]));
+    harness.get_by_label(&ms(at - ticks[1]));
+    harness.get_by_label("right: fresh");
+    harness.get_by_label("left: fresh");
+
+    // At the principal's maximum age it is still fresh; the secondary, older, abstains.
+    let at = ticks[0] + max_age;
+    let a = answer_at(&mut harness, &clock, at);
+    assert_eq!(a.unknown, None);
+    harness.get_by_label("right: fresh");
+    harness.get_by_label("left: stale");
+    harness.get_by_label("left abstains (clears and confirms nothing)");
+
+    // One millisecond past it, the first answer asked is unknown.
+    let at = ticks[0] + max_age + MS;
+    let a = answer_at(&mut harness, &clock, at);
+    assert!(matches!(a.unknown, Some(depthgrid::monitor::Unknown::PrincipalStale { .. })), "{:?}", a.unknown);
+    assert!(a.points.iter().all(|p| p.status == depthgrid::query::Status::Unknown && p.distance == 0.0));
+    harness.get_by_label("right: stale");
+    harness.get_by_label(&format!(
+        "status: unknown (principal image {:.1} ms old, max {:.1} ms)",
+        (max_age + MS).as_secs_f64() * 1e3,
+        max_age.as_secs_f64() * 1e3
+    ));
+    assert_eq!(harness.query_all_by_label("Unknown").count(), 9, "every point's status shows unknown");
+
+    // Resumed, the cameras bring the answers back as the clock reaches their next ticks.
+    harness.state().state.live.as_ref().unwrap().set_paused(false);
+    let mut at = at;
+    let state = &mut harness.state_mut().state;
+    let fresh = (0..600).any(|_| {
+        at += 5 * MS;
+        clock.set(at);
+        state.wait_for_live_answer(Duration::from_millis(100), |a| a.answer.unknown.is_none())
+    });
+    assert!(fresh, "a fresh image after resuming");
 }
 
 /// The query on a GPU (lavapipe here) through the inspector gives the CPU's answers.

@@ -266,18 +266,24 @@ pub fn smoothstep(t: f64, t0: f64, t1: f64) -> f64 {
     s * s * (3.0 - 2.0 * s)
 }
 
-/// The animated scene at `t_seconds`: the arm sways slowly about [`STATIC_JOINTS`] (periods of
-/// 12-20 s, at most 0.3 rad); the person walks in from outside the workspace during 0-4 s, then
-/// reaches toward the end-effector during 4-7 s, the hand stopping 0.25 m short of it, and stays.
-pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
-    let t = t_seconds;
-    let wave = |amplitude: f64, period: f64, phase: f64| amplitude * (2.0 * PI * t / period + phase).sin();
+/// The arm's joint positions (radians, `joint1`..`joint7`) in [`scene_at`] at `t_seconds`: a slow
+/// sway about [`STATIC_JOINTS`].
+pub fn animated_joints(t_seconds: f64) -> [f64; 7] {
+    let wave = |amplitude: f64, period: f64, phase: f64| amplitude * (2.0 * PI * t_seconds / period + phase).sin();
     let mut q = STATIC_JOINTS;
     q[0] += wave(0.3, 20.0, 0.0);
     q[1] += wave(0.15, 15.0, 1.0);
     q[3] += wave(0.2, 12.0, 2.0);
     q[5] += wave(0.2, 17.0, 0.5);
-    let (robot, posed, points) = arm(q);
+    q
+}
+
+/// The animated scene at `t_seconds`: the arm sways slowly about [`STATIC_JOINTS`] (periods of
+/// 12-20 s, at most 0.3 rad); the person walks in from outside the workspace during 0-4 s, then
+/// reaches toward the end-effector during 4-7 s, the hand stopping 0.25 m short of it, and stays.
+pub fn scene_at(t_seconds: f64) -> (Scene, Vec<ControlPoint>) {
+    let t = t_seconds;
+    let (robot, posed, points) = arm(animated_joints(t));
     let tip = points[8].position;
 
     let start = DVec3::new(-1.0, -2.2, FLOOR_Z);

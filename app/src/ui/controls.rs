@@ -1,5 +1,8 @@
 //! The side panel: input, settings, camera switches, live mode and the cell under the pointer.
 
+use std::time::Duration;
+
+use depthgrid::monitor::{CameraState, Unknown, Warning};
 use depthgrid::query::{PrincipalView, SecondaryVerdict};
 
 use crate::inputs::Inputs;
@@ -82,26 +85,124 @@ fn live(ui: &mut egui::Ui, inspector: &mut Inspector) {
             inspector.stop_live();
         }
     }
-    let Some(live) = &mut inspector.live else { return };
-    ui.checkbox(&mut live.paused, "pause");
-    let points = inspector.data.as_ref().map_or(0, |d| d.points.len());
-    match (live.query_rate.per_second(), live.query_rate.mean()) {
-        (Some(rate), Some(mean)) => {
-            ui.label(format!(
-                "query rate: {rate:.0} cycles/s ({:.2} ms for {points} points)",
-                mean.as_secs_f64() * 1e3
-            ));
-        }
-        _ => {
-            ui.label("query rate: waiting for the first frame");
+    if inspector.live.is_none() {
+        return;
+    }
+    let mut max_age_ms = inspector.live_max_age.as_secs_f64() * 1e3;
+    let slider = egui::Slider::new(&mut max_age_ms, 20.0..=1000.0).step_by(10.0).text("max age (ms)");
+    if ui.add(slider).on_hover_text("every camera's maximum age; changing it restarts live mode").changed() {
+        inspector.live_max_age = Duration::from_secs_f64(max_age_ms / 1e3);
+        if inspector.live.is_some() {
+            inspector.stop_live();
+            inspector.start_live(Some(ui.ctx().clone()));
         }
     }
-    if let Some(frame) = &live.latest {
-        ui.label(format!(
-            "t = {:.2} s; frame {:.0} ms (render, evidence, query)",
-            frame.t,
-            frame.frame_time.as_secs_f64() * 1e3
-        ));
+    let Some(live) = &inspector.live else { return };
+    let mut paused = live.paused();
+    if ui.checkbox(&mut paused, "pause the cameras").changed() {
+        live.set_paused(paused);
+    }
+    if paused {
+        ui.label("Paused: the cameras submit nothing; the joints and the queries go on. Past its max age a camera is stale, and a stale principal makes every point unknown.");
+    }
+    let Some(latest) = &live.latest else {
+        ui.label("waiting for the first answer");
+        return;
+    };
+    let a = &latest.answer;
+    let ms = |d: Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
+    match a.unknown {
+        None => {
+            ui.label(format!("status: evaluated ({} points)", a.points.len()));
+        }
+        Some(Unknown::NoFrame) => {
+            ui.colored_label(UNKNOWN, "status: unknown (no frame processed yet)");
+        }
+        Some(Unknown::PrincipalStale { age, max_age }) => {
+            ui.colored_label(
+                UNKNOWN,
+                format!("status: unknown (principal image {} old, max {})", ms(age), ms(max_age)),
+            );
+        }
+    }
+    let rig = live.monitor().map().rig();
+    egui::Grid::new("live cameras").num_columns(4).striped(true).show(ui, |ui| {
+        for h in ["camera", "image", "age", "joints age"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for (k, (camera, status)) in rig.cameras.iter().zip(&a.cameras).enumerate() {
+            let input = a.frame.as_ref().and_then(|f| f.cameras.get(k));
+            let state = match status.state {
+                CameraState::Fresh => "fresh",
+                CameraState::Stale => "stale",
+                CameraState::Missing => "missing",
+            };
+            let name = format!("{}: {state}", camera.name);
+            if status.state == CameraState::Fresh {
+                ui.label(name);
+            } else {
+                ui.colored_label(UNKNOWN, name);
+            }
+            ui.label(input.and_then(|c| c.seq).map_or("none".into(), |seq| format!("#{seq}")));
+            ui.label(status.age.map_or("-".into(), |age| format!("{} old", ms(age))));
+            ui.label(status.joints_age.map_or("-".into(), ms));
+            ui.end_row();
+        }
+    });
+    for k in 0..rig.cameras.len() {
+        let activity = live.camera_activity(k);
+        let hz = live.source().camera_hz(k);
+        let rate = activity.rate().map_or("-".into(), |r| format!("{r:.1} Hz"));
+        ui.label(format!("{}: {} images, {rate} (source {hz:.0} Hz)", rig.cameras[k].name, activity.submitted));
+        if let Some(render) = activity.render_time.filter(|r| r.as_secs_f64() * hz > 1.0) {
+            ui.label(format!(
+                "{}: a render takes {}, longer than a frame at {hz:.0} Hz: the camera delivers less often",
+                rig.cameras[k].name,
+                ms(render)
+            ));
+        }
+        if let Some(e) = &activity.error {
+            ui.label(format!("{}: {e}", rig.cameras[k].name));
+        }
+    }
+    for w in &a.warnings {
+        ui.label(warning_text(w));
+    }
+    let points = latest.points.len();
+    match (live.query_time.per_second(), live.query_time.mean()) {
+        (Some(rate), Some(mean)) => {
+            ui.label(format!("query rate: {rate:.0} cycles/s ({} for {points} points)", ms(mean)));
+        }
+        _ => {
+            ui.label(format!("query rate: - (query times of 0 on this clock; {points} points)"));
+        }
+    }
+    if let Some(per_s) = live.answer_interval.per_second() {
+        ui.label(format!("answers shown: {per_s:.0} per second"));
+    }
+    match live.frame_to_answer.median() {
+        Some(median) => {
+            ui.label(format!("frame to answer: {} median of {}", ms(median), live.frame_to_answer.len()));
+        }
+        None => {
+            ui.label("frame to answer: -");
+        }
+    }
+    ui.label(format!("t = {:.2} s, answer at {:.3} s on the clock", latest.t, a.at.as_secs_f64()));
+}
+
+/// The colour of unknown and stale.
+const UNKNOWN: egui::Color32 = egui::Color32::from_rgb(230, 120, 40);
+
+fn warning_text(w: &Warning) -> String {
+    match w {
+        Warning::SecondaryAbstains { camera, .. } => format!("{camera} abstains (clears and confirms nothing)"),
+        Warning::FewValidPixels { camera, valid_fraction } => {
+            format!("{camera}: only {:.0} % valid pixels", valid_fraction * 100.0)
+        }
+        Warning::RobotWithheld { camera, reason } => format!("{camera}: robot withheld ({reason})"),
+        Warning::WorkerStopped => "the monitor's worker has stopped".into(),
     }
 }
 

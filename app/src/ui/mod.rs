@@ -41,8 +41,9 @@ pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
             View::Calibration => calibration::show(ui, inspector),
         });
     });
-    if inspector.live.as_ref().is_some_and(|l| l.in_flight) {
-        // The worker also wakes the window when its frame is ready; this is a fallback.
-        ui.ctx().request_repaint_after(std::time::Duration::from_millis(50));
+    if inspector.live.is_some() {
+        // Each draw asks for an answer; the query thread wakes the window with it, and this
+        // draws again should it not (no wake: tests, screenshots).
+        ui.ctx().request_repaint_after(std::time::Duration::from_millis(16));
     }
 }

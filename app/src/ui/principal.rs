@@ -85,14 +85,33 @@ fn table(ui: &mut egui::Ui, inspector: &Inspector) {
         ui.label("No control points: give --points.");
         return;
     }
-    egui::Grid::new("results").striped(true).num_columns(5).show(ui, |ui| {
-        for h in ["point", "distance (m)", "direction (world)", "count", "status"] {
+    // Live mode knows the points' own radii: clearance = distance - radius.
+    let radii = (inspector.live.as_ref().and_then(|l| l.latest.as_ref()))
+        .map(|a| a.radii.clone())
+        .filter(|r| r.len() == analysis.points.len() && r.iter().any(Option::is_some));
+    let columns = if radii.is_some() { 6 } else { 5 };
+    egui::Grid::new("results").striped(true).num_columns(columns).show(ui, |ui| {
+        let mut headers = vec!["point", "distance (m)"];
+        if radii.is_some() {
+            headers.push("clearance (m)");
+        }
+        headers.extend(["direction (world)", "count", "status"]);
+        for h in headers {
             ui.strong(h);
         }
         ui.end_row();
-        for (point, r) in analysis.points.iter().zip(&analysis.results) {
+        for (n, (point, r)) in analysis.points.iter().zip(&analysis.results).enumerate() {
             ui.label(&point.id);
             ui.label(if r.distance.is_finite() { format!("{:.3}", r.distance) } else { "inf".into() });
+            if let Some(radii) = &radii {
+                ui.label(match radii[n] {
+                    Some(radius) if r.status.is_evaluated() && r.distance.is_finite() => {
+                        format!("{:+.3}", r.distance - radius)
+                    }
+                    Some(_) if r.distance.is_finite() => "-".into(),
+                    _ => "".into(),
+                });
+            }
             ui.label(format!("({:+.2}, {:+.2}, {:+.2})", r.direction.x, r.direction.y, r.direction.z));
             ui.label(r.count.to_string());
             ui.colored_label(colormap::status(r.status), format!("{:?}", r.status));
