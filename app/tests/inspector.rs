@@ -359,6 +359,32 @@ fn live_mode_answers_from_the_monitor_and_shows_a_paused_camera_go_stale() {
     assert!(fresh, "a fresh image after resuming");
 }
 
+/// On the system clock, with the threads on their own: each camera keeps submitting images
+/// stamped at its ticks (increasing, a whole number of frame periods apart), and answers from
+/// the monitor's frames arrive while the UI only posts requests.
+#[test]
+fn live_mode_on_the_system_clock_keeps_submitting_and_answering() {
+    let mut inspector = Inspector::new(Ok(bundled()), Arc::new(depthgrid_inspector::clock::SystemClock::new()));
+    inspector.start_live(None);
+    let framed = |a: &depthgrid_inspector::live::LiveAnswer| {
+        a.answer.frame.as_ref().is_some_and(|f| f.cameras.iter().all(|c| c.seq >= Some(2)))
+    };
+    assert!(inspector.wait_for_live_answer(Duration::from_secs(60), framed), "answers from frames of later images");
+    let live = inspector.live.as_ref().unwrap();
+    for k in 0..2 {
+        let activity = live.camera_activity(k);
+        let stamps: Vec<Duration> = activity.recent.iter().map(|r| r.1 - live.start_time()).collect();
+        assert!(stamps.len() >= 2 && stamps.windows(2).all(|w| w[0] < w[1]), "camera {k}: {stamps:?}");
+        let phase = live.camera_phase(k);
+        for stamp in stamps {
+            let periods = (stamp - phase).as_secs_f64() * live.source().camera_hz(k);
+            assert!((periods - periods.round()).abs() < 1e-6, "camera {k}: {stamp:?} is not on a tick");
+        }
+    }
+    assert!(live.joint_activity().submitted >= 2);
+    assert!(live.answers >= 1);
+}
+
 /// The query on a GPU (lavapipe here) through the inspector gives the CPU's answers.
 #[test]
 fn gpu_backend_answers_like_the_cpu() {
