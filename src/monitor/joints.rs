@@ -1,58 +1,15 @@
 //! The robot's joint states on the monitor's clock, and the state at any instant between two of
-//! them (linear per joint). The one place the monitor's joint type is defined: a robot model
-//! with its own type converts here.
+//! them (linear per joint). A state is the robot model's [`JointPositions`](crate::robot::JointPositions).
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Duration;
 
 use crate::error::{Error, Result};
 
-/// Joint positions by joint name (radians or metres, as the robot model defines each joint).
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
-#[serde(transparent)]
-pub struct JointState {
-    positions: BTreeMap<String, f64>,
-}
-
-impl JointState {
-    pub fn new() -> Self {
-        JointState::default()
-    }
-
-    /// The state with joint `name` at `value`.
-    pub fn with(mut self, name: impl Into<String>, value: f64) -> Self {
-        self.positions.insert(name.into(), value);
-        self
-    }
-
-    pub fn set(&mut self, name: impl Into<String>, value: f64) {
-        self.positions.insert(name.into(), value);
-    }
-
-    pub fn get(&self, name: &str) -> Option<f64> {
-        self.positions.get(name).copied()
-    }
-
-    /// Joints in name order.
-    pub fn iter(&self) -> impl Iterator<Item = (&str, f64)> {
-        self.positions.iter().map(|(k, v)| (k.as_str(), *v))
-    }
-
-    pub fn len(&self) -> usize {
-        self.positions.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.positions.is_empty()
-    }
-}
-
-impl<S: Into<String>> FromIterator<(S, f64)> for JointState {
-    fn from_iter<I: IntoIterator<Item = (S, f64)>>(iter: I) -> Self {
-        JointState { positions: iter.into_iter().map(|(k, v)| (k.into(), v)).collect() }
-    }
-}
+/// The robot's joint state: its joint positions by name (radians or metres, as the robot
+/// model defines each joint), the robot model's own type.
+pub type JointState = crate::robot::JointPositions;
 
 /// Where a frame's joint state came from.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

@@ -5,7 +5,7 @@ use crate::camera::Camera;
 use crate::error::Result;
 use crate::frame::DepthImage;
 use crate::rig::{Rig, RigRobot};
-use crate::robot::{JointPositions, render_body};
+use crate::robot::render_body;
 
 use super::joints::JointState;
 
@@ -44,8 +44,7 @@ impl RobotRenderer for UrdfRenderer {
     }
 
     fn render_body(&self, joints: &JointState, camera: usize) -> Result<Option<(DepthImage, Option<DepthImage>)>> {
-        let positions: JointPositions = joints.iter().map(|(name, q)| (name.to_string(), q)).collect();
-        let posed = self.robot.pose(&positions)?;
+        let posed = self.robot.pose(joints)?;
         let body = render_body(&posed, &self.cameras[camera]);
         let image = |metres| DepthImage { width: body.width, height: body.height, metres };
         Ok(Some((image(body.entry.clone()), Some(image(body.exit.clone())))))

@@ -25,6 +25,12 @@ impl JointPositions {
         JointPositions::default()
     }
 
+    /// The positions with joint `joint` at `position` (set or replaced).
+    pub fn with(mut self, joint: impl Into<String>, position: f64) -> Self {
+        self.set(joint, position);
+        self
+    }
+
     /// Sets (or replaces) one joint's position.
     pub fn set(&mut self, joint: impl Into<String>, position: f64) {
         self.values.insert(joint.into(), position);
@@ -59,6 +65,13 @@ impl JointPositions {
             },
             None => Error::Joints { path: urdf.to_path_buf(), line: None, joint: Some(joint.to_string()), message },
         }
+    }
+}
+
+/// As a map of joint name to position (where they were read from is left out).
+impl serde::Serialize for JointPositions {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        self.values.serialize(s)
     }
 }
 

@@ -86,8 +86,7 @@ impl LiveSource for AnimatedScene {
     }
 
     fn joints(&self, t: f64) -> Option<JointState> {
-        let joints = bundled::arm_joints(bundled::animated_joints(t));
-        Some(joints.iter().map(|(name, q)| (name.to_string(), q)).collect())
+        Some(bundled::arm_joints(bundled::animated_joints(t)))
     }
 
     fn points(&self, t: f64) -> Vec<LivePoint> {
