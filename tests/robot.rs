@@ -262,6 +262,35 @@ fn unreadable_meshes_are_errors_naming_file_and_link() {
     }
 }
 
+/// Geometry the body could not be rendered from in single precision is refused, naming the
+/// file and the link (or joint): a box of 1e39 m, a mesh scaled by 1e300, a visual origin and a
+/// joint origin of 1e39 m. At the limit a box still loads.
+#[test]
+fn geometry_beyond_single_precision_is_an_error_naming_file_and_link() {
+    let visual = |geometry: &str, origin: &str| {
+        robot(&format!(r#"<link name="forearm"><visual>{origin}<geometry>{geometry}</geometry></visual></link>"#))
+    };
+    let unit = r#"<box size="1 1 1"/>"#;
+    for urdf in [
+        visual(r#"<box size="1e39 1 1"/>"#, ""),
+        visual(r#"<sphere radius="1e300"/>"#, ""),
+        visual(r#"<mesh filename="cube_ascii.stl" scale="1e300 1e300 1e300"/>"#, ""),
+        visual(unit, r#"<origin xyz="0 1e39 0"/>"#),
+    ] {
+        let text = error_text(parse(&urdf));
+        assert_mentions(&text, &["test.urdf", "link `forearm`", "single precision"]);
+    }
+    let joint = robot(
+        r#"<link name="base"/><link name="forearm"><visual><geometry><box size="1 1 1"/></geometry></visual></link>
+        <joint name="elbow" type="fixed"><parent link="base"/><child link="forearm"/><origin xyz="1e39 0 0"/></joint>"#,
+    );
+    assert_mentions(&error_text(parse(&joint)), &["test.urdf", "joint `elbow`", "single precision"]);
+    // Within the limit: half a box of 2e6 m reaches exactly MAX_EXTENT_M.
+    let size = 2.0 * depthgrid::robot::MAX_EXTENT_M;
+    assert_eq!(model(&visual(&format!(r#"<box size="{size} 1 1"/>"#), "")).triangle_count(), 12);
+    assert!(parse(&visual(&format!(r#"<box size="{} 1 1"/>"#, size * 1.001), "")).is_err());
+}
+
 #[test]
 fn the_collision_geometry_is_read_when_asked_for() {
     let urdf = robot(

@@ -13,5 +13,5 @@ pub mod synthetic;
 
 pub use body::{BodyImage, BodyRenderer, render_body, render_body_with_threads};
 pub use joints::{JointPositions, load_joints_csv, parse_joints_csv};
-pub use model::{GeometrySource, LoadOptions, RobotModel, RobotModelSpec};
+pub use model::{GeometrySource, LoadOptions, MAX_EXTENT_M, RobotModel, RobotModelSpec};
 pub use posed::PosedRobot;

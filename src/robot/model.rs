@@ -124,7 +124,13 @@ impl RobotModel {
             for (origin, geometry) in geometries {
                 let origin = checked_origin(origin).map_err(|m| err(Some(&l.name), None, m))?;
                 let raw = geometry_mesh(geometry, dir, &options.packages).map_err(|m| err(Some(&l.name), None, m))?;
-                shells.extend(mesh::shells(&raw.map(|v| origin.transform_point(v))));
+                let placed = raw.map(|v| origin.transform_point(v));
+                if let Some(far) = placed.vertices.iter().map(|v| v.abs().max_element()).find(|d| !(*d <= MAX_EXTENT_M))
+                {
+                    let message = format!("geometry reaches {far:.3e} m from the link frame, {}", beyond_extent());
+                    return Err(err(Some(&l.name), None, message));
+                }
+                shells.extend(mesh::shells(&placed));
             }
             links.push(Link { name: l.name.clone(), shells });
         }
@@ -153,6 +159,10 @@ impl RobotModel {
             }
             parent_joint[child] = Some(j);
             let origin = checked_origin(&u.origin).map_err(&jerr)?;
+            let far = origin.translation.abs().max_element();
+            if !(far <= MAX_EXTENT_M) {
+                return Err(jerr(format!("origin lies {far:.3e} m from the parent link's frame, {}", beyond_extent())));
+            }
             let motion = match u.joint_type {
                 urdf_rs::JointType::Fixed => Motion::Fixed,
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
@@ -320,6 +330,16 @@ impl RobotModel {
         let links = self.links.iter().zip(&world_from_link).map(|(l, p)| (l.name.as_str(), *p, l.shells.as_slice()));
         Ok(PosedRobot::new(links))
     }
+}
+
+/// The farthest a link's geometry may reach from its link frame, and a joint's origin lie from
+/// its parent link's frame (metres, per coordinate). The body is rendered in single precision
+/// (`f32`), which overflows past 3.4e38 and keeps about 6 cm at this distance: farther, the
+/// body would be lost or wrong, so the model is refused.
+pub const MAX_EXTENT_M: f64 = 1.0e6;
+
+fn beyond_extent() -> String {
+    format!("farther than {MAX_EXTENT_M:.0e} m: the robot's body is rendered in single precision (f32)")
 }
 
 fn checked_origin(o: &urdf_rs::Pose) -> Result<Pose, String> {
