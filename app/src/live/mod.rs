@@ -127,6 +127,8 @@ struct Shared {
     requests: Mutex<Requests>,
     bell: Condvar,
     answer: Mutex<Option<LiveAnswer>>,
+    /// The last query the monitor refused, in words.
+    query_error: Mutex<Option<String>>,
     wake: Box<dyn Fn() + Send + Sync>,
 }
 
@@ -250,6 +252,7 @@ impl Live {
             requests: Mutex::new(Requests::default()),
             bell: Condvar::new(),
             answer: Mutex::new(None),
+            query_error: Mutex::new(None),
             wake,
         });
         threads::spawn(&shared)?;
@@ -301,6 +304,11 @@ impl Live {
 
     pub fn joint_activity(&self) -> JointActivity {
         lock(&self.shared.joints).clone()
+    }
+
+    /// The last query the monitor refused (the points or options were bad), in words.
+    pub fn query_error(&self) -> Option<String> {
+        lock(&self.shared.query_error).clone()
     }
 
     /// Asks for an answer with `request` (replacing one not yet taken). Never waits.

@@ -139,8 +139,7 @@ fn query(shared: &Shared) {
         let answer = match shared.monitor.query(&points, &request.settings.query_options()) {
             Ok(answer) => answer,
             Err(e) => {
-                // The points and options are the source's and the UI's: a refusal is a bug.
-                lock(&shared.joints).error = Some(format!("query refused: {e}"));
+                *lock(&shared.query_error) = Some(e.to_string());
                 continue;
             }
         };

@@ -169,6 +169,9 @@ fn live(ui: &mut egui::Ui, inspector: &mut Inspector) {
     for w in &a.warnings {
         ui.label(warning_text(w));
     }
+    if let Some(e) = live.query_error() {
+        ui.colored_label(UNKNOWN, format!("query refused: {e}"));
+    }
     let points = latest.points.len();
     match (live.query_time.per_second(), live.query_time.mean()) {
         (Some(rate), Some(mean)) => {
