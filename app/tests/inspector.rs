@@ -359,6 +359,28 @@ fn live_mode_answers_from_the_monitor_and_shows_a_paused_camera_go_stale() {
     assert!(fresh, "a fresh image after resuming");
 }
 
+/// The slices view in live mode draws the slices of the frame the answer was computed from,
+/// computed off the UI thread: their gray-cell counts are the library's on that frame's evidence.
+#[test]
+fn live_mode_draws_the_slices_of_the_answers_frame() {
+    let clock = ManualClock::new(Duration::ZERO);
+    let mut inspector = live_inspector(&clock);
+    inspector.view = View::Slices;
+    let (row, depth) = (inspector.row_key(), inspector.depth_key());
+    let sliced = |a: &depthgrid_inspector::live::LiveAnswer| {
+        a.analysis.as_ref().is_some_and(|an| an.slice(row).is_some() && an.slice(depth).is_some())
+    };
+    assert!(inspector.wait_for_live_answer(Duration::from_secs(120), sliced), "the query thread computes the slices");
+    let harness = harness(inspector, 1100.0, 620.0);
+    let state = &harness.state().state;
+    let latest = state.live.as_ref().unwrap().latest.as_ref().unwrap();
+    let analysis = latest.analysis.as_ref().unwrap();
+    assert!(Arc::ptr_eq(&state.data.as_ref().unwrap().analysis.evidence, &analysis.evidence));
+    let map = state.data.as_ref().unwrap().map.clone();
+    assert_eq!(number_after(&harness, "row slice: "), gray_cells(&map, state, row, 0));
+    assert_eq!(number_after(&harness, "depth slice: "), gray_cells(&map, state, depth, 0));
+}
+
 /// On the system clock, with the threads on their own: each camera keeps submitting images
 /// stamped at its ticks (increasing, a whole number of frame periods apart), and answers from
 /// the monitor's frames arrive while the UI only posts requests.
