@@ -23,7 +23,7 @@ use crate::engine::{Engine, Target};
 use crate::error::{Error, Result};
 use crate::frame::{CameraFrame, DepthImage, Frame, RobotShadow};
 use crate::map::DepthGridMap;
-use crate::monitor::{JointState, ManualClock, Monitor, MonitorConfig, UrdfRenderer};
+use crate::monitor::{ManualClock, Monitor, MonitorConfig, UrdfRenderer};
 use crate::points::Anchor;
 use crate::query::{ControlPoint, PointResult, QueryOptions};
 use crate::rig::Rig;
@@ -158,8 +158,7 @@ impl DistanceSource for MonitorSource {
 
     fn submit_joints(&mut self, t: f64, joints: &JointPositions) -> Result<()> {
         self.clock.set(Self::at(t));
-        let state: JointState = joints.iter().fold(JointState::new(), |s, (name, q)| s.with(name, q));
-        self.monitor.submit_joints(Self::at(t), &state)
+        self.monitor.submit_joints(Self::at(t), joints)
     }
 
     fn distances(&mut self, t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>> {
