@@ -48,6 +48,7 @@ fn bundled(c: &mut Criterion) {
         ("cycle_min_distance", QueryOptions { mode: Mode::Min, ..QueryOptions::default() }),
         ("cycle_principal_only", QueryOptions { principal_only: true, ..QueryOptions::default() }),
         ("cycle_all_cameras_1_thread", QueryOptions { threads: 1, ..QueryOptions::default() }),
+        ("cycle_capability_rule", QueryOptions { capability_rule: true, ..QueryOptions::default() }),
     ] {
         group.bench_function(name, |b| b.iter(|| black_box(query.evaluate(&warm, &points, &options).unwrap())));
     }
@@ -56,6 +57,13 @@ fn bundled(c: &mut Criterion) {
         b.iter(|| {
             let evidence = Evidence::new(&rig, &frame, shadow);
             black_box(query.evaluate(&evidence, &points, &QueryOptions::default()).unwrap())
+        })
+    });
+    group.bench_function("new_frame_evidence_and_first_cycle_capability_rule", |b| {
+        let options = QueryOptions { capability_rule: true, ..QueryOptions::default() };
+        b.iter(|| {
+            let evidence = Evidence::new(&rig, &frame, shadow);
+            black_box(query.evaluate(&evidence, &points, &options).unwrap())
         })
     });
     group.bench_function("new_frame_evidence_only", |b| b.iter(|| black_box(Evidence::new(&rig, &frame, shadow))));

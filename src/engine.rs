@@ -212,6 +212,12 @@ impl Engine {
         if !self.ready {
             return Err(Error::NoFrame);
         }
+        if options.capability_rule && !matches!(self.path, Path::Cpu { .. }) {
+            return Err(Error::Option {
+                option: "capability_rule".into(),
+                message: "the GPU path and its CPU twins do not implement the detection-capability rule yet: use the CPU backend".into(),
+            });
+        }
         match &mut self.path {
             Path::Cpu { query, evidence } => query.evaluate(evidence.as_ref().ok_or(Error::NoFrame)?, points, options),
             Path::Gpu(gpu) => Ok(gpu.evaluate(points, options)?),

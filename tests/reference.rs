@@ -746,7 +746,7 @@ fn punch(depth: &mut [f32], width: usize, height: usize, u: f64, v: f64, r: f64)
 
 /// `noisy`: Kinect noise and the default noise model; else exact frames and `k = 0`, where the
 /// hole rule alone must keep the ball (no noise margin to hide a rule that claims too much).
-fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
+fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool, capability_rule: bool) {
     let mut rng = SplitMix64::new(seed);
     let mut failures = Vec::new();
     let (mut checked, mut placements) = (0, [0usize; 3]);
@@ -830,7 +830,8 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
             }
             let truth = ball.distance(p);
             let (b_safe, _) = bounds(&rig, p, RHO);
-            let r = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            let o = QueryOptions { capability_rule, ..options(Mode::All, false) };
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &o);
             checked += 1;
             if !(r.status == Status::Obstacle && r.distance <= truth + b_safe) {
                 failures.push(format!(
@@ -853,14 +854,26 @@ fn run_balls(seed: u64, c: f64, scenes: usize, noisy: bool) {
 
 #[test]
 fn an_object_of_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true);
-    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false);
+    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true, false);
+    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false, false);
+}
+
+#[test]
+fn an_object_of_the_detection_capability_is_never_missed_under_the_capability_rule() {
+    run_balls(0x0005_eed0_0c05, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true, true);
+    run_balls(0x0005_eed0_0c06, depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false, true);
 }
 
 #[test]
 fn an_object_of_twice_the_detection_capability_is_never_missed() {
-    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true);
-    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false);
+    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true, false);
+    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false, false);
+}
+
+#[test]
+fn an_object_of_twice_the_detection_capability_is_never_missed_under_the_capability_rule() {
+    run_balls(0x0005_eed0_0c10, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, true, true);
+    run_balls(0x0005_eed0_0c11, 2.0 * depthgrid::rig::DEFAULT_DETECTION_CAPABILITY, 24, false, true);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1079,4 +1092,349 @@ fn robot_body_from_the_urdf_safe_and_useful_in_random_poses() {
 fn mesh_robot_body_safe_and_useful_in_random_poses() {
     // Measured: 8 of 64 points much nearer, by up to 0.4 m; 6 explained, 2 not (3 %).
     run_robot_scenes(0x0009_3e54_0001, &[2, 3, 4, 3], 16, mesh_arm, 0.05);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The detection-capability rule (README deviation 17, `QueryOptions::capability_rule`), against
+// its own brute-force reference, which shares no code with the probes.
+//
+// U: the lattice nodes no camera shows free (as above), less the robot's (scenes with a robot).
+// C: the nodes `v` whose ball of radius `c/2 - h_c sqrt(3)/2` lies in U, tested at every node of
+// a lattice of step `h_c = 5 mm` inside it (erosion by a ball, brute force). Conservative: a true
+// centre `x` (its ball of radius `c/2` in U) has a node within `h_c sqrt(3)/2`, whose smaller
+// ball lies inside `x`'s, so no centre is dropped for the lattice's sake; the reference may keep
+// centres whose full ball does not fit (the safety check is the stricter for it).
+// S: the principal's measured points (pixel-centre ray at the measured depth), the robot's left
+// out. Reference distance: `min(dist(p, S), dist(p, C) - c/2)`, at least 0.
+
+/// Lattice step of the capability reference (metres).
+const HC: f64 = 0.005;
+
+struct CapabilityReference {
+    /// Lattice offsets (in steps of `HC`) sorted by length (metres), up to the largest radius.
+    offsets: Vec<([i32; 3], f64)>,
+    /// The eroding ball's offsets.
+    ball: Vec<[i32; 3]>,
+    half: f64,
+}
+
+impl CapabilityReference {
+    fn new(c: f64, radius: f64) -> Self {
+        let lattice = |r: f64| {
+            let n = (r / HC).ceil() as i32;
+            let mut v = Vec::new();
+            for i in -n..=n {
+                for j in -n..=n {
+                    for k in -n..=n {
+                        let l = DVec3::new(i as f64, j as f64, k as f64).length() * HC;
+                        if l <= r {
+                            v.push(([i, j, k], l));
+                        }
+                    }
+                }
+            }
+            v.sort_by(|a, b| a.1.total_cmp(&b.1));
+            v
+        };
+        let ball = lattice(c / 2.0 - HC * 3f64.sqrt() / 2.0).into_iter().map(|(k, _)| k).collect();
+        CapabilityReference { offsets: lattice(radius + c / 2.0), ball, half: c / 2.0 }
+    }
+
+    /// `dist(p, C) - c/2` (at least 0) for a centre within `radius + c/2` of `p`, if any.
+    fn nearest_centre(&self, p: DVec3, radius: f64, unseen: impl Fn(DVec3) -> bool) -> Option<f64> {
+        let mut memo = std::collections::HashMap::new();
+        let mut occupied = |k: [i32; 3]| {
+            *memo.entry(k).or_insert_with(|| unseen(p + DVec3::new(k[0] as f64, k[1] as f64, k[2] as f64) * HC))
+        };
+        for &(k, l) in self.offsets.iter().take_while(|(_, l)| *l <= radius + self.half) {
+            if occupied(k) && self.ball.iter().all(|e| occupied([k[0] + e[0], k[1] + e[1], k[2] + e[2]])) {
+                return Some((l - self.half).max(0.0));
+            }
+        }
+        None
+    }
+}
+
+/// The distance from `p` to the nearest measured point of camera `c` (`depth`, metres), those
+/// `skip` names left out.
+fn measured_surface_distance(c: &Camera, depth: &[f32], p: DVec3, skip: impl Fn(DVec3) -> bool) -> f64 {
+    let i = &c.intrinsics;
+    let mut best = f64::INFINITY;
+    for (n, &m) in depth.iter().enumerate() {
+        if !(m.is_finite() && m > 0.0) {
+            continue;
+        }
+        let s = world_at(c, (n % i.width as usize) as f64, (n / i.width as usize) as f64, m as f64);
+        let d = (s - p).length();
+        if d < best && !skip(s) {
+            best = d;
+        }
+    }
+    best
+}
+
+#[derive(Default)]
+struct CapabilityStats {
+    checked: usize,
+    obstacle: usize,
+    worst_farther: f64,
+    worst_nearer: f64,
+    nearer: Vec<String>,
+    failures: Vec<String>,
+}
+
+impl CapabilityStats {
+    /// Checks the library's answer `r` at `p` against the reference distance `d_ref` (`None`:
+    /// nothing within `rho + b_useful`), with the module doc's bounds.
+    fn check(&mut self, what: &str, p: DVec3, r: &PointResult, d_ref: Option<f64>, (b_safe, b_useful): (f64, f64)) {
+        self.checked += 1;
+        if let Some(d) = d_ref.filter(|&d| d + b_safe < RHO)
+            && !(r.status == Status::Obstacle && r.distance <= d + b_safe)
+        {
+            self.failures.push(format!("SAFETY {what} point {p}: reference {d:.4}, b_safe {b_safe:.4}, library {r:?}"));
+        }
+        if r.status == Status::Obstacle {
+            self.obstacle += 1;
+            if let Some(d) = d_ref {
+                if r.distance > d + b_safe {
+                    self.failures
+                        .push(format!("SAFETY {what} point {p}: reference {d:.4}, b_safe {b_safe:.4}, library {r:?}"));
+                }
+                self.worst_farther = self.worst_farther.max(r.distance - d);
+                self.worst_nearer = self.worst_nearer.max(d - r.distance);
+            }
+            if !d_ref.is_some_and(|d| d <= r.distance + b_useful) {
+                self.nearer.push(format!("{what} point {p}: reference {d_ref:?}, b_useful {b_useful:.4}, library {r:?}"));
+            }
+        } else if r.status != Status::Clear {
+            self.failures.push(format!("{what} point {p}: status {r:?} (the cube is inside every view)"));
+        }
+    }
+
+    fn finish(&self, max_nearer: f64) {
+        println!(
+            "{} points, {} obstacle: library farther than the reference by at most {:.4} m, nearer by at most {:.4} m",
+            self.checked, self.obstacle, self.worst_farther, self.worst_nearer
+        );
+        println!("{} points nearer than the reference by more than b_useful:\n{}", self.nearer.len(), self.nearer.join("\n"));
+        assert!(self.failures.is_empty(), "{} failures:\n{}", self.failures.len(), self.failures.join("\n"));
+        assert!(
+            self.nearer.len() as f64 <= max_nearer * self.checked as f64,
+            "{} of {} points much nearer than the reference",
+            self.nearer.len(),
+            self.checked
+        );
+    }
+}
+
+fn capability(mode: Mode) -> QueryOptions {
+    QueryOptions { capability_rule: true, ..options(mode, false) }
+}
+
+fn run_capability_scenes(seed: u64, scenes: &[usize], per_kind: usize, max_nearer: f64) {
+    let mut rng = SplitMix64::new(seed);
+    let mut stats = CapabilityStats::default();
+    for (n, &cameras) in scenes.iter().enumerate() {
+        let scene = random_scene(&mut rng);
+        let rig = random_rig(&mut rng, cameras);
+        let images = Images::render(&rig, &scene);
+        let map = map(&rig);
+        let evidence = images.evidence(&rig, false, RobotShadow::default());
+        let reference = Reference::new(&rig.cameras, &images.depth, RHO + 0.3);
+        let eroded = CapabilityReference::new(rig.detection_capability, RHO + 0.15);
+        let query = Query::new(&map);
+        for (p, kind) in control_points(&mut rng, &rig, &scene, &reference, per_kind) {
+            let bounds = bounds(&rig, p, RHO);
+            let all = query.evaluate_point(&evidence, &point(p, RHO), &capability(Mode::All));
+            let surface = measured_surface_distance(rig.principal(), &images.depth[0], p, |_| false);
+            let centre = eroded.nearest_centre(p, RHO + bounds.1, |x| !reference.free(x));
+            let d_ref = Some(centre.map_or(surface, |c| c.min(surface))).filter(|&d| d <= RHO + bounds.1);
+            stats.check(&format!("scene {n} ({kind:?})"), p, &all, d_ref, bounds);
+            // The modes agree under the rule too; it never reads farther than without it by more
+            // than the cells' rounding allows, and never nearer than `c/2` less.
+            let image = query.evaluate_point(&evidence, &point(p, RHO), &capability(Mode::Image));
+            let min = query.evaluate_point(&evidence, &point(p, RHO), &capability(Mode::Min));
+            if (image.status, image.count, image.distance.to_bits()) != (all.status, all.count, all.distance.to_bits())
+                || min.status != all.status
+                || (min.distance - all.distance).abs() > 1e-12 && min.distance != all.distance
+            {
+                stats.failures.push(format!("scene {n} point {p}: modes differ: all {all:?} image {image:?} min {min:?}"));
+            }
+            let off = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            if all.status == Status::Obstacle && off.status == Status::Obstacle && all.distance < off.distance - rig.detection_capability / 2.0 - 1e-9 {
+                stats.failures.push(format!("scene {n} point {p}: {all:?} nearer than c/2 less than without the rule {off:?}"));
+            }
+        }
+    }
+    stats.finish(max_nearer);
+}
+
+#[test]
+fn capability_rule_two_cameras_safe_and_useful_against_the_eroded_reference() {
+    run_capability_scenes(0x0005_eed0_0172, &[2, 2, 2, 2], 8, 0.05);
+}
+
+#[test]
+fn capability_rule_three_cameras_safe_and_useful_against_the_eroded_reference() {
+    run_capability_scenes(0x0005_eed0_0173, &[3, 3, 3, 3], 8, 0.05);
+}
+
+/// How deep `p` lies inside the robot's solids (metres): the shortest way out over 400 fixed
+/// directions, in steps of 1 mm.
+fn depth_inside_robot(scene: &Scene, p: DVec3) -> f64 {
+    let mut rng = SplitMix64::new(0x0005_ee12);
+    (0..400)
+        .map(|_| {
+            let dir = rng.unit_vector();
+            (0..200).map(|s| s as f64 * 1e-3).find(|&t| scene.distance_to_robot(p + dir * t) > 0.0).unwrap_or(0.2)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The robot scenes of [`run_robot_scenes`] under the capability rule, against the eroded
+/// reference (the robot's interior, as [`reference_robot`] has it, is not unseen space), seen by
+/// Kinect-like cameras ([`kinect_rig`]: the rule's probes are a pixel diagonal shorter than
+/// `c/2`, and [`random_rig`]'s 1.4 cm pixels at 2.5 m leave them little room). Returns
+/// the clearances (distance less the depth inside the robot) of the points on the robot, without
+/// and with the rule.
+fn run_robot_capability_scenes(
+    seed: u64,
+    cameras: &[usize],
+    per_scene: usize,
+    draw_arm: fn(&mut SplitMix64) -> ArmDraw,
+    max_nearer: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = SplitMix64::new(seed);
+    let (mut stats, mut off_stats) = (CapabilityStats::default(), CapabilityStats::default());
+    let (mut before, mut after) = (Vec::new(), Vec::new());
+    for (n, &count) in cameras.iter().enumerate() {
+        let ArmDraw { solids: robot, posed, links } = draw_arm(&mut rng);
+        let mut primitives = random_scene(&mut rng).primitives;
+        let robot_scene = Scene::new(robot.clone());
+        primitives.retain(|p| {
+            let Some(b) = p.shape.bounding_sphere() else { return true };
+            robot_scene.distance_to_robot(b.centre) > b.radius + 0.02
+        });
+        primitives.extend(robot);
+        let scene = Scene { primitives, robot: Some(posed.clone()) };
+        let rig = kinect_rig(&mut rng, count);
+        let frame = scene.frame(&rig, |_, _| {});
+        let depth: Vec<Vec<f32>> = frame.cameras.iter().map(|c| c.depth.metres.clone()).collect();
+        let map = map(&rig);
+        let evidence = Evidence::new(&rig, &frame, RobotShadow::Geometry);
+        let query = Query::new(&map);
+        let reference = Reference::new(&rig.cameras, &depth, RHO + 0.3);
+        let eroded = CapabilityReference::new(rig.detection_capability, RHO + 0.15);
+        let unseen = |x: DVec3| !reference.free(x) && !reference_robot(&scene, &rig.cameras, x);
+        let mut points = 0;
+        for _ in 0..50 * per_scene {
+            if points >= per_scene {
+                break;
+            }
+            let (link, length) = &links[rng.below(links.len())];
+            let pose = posed.link_pose(link).unwrap();
+            let along = rng.range(0.0, *length);
+            let radial = match rng.below(3) {
+                0 => 0.0,
+                1 => 0.035,
+                _ => rng.range(0.08, 0.2),
+            };
+            let phi = rng.range(0.0, std::f64::consts::TAU);
+            let p = pose.transform_point(DVec3::new(radial * phi.cos(), radial * phi.sin(), along));
+            let half = RHO + VIEW_MARGIN;
+            let grid = &rig.grid;
+            let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
+            let (principal, rest) = rig.cameras.split_first().unwrap();
+            let in_view = cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05)
+                && rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0));
+            if !(in_view && scene.distance_to_obstacles(p) > 0.0) {
+                continue;
+            }
+            points += 1;
+            let (b_safe, b_useful) = bounds(&rig, p, RHO);
+            // The module doc's silhouette allowance, as in `run_robot_scenes`.
+            let bounds = (2.0 * b_safe, b_useful);
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &capability(Mode::All));
+            let surface =
+                measured_surface_distance(rig.principal(), &depth[0], p, |s| scene.distance_to_robot(s) < 1e-4);
+            let centre = eroded.nearest_centre(p, RHO + b_useful, unseen);
+            let d_ref = Some(centre.map_or(surface, |c| c.min(surface))).filter(|&d| d <= RHO + b_useful);
+            let off = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
+            off_stats.check(&format!("scene {n}, without the rule"), p, &off, d_ref, bounds);
+            let nearer = stats.nearer.len();
+            stats.check(&format!("scene {n}"), p, &r, d_ref, bounds);
+            if stats.nearer.len() > nearer
+                && let Some(x) = r.nearest
+            {
+                let seen: Vec<bool> =
+                    rig.cameras.iter().map(|c| scene.visible_from(c.world_from_camera.translation, x, 0.0)).collect();
+                let c0 = rig.principal();
+                let (u, v, z) = project(c0, x);
+                let (px, py) = pixel_of(&c0.intrinsics, u, v).unwrap();
+                let pix = py * c0.intrinsics.width as usize + px;
+                let gd = map.grid().cell_of_depth_clamped(z);
+                let st = query.cell_state(&evidence, px as u32, py as u32, gd, &capability(Mode::All));
+                let dbg = format!(
+                    " [pixel ({px},{py}) u {u:.2} v {v:.2} z {z:.4} cell {gd} {:.4}..{:.4}: kind {:?} occupied_from {} robot {} state {st:?}]",
+                    map.grid().near(gd),
+                    map.grid().far(gd),
+                    evidence.kinds()[0][pix],
+                    evidence.occupied_from()[pix],
+                    evidence.principal_robot_depth()[pix]
+                );
+                let last = stats.nearer.last_mut().unwrap();
+                last.push_str(&dbg);
+                last.push_str(&format!(
+                    "; nearest {:.4} from the robot, {:.4} from obstacles, seen {seen:?}, unseen {}",
+                    scene.distance_to_robot(x),
+                    scene.distance_to_obstacles(x),
+                    unseen(x)
+                ));
+            }
+            if scene.distance_to_robot(p) == 0.0 {
+                let inside = depth_inside_robot(&scene, p);
+                before.push(off.distance.min(RHO) - inside);
+                after.push(r.distance.min(RHO) - inside);
+            }
+        }
+        assert!(points >= per_scene / 2, "scene {n}: only {points} usable points");
+    }
+    let (b, a) = (median(before.clone()), median(after.clone()));
+    println!("clearance of {} points on the links (distance - depth inside): median {b:.4} m without the rule, {a:.4} m with it", after.len());
+    println!(
+        "without the rule, {} of {} points much nearer than the eroded reference; with it, {}",
+        off_stats.nearer.len(),
+        off_stats.checked,
+        stats.nearer.len()
+    );
+    stats.finish(max_nearer);
+    (before, after)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn robot_body_under_the_capability_rule_reads_real_unknown_space_not_its_own_radius() {
+    // Measured on these seeds: median clearance -0.0014 m without the rule, 0.0421 m with it (65
+    // points on the links). Much nearer than the eroded reference: 39 of 96 points with the
+    // rule, 61 without; those left read kept cells beside a link's silhouette pixels, where the
+    // probes, a pixel diagonal short of `c/2`, do not reach out of the sliver.
+    let (before, after) = run_robot_capability_scenes(0x0009_a7a1_0001, &[2, 3, 4, 2, 3, 4], 16, bundled_arm, 0.45);
+    let (b, a) = (median(before), median(after.clone()));
+    assert!(after.len() >= 10, "only {} points on the robot", after.len());
+    assert!(a > 0.03 && a > b + 0.025, "median clearance {a:.4} m with the rule, {b:.4} m without");
+}
+
+#[test]
+fn mesh_robot_body_under_the_capability_rule_reads_real_unknown_space_not_its_own_radius() {
+    // Measured on these seeds: median clearance 0.0084 m without the rule, 0.0456 m with it (44
+    // points on the links). Much nearer than the eroded reference: 22 of 64 points with the
+    // rule, 39 without (as above).
+    let (before, after) = run_robot_capability_scenes(0x0009_3e54_0001, &[2, 3, 4, 3], 16, mesh_arm, 0.40);
+    let (b, a) = (median(before), median(after.clone()));
+    assert!(after.len() >= 10, "only {} points on the robot", after.len());
+    assert!(a > 0.03 && a > b + 0.025, "median clearance {a:.4} m with the rule, {b:.4} m without");
 }

@@ -393,7 +393,8 @@ impl Plan {
         let best = if accum.count > 0 { accum.best as f64 } else { f64::INFINITY };
         let nearest = DVec3::from(accum.nearest.map(f64::from));
         let sum = DVec3::from(accum.sum.map(f64::from));
-        self.volume.finish(&self.world_from_principal, prepared.p, point.rho, best, nearest, sum, accum.count, mode)
+        // The GPU path has no capability rule: no margin (an engine on it refuses the option).
+        self.volume.finish(&self.world_from_principal, prepared.p, point.rho, (best, nearest, sum, accum.count), mode, 0.0)
     }
 }
 

@@ -24,6 +24,7 @@ use crate::query::confirm::{Cell, Judge};
 use crate::query::frame_cache::{ColumnVerdicts, FrameCache, TILE, memoized};
 use crate::query::monitored_volume::{MonitoredVolume, point_window, unmonitored_point};
 use crate::query::point_cell_distance::{ColumnRay, direction};
+use crate::query::probes::Probes;
 use crate::query::result::PointResult;
 use crate::query::tiles::{ColumnCells, NO_SURFACE, TileViews, block_depth_range};
 use crate::query::window::PixelWindow;
@@ -70,9 +71,21 @@ pub struct QueryOptions {
     /// Secondary cameras to ignore, bit `s` for the `s`-th secondary (rig order, principal
     /// excluded): an inspector switches cameras off to see the gray area grow.
     pub disabled_secondaries: u64,
+    /// The detection-capability rule ([`crate::query::probes`], README deviation 17): a gray cell
+    /// counts only where it may hold the centre of a ball of the rig's detection capability `c`
+    /// that lies entirely in space no camera shows free, and reports its distance less `c/2`, as
+    /// does unmonitored space. Off by default while the GPU path lacks it (an engine on the GPU
+    /// refuses it).
+    pub capability_rule: bool,
 }
 
 impl QueryOptions {
+    /// Half the detection capability `c / 2` (metres) under the capability rule, else 0: how much
+    /// nearer than its cell an object's surface may be.
+    pub fn capability_margin(&self, probes: &Probes) -> f64 {
+        if self.capability_rule { probes.half } else { 0.0 }
+    }
+
     /// Whether secondary camera `s` (principal excluded) is switched off. A rig has at most
     /// [`crate::rig::MAX_SECONDARIES`] of them, one bit each.
     pub fn is_disabled(&self, s: usize) -> bool {
@@ -178,6 +191,7 @@ pub struct Query<'m> {
     tiles: Arc<TileViews>,
     inv_fx: f64,
     inv_fy: f64,
+    probes: Probes,
     frame: Mutex<Option<Arc<FrameCache>>>,
 }
 
@@ -208,6 +222,7 @@ impl Clone for Query<'_> {
             tiles: self.tiles.clone(),
             inv_fx: self.inv_fx,
             inv_fy: self.inv_fy,
+            probes: self.probes.clone(),
             frame: Mutex::new(None),
         }
     }
@@ -232,6 +247,7 @@ impl<'m> Query<'m> {
             tiles: Arc::new(TileViews::new(&map)),
             inv_fx: 1.0 / i.fx,
             inv_fy: 1.0 / i.fy,
+            probes: Probes::new(&map),
             frame: Mutex::new(None),
             map,
         }
@@ -317,7 +333,7 @@ impl<'m> Query<'m> {
             .into_iter()
             .zip(merged)
             .map(|(prep, scan)| match prep {
-                Ok(prep) => self.finish(&prep, &scan, options.mode),
+                Ok(prep) => self.finish(&prep, &scan, options),
                 Err(blind) => blind,
             })
             .collect())
@@ -349,7 +365,7 @@ impl<'m> Query<'m> {
                 for band in prep.bands() {
                     scan.merge(&self.scan(evidence, &cache, &prep, band, options));
                 }
-                self.finish(&prep, &scan, options.mode)
+                self.finish(&prep, &scan, options)
             }
             Err(blind) => blind,
         }
@@ -372,13 +388,16 @@ impl<'m> Query<'m> {
             return Err(blind(status));
         }
         let q = i.depth_point_from_camera(p);
-        let window = point_window(&i, p, point.rho, options.mode);
+        // Under the capability rule a gray cell up to `rho + c/2` away reports less than `rho`.
+        let window = point_window(&i, p, point.rho + options.capability_margin(&self.probes), options.mode);
         Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho })
     }
 
-    fn finish(&self, prep: &Prepared, scan: &Scan, mode: Mode) -> PointResult {
+    fn finish(&self, prep: &Prepared, scan: &Scan, options: &QueryOptions) -> PointResult {
         let world = &self.map.rig().principal().world_from_camera;
-        self.volume.finish(world, prep.p, prep.rho, scan.best, scan.nearest, scan.sum, scan.count, mode)
+        let margin = options.capability_margin(&self.probes);
+        let accums = (scan.best, scan.nearest, scan.sum, scan.count);
+        self.volume.finish(world, prep.p, prep.rho, accums, options.mode, margin)
     }
 
     /// Scans the window's pixels in the tile rows `tile_rows` (eq. (11)'s accumulators).
@@ -399,15 +418,18 @@ impl<'m> Query<'m> {
         let p2 = p.length_squared();
         let mut judge = Judge::new(&self.map, evidence, cache, options);
         let (grid, memo) = (self.map.grid(), memoized(options));
+        // Under the capability rule a gray cell reports `c/2` less: the search reaches that farther.
+        let half = options.capability_margin(&self.probes);
         // Eq. (5)'s ray direction depends on the column alone along x and on the row along y.
         let ux: Vec<f64> = (window.x0..=window.x1)
             .map(|gx| (qx.clamp(gx as f64 - 0.5, gx as f64 + 0.5) - i.cx) * self.inv_fx)
             .collect();
-        // Any cell within `limit` of the point is nearer than `p.z + limit` (case i beyond).
+        // Any cell within `reach` of the point is nearer than `p.z + reach` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
         for ty in tile_rows {
             for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
-                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + limit {
+                let reach = limit + half;
+                if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= p.z + reach {
                     continue;
                 }
                 let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
@@ -416,7 +438,7 @@ impl<'m> Query<'m> {
                 // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
                 let mx = ((x0 as f64 - 0.5 - i.cx) * self.inv_fx, (x1 as f64 + 0.5 - i.cx) * self.inv_fx);
                 let my = ((y0 as f64 - 0.5 - i.cy) * self.inv_fy, (y1 as f64 + 0.5 - i.cy) * self.inv_fy);
-                let Some((za, zb)) = block_depth_range(p, limit, mx, my) else { continue };
+                let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
                 if cache.tiles.min_occupied_from[ty * tiles_x + tx] as f64 >= zb {
                     continue;
                 }
@@ -437,37 +459,43 @@ impl<'m> Query<'m> {
                     let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
                     for (gx, (&start, &ux)) in (x0..=x1).zip(starts.iter().zip(uxs)) {
                         let start = start as f64;
-                        if start >= p.z + limit {
+                        let reach = limit + half;
+                        if start >= p.z + reach {
                             continue;
                         }
-                        // The lateral test of `ColumnRay` without its divisions: h² < limit².
+                        // The lateral test of `ColumnRay` without its divisions: h² < reach².
                         let (uu, pu) = (ux * ux + uy * uy + 1.0, p.x * ux + p.y * uy + p.z);
-                        if p2 * uu - pu * pu >= limit * limit * uu {
+                        if p2 * uu - pu * pu >= reach * reach * uu {
                             continue;
                         }
                         let ray = ColumnRay::along(p, DVec3::new(ux, uy, 1.0));
-                        if ray.h2 >= limit * limit {
+                        if ray.h2 >= reach * reach {
                             continue;
                         }
-                        let reach = ((limit * limit - ray.h2) / ray.uu).sqrt();
-                        let (lo, hi) = (ray.t_star - reach, ray.t_star + reach);
+                        let along = ((reach * reach - ray.h2) / ray.uu).sqrt();
+                        let (lo, hi) = (ray.t_star - along, ray.t_star + along);
                         // Case i: free as far as the range goes.
                         if start >= hi {
                             continue;
                         }
+                        let column = Column { gx, gy, pixel: row + gx as usize };
                         let nearest = match &memo_tile {
+                            _ if options.capability_rule => {
+                                self.nearest_obstacle_capability(evidence, cache, column, &ray, (lo, hi), options, &mut judge)
+                            }
                             Some((tile, cells)) => {
                                 let (x, y) = (gx as usize % TILE, gy as usize % TILE);
-                                let column = (tile.column(x, y), cells[y * TILE + x]);
-                                self.nearest_obstacle_memoized(column, (gx, gy, start), &ray, lo, hi, &mut judge)
+                                let known = (tile.column(x, y), cells[y * TILE + x]);
+                                let nearest = self.nearest_obstacle_memoized(known, (gx, gy, start), &ray, lo, hi, &mut judge);
+                                nearest.map(|t| (t, ray.distance_at(t)))
                             }
                             None => {
-                                let column = Column { gx, gy, pixel: row + gx as usize };
-                                self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge)
+                                let nearest =
+                                    self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge);
+                                nearest.map(|t| (t, ray.distance_at(t)))
                             }
                         };
-                        let Some(t) = nearest else { continue };
-                        let d = ray.distance_at(t);
+                        let Some((t, d)) = nearest else { continue };
                         if d >= limit {
                             continue;
                         }
@@ -541,7 +569,7 @@ impl<'m> Query<'m> {
                 }
             }
             let t = depth(g);
-            if self.in_workspace(ray.u * t) {
+            if self.in_workspace(ray.u * t, 0.0) {
                 up = Some(t);
                 break;
             }
@@ -582,7 +610,7 @@ impl<'m> Query<'m> {
                 break;
             }
             let t = depth(g);
-            if self.in_workspace(ray.u * t) {
+            if self.in_workspace(ray.u * t, 0.0) {
                 down = Some(t);
                 break;
             }
@@ -591,6 +619,118 @@ impl<'m> Query<'m> {
             (Some(u), Some(d)) => Some(if ray.t_star - d < u - ray.t_star { d } else { u }),
             (u, d) => u.or(d),
         }
+    }
+
+    /// Under the capability rule: the depth (metres) of the obstacle point on `ray` within `[lo,
+    /// hi]` that reports the least distance, and that distance: the observed surface's cell at
+    /// its distance, a confirmed gray cell that no probe discounts at `max(0, d - c/2)`. Walks
+    /// out from `t*` each way as far as a cell could still report less, past the cells the
+    /// frame's memo knows cleared.
+    #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
+    fn nearest_obstacle_capability(
+        &self,
+        evidence: &Evidence,
+        cache: &FrameCache,
+        Column { gx, gy, pixel }: Column,
+        ray: &ColumnRay,
+        (lo, hi): (f64, f64),
+        options: &QueryOptions,
+        judge: &mut Judge,
+    ) -> Option<(f64, f64)> {
+        let grid = self.map.grid();
+        let half = self.probes.half;
+        let start = evidence.occupied_from()[pixel] as f64;
+        let a = lo.max(start).max(grid.d_min());
+        let b = hi.min(grid.d_max());
+        if !(a < b) {
+            return None;
+        }
+        let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
+        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
+        let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
+        // The surface's cell is the first not free: `g_lo` when in range.
+        let surface = surface.filter(|&s| s == g_lo);
+        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
+        // Offers cell `g`; false once it, and every cell farther from `t*`, reports no less than `best`.
+        let visit = |g: u32, best: &mut Option<(f64, f64)>, judge: &mut Judge| -> bool {
+            let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
+            let d = ray.distance_at(t);
+            let bound = best.map_or(f64::INFINITY, |(_, e)| e);
+            if d - half >= bound {
+                return false;
+            }
+            let reported = if surface == Some(g) {
+                self.in_workspace(ray.u * t, 0.0).then_some(d)
+            } else {
+                let cell = Cell { gx, gy, gd: g };
+                let kept = self.in_workspace(ray.u * t, half)
+                    && Self::is_confirmed_cached(cache, cell, options, judge)
+                    && !self.is_discounted_cached(evidence, cache, cell, options);
+                kept.then_some((d - half).max(0.0))
+            };
+            if let Some(e) = reported.filter(|&e| e < bound) {
+                *best = Some((t, e));
+            }
+            true
+        };
+        let mut best = None;
+        let mut g = g_c;
+        while g <= g_hi {
+            if surface != Some(g)
+                && let Some(m) = &memo
+            {
+                match m.next_open_up(g, g_hi) {
+                    Some(open) => g = open,
+                    None => break,
+                }
+                if m.get(g).is_none() {
+                    let end = m.unknown_up(g, g_hi).unwrap_or(g);
+                    judge.judge_toward(gx, gy, (g, end), true);
+                }
+            }
+            if !visit(g, &mut best, judge) {
+                break;
+            }
+            g += 1;
+        }
+        let mut g = g_c;
+        while g > g_lo {
+            g -= 1;
+            if surface != Some(g)
+                && let Some(m) = &memo
+            {
+                let floor = surface.map_or(g_lo, |s| s + 1);
+                match (m.next_open_down(g, floor), surface) {
+                    (Some(open), _) => g = open,
+                    (None, Some(s)) => g = s,
+                    (None, None) => break,
+                }
+                if surface != Some(g) && m.get(g).is_none() {
+                    let from = m.unknown_down(g, floor).unwrap_or(g);
+                    judge.judge_toward(gx, gy, (from, g), false);
+                }
+            }
+            if !visit(g, &mut best, judge) {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Whether gray `cell` is discounted by the capability rule's probes, through the frame's
+    /// memo where it serves `options`.
+    fn is_discounted_cached(&self, evidence: &Evidence, cache: &FrameCache, cell: Cell, options: &QueryOptions) -> bool {
+        let Cell { gx, gy, gd } = cell;
+        let memo = memoized(options);
+        if memo && let Some(kept) = cache.kept.get(gx as usize, gy as usize, gd) {
+            return !kept;
+        }
+        let grid = self.map.grid();
+        let discounted = self.probes.discounted(evidence, cache, cell, (grid.near(gd), grid.far(gd)), options);
+        if memo {
+            cache.kept.set(gx as usize, gy as usize, gd, !discounted);
+        }
+        discounted
     }
 
     /// The depth (metres) of the nearest obstacle point on `ray` within `[lo, hi]`, if any: the
@@ -624,7 +764,7 @@ impl<'m> Query<'m> {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
             let obstacle = (surface == Some(g)
                 || Self::is_confirmed_cached(cache, Cell { gx, gy, gd: g }, options, judge))
-                && self.in_workspace(ray.u * t);
+                && self.in_workspace(ray.u * t, 0.0);
             obstacle.then_some(t)
         };
         let up = (g_c..=g_hi).find_map(&mut candidate);
@@ -688,17 +828,23 @@ impl<'m> Query<'m> {
         let obstacle = match principal {
             PrincipalView::Surface => true,
             PrincipalView::Free | PrincipalView::Robot => false,
-            PrincipalView::Gray => !verdicts.contains(&Some(SecondaryVerdict::Clears)),
+            PrincipalView::Gray => {
+                !verdicts.contains(&Some(SecondaryVerdict::Clears))
+                    && !(options.capability_rule
+                        && self.probes.discounted(evidence, &cache, Cell { gx, gy, gd }, (near, far), options))
+            }
         };
         CellState { principal, verdicts, obstacle }
     }
 
-    fn in_workspace(&self, o_principal: DVec3) -> bool {
+    /// Whether a point of a cell (principal frame) may be part of a cell in the workspace grown
+    /// by `margin` (metres).
+    fn in_workspace(&self, o_principal: DVec3, margin: f64) -> bool {
         match self.volume.workspace_grown {
             None => true,
             Some((min, max)) => {
                 let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
-                o.cmpge(min).all() && o.cmple(max).all()
+                o.cmpge(min - DVec3::splat(margin)).all() && o.cmple(max + DVec3::splat(margin)).all()
             }
         }
     }

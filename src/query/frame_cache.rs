@@ -1,6 +1,7 @@
 //! What a query derives from one frame's [`Evidence`] and keeps for every later cycle on it: what
 //! it knows of each tile of principal pixels ([`TileState`]), each secondary camera's block minima of
-//! `free_until` ([`MinPyramid`]) and the memo of the secondary cameras' verdicts on gray cells.
+//! `free_until` ([`MinPyramid`]) and the principal's, the memo of the secondary cameras' verdicts
+//! on gray cells and that of the detection-capability probes.
 //! All are the query's own state, made on the first cycle that sees an evidence (by id) and never
 //! written back into the evidence.
 
@@ -25,7 +26,16 @@ pub struct FrameCache {
     pub tiles: TileState,
     /// Per secondary camera (rig order, principal excluded), the block minima of `free_until`.
     pub free_minima: Vec<MinPyramid>,
+    /// The block minima of the principal's `occupied_from` (where its free space ends), for the
+    /// detection-capability probes ([`super::probes`]).
+    /// Made on the probes' first use.
+    principal_free: OnceLock<MinPyramid>,
+    /// The principal image's size (pixels).
+    size: (usize, usize),
     pub verdicts: CellVerdicts,
+    /// The probes' memo (every camera): a cell's "confirmed" bit is set when no probe discounts
+    /// it (it is kept).
+    pub kept: CellVerdicts,
 }
 
 impl FrameCache {
@@ -41,8 +51,20 @@ impl FrameCache {
             evidence: evidence.id(),
             tiles: TileState::new(evidence, TileGrid::new(width, height), map.grid()),
             free_minima,
+            principal_free: OnceLock::new(),
+            size: (width, height),
             verdicts: CellVerdicts::new(width, height, map.grid().cells()),
+            kept: CellVerdicts::new(width, height, map.grid().cells()),
         }
+    }
+}
+
+impl FrameCache {
+    /// The block minima of the principal's `occupied_from`, made on first use; `evidence` must be
+    /// the one the state was made from.
+    pub fn principal_free_minima(&self, evidence: &Evidence) -> &MinPyramid {
+        debug_assert_eq!(evidence.id(), self.evidence);
+        self.principal_free.get_or_init(|| MinPyramid::new(evidence.occupied_from(), self.size.0, self.size.1))
     }
 }
 

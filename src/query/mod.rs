@@ -7,6 +7,7 @@ pub mod frame_cache;
 pub mod min_pyramid;
 pub mod monitored_volume;
 pub mod point_cell_distance;
+pub mod probes;
 pub mod result;
 pub mod tiles;
 pub mod window;

@@ -97,18 +97,17 @@ impl MonitoredVolume {
 
     /// Eq. (11)'s answer from the scan's accumulators (principal frame: the point `p`, the nearest
     /// obstacle distance `best` and point `nearest`, the sum of unit vectors `sum` over `count`
-    /// pixels), with the unmonitored space and the statuses, in the world frame.
-    #[expect(clippy::too_many_arguments, reason = "the accumulators of eq. (11)")]
+    /// pixels), with the unmonitored space and the statuses, in the world frame. The unmonitored
+    /// space reads `margin` (metres) nearer than its boundary: under the capability rule the
+    /// centre of an unseen object may lie beyond it and its surface `c/2` nearer.
     pub fn finish(
         &self,
         world: &Pose,
         p: DVec3,
         rho: f64,
-        best: f64,
-        nearest: DVec3,
-        sum: DVec3,
-        count: u32,
+        (best, nearest, sum, count): (f64, DVec3, DVec3, u32),
         mode: Mode,
+        margin: f64,
     ) -> PointResult {
         let (mut bound, mut bound_normal) = (f64::INFINITY, DVec3::ZERO);
         for plane in &self.boundary {
@@ -118,6 +117,8 @@ impl MonitoredVolume {
                 bound_normal = plane.normal;
             }
         }
+        let surface = bound;
+        let bound = bound - margin;
         let cells_direction = match mode {
             Mode::Min => direction(p, nearest),
             Mode::All | Mode::Image => sum / count.max(1) as f64,
@@ -129,7 +130,7 @@ impl MonitoredVolume {
                 distance: bound.max(0.0),
                 direction: world.rotation * dir,
                 count,
-                nearest: Some(world.transform_point(p - bound_normal * bound)),
+                nearest: Some(world.transform_point(p - bound_normal * surface)),
                 status: Status::Unmonitored,
             };
         }
