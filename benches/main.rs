@@ -13,7 +13,7 @@ use depthgrid::engine::{Backend, Target};
 use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
 use depthgrid::frame::{Evidence, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
-use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions, load_points_csv};
+use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions};
 use depthgrid::remap::{DepthKind, RemapTable};
 use depthgrid::rig::Rig;
 use depthgrid::robot::synthetic::{arm_joint_names, arm_urdf, write_mesh_arm};
@@ -24,7 +24,8 @@ fn bundled_inputs() -> (Rig, Frame, Vec<ControlPoint>) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
     let rig = Rig::load(&dir.join("rig.toml")).expect("bundled rig");
     let frame = Frame::load_dir(&rig, &dir.join("frame")).expect("bundled frame");
-    let points = load_points_csv(&dir.join("points.csv")).expect("bundled points");
+    // The bundled points are on links: the scene's, resolved at the bundled joints.
+    let (_, _, points) = depthgrid::scene::bundled::scene();
     (rig, frame, points)
 }
 

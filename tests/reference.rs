@@ -1438,3 +1438,69 @@ fn mesh_robot_body_under_the_capability_rule_reads_real_unknown_space_not_its_ow
     assert!(after.len() >= 10, "only {} points on the robot", after.len());
     assert!(a > 0.03 && a > b + 0.025, "median clearance {a:.4} m with the rule, {b:.4} m without");
 }
+
+#[test]
+fn capability_rule_keeps_balls_behind_a_thin_rod_and_across_the_image_edge() {
+    // The probes' borders: a ball of size `c` hidden from the principal behind a rod thinner
+    // than `c` near it (the principal's own lateral probes land in the rod's shadow), and a ball
+    // across the principal image's edge (probes whose footprint leaves the image show nothing
+    // free). Exact sensors (`k = 0`) and the Kinect model, 2-4 cameras.
+    let c = depthgrid::rig::DEFAULT_DETECTION_CAPABILITY;
+    let radius = c / 2.0;
+    let mut rng = SplitMix64::new(0x0005_eed0_0174);
+    let (mut checked, mut failures, mut hidden) = (0, Vec::new(), 0);
+    for n in 0..16 {
+        let base = random_scene(&mut rng);
+        let mut rig = kinect_rig(&mut rng, 2 + n % 3);
+        if n % 4 < 2 {
+            rig = with_noise(rig, DepthNoise::EXACT);
+        }
+        let principal = rig.principal().clone();
+        let i = principal.intrinsics;
+        let eye = principal.world_from_camera.translation;
+        let rod = n % 2 == 0;
+        let (px, py) = if rod {
+            (rng.range(200.0, 440.0), rng.range(150.0, 330.0))
+        } else {
+            let x = if rng.below(2) == 0 { rng.range(0.0, 5.0) } else { i.width as f64 - 1.0 - rng.range(0.0, 5.0) };
+            (x, rng.range(60.0, 420.0))
+        };
+        let centre = world_at(&principal, px, py, rng.range(1.8, 3.0));
+        if base.distance_to_obstacles(centre) < radius + 0.03 {
+            continue;
+        }
+        let mut primitives = base.primitives.clone();
+        primitives.push(Primitive::obstacle(Sphere { centre, radius }));
+        if rod {
+            let at = eye + (centre - eye).normalize() * 0.9;
+            let across = principal.world_from_camera.rotation * DVec3::Y;
+            primitives.push(Primitive::obstacle(Capsule { a: at - across * 0.3, b: at + across * 0.3, radius: c / 4.0 }));
+        }
+        let scene = Scene::new(primitives);
+        if rod && !scene.visible_from(eye, centre + (eye - centre).normalize() * radius, 1e-3) {
+            hidden += 1;
+        }
+        let frame = scene.frame(&rig, |_, _| {});
+        let evidence = Evidence::new(&rig, &frame, RobotShadow::default());
+        let map = map(&rig);
+        let query = Query::new(&map);
+        let ball = Sphere { centre, radius };
+        for _ in 0..8 {
+            let p = centre + rng.unit_vector() * (radius + rng.range(0.01, 0.2));
+            let (u, v, z) = project(&principal, p);
+            if scene.distance_to_obstacles(p) <= 0.0 || !i.contains(u, v) || !(z > rig.grid.d_min + 0.05) {
+                continue;
+            }
+            let truth = ball.distance(p);
+            let (b_safe, _) = bounds(&rig, p, RHO);
+            let r = query.evaluate_point(&evidence, &point(p, RHO), &capability(Mode::All));
+            checked += 1;
+            if r.status == Status::Clear || r.distance > truth + b_safe {
+                failures.push(format!("scene {n} (rod {rod}) ball at {centre:.3}, point {p:.3}: ball at {truth:.4} + b_safe {b_safe:.4}, library {r:?}"));
+            }
+        }
+    }
+    println!("{checked} points near balls, {hidden} balls hidden from the principal behind a rod");
+    assert!(checked >= 40 && hidden >= 2, "{checked} points, {hidden} hidden balls");
+    assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
+}

@@ -3,26 +3,34 @@
 //! lies entirely in space no camera shows free.
 //!
 //! A gray cell that the secondary cameras leave confirmed is *discounted* when, for some camera
-//! `j` (the principal included) and some probe direction `e` among `j`'s `+x`, `-x`, `+y`, `-y`
-//! and `-z`, the cell translated by `(c/2) e` is entirely shown free by `j`, under the test a
-//! secondary's confirmation uses: the translated cell's 8 corners project inside `j`'s image, in
-//! front of it, and every pixel of their bounding box sees beyond their farthest depth (strictly,
-//! with the sensor's `k sigma` margin already in the evidence; an invalid pixel shows free only
-//! up to the hole rule's fill; a robot pixel to where the robot ends).
+//! `j` (the principal included) and some probe direction `e` of [`PROBES`] (`j`'s `+x`, `-x`,
+//! `+y`, `-y`, `-z` and their diagonals), the cell translated by `s e` is entirely shown free by
+//! `j`, under the test a secondary's confirmation uses: the translated cell's 8 corners project
+//! inside `j`'s image, in front of it, and every pixel of their bounding box sees beyond their
+//! farthest depth (strictly, with the sensor's `k sigma` margin already in the evidence; an
+//! invalid pixel shows free only up to the hole rule's fill; a robot pixel to where the robot
+//! ends, so a probe inside the robot discounts: the ball cannot overlap it). The shift is
+//! `s = c/2 - w_j`, `w_j` the diagonal of one of `j`'s pixels at the cell's farthest depth in `j`.
 //!
 //! **Why it is safe.** Let `B` be a closed ball of diameter `c`, centre `x`, that lies entirely in
-//! space no camera shows free. Each probe point `x + (c/2) e` lies in `B`, so no camera shows it
-//! free. A cell that holds `x`, translated by `(c/2) e`, holds `x + (c/2) e`: the translated cell
-//! is not entirely shown free by `j`, for every `j` and `e`, and the cell is kept. So every
-//! possible ball centre in a gray cell is in a kept cell, and a kept cell reports
+//! space no camera shows free. Each probe point `y = x + s e` lies in `B` at least `w_j` inside
+//! its surface, so the centre ray of the pixel of `j` that holds `y` (within half a diagonal of
+//! `y` across the ray) passes through `B` and meets it, or something in front, no deeper than
+//! `y`: that pixel does not see beyond `y`. A cell that holds `x`, translated by `s e`, holds `y`:
+//! the translated cell is not entirely shown free by `j`, for every `j` and `e`, and the cell is
+//! kept. So every possible ball centre in a gray cell is in a kept cell, and a kept cell reports
 //! `max(0, d - c/2)` (`d` the point-to-cell distance of eqs. (5)-(7)): the ball's surface may be
-//! up to `c/2` nearer than its centre. What the principal measures as a surface is not
-//! discounted and keeps its distance. A footprint partly outside `j`'s image or partly behind
-//! it shows nothing free, so the grid's borders never discount: a centre outside the grid is
-//! the unmonitored space's, reported `c/2` nearer as well.
+//! up to `c/2` nearer than its centre. (With `s = c/2` the probe point lies on the ball's surface,
+//! within a pixel of its silhouette, where the pixel's centre ray may miss the ball: the ball tests
+//! of `tests/reference.rs` then missed balls of exactly `c`.) What the principal measures as a
+//! surface is not discounted and keeps its distance. A footprint partly outside `j`'s image or
+//! behind it shows nothing free, so the grid's and images' borders never discount; a centre
+//! outside the grid is the unmonitored space's, reported `c/2` nearer as well, and a cell up to
+//! `c/2` outside the workspace still counts.
 //!
 //! What this gives up: parts of objects thinner than `c` (a cube's corners beyond its inscribed
-//! ball, a finger next to a hand) may sit in discounted cells.
+//! ball, a finger next to a hand) may sit in discounted cells; a camera whose pixel diagonal
+//! nears `c/2` at a cell's depth discounts nothing there.
 
 use glam::DVec3;
 
