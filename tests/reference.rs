@@ -1204,7 +1204,8 @@ impl CapabilityStats {
                 self.worst_nearer = self.worst_nearer.max(d - r.distance);
             }
             if !d_ref.is_some_and(|d| d <= r.distance + b_useful) {
-                self.nearer.push(format!("{what} point {p}: reference {d_ref:?}, b_useful {b_useful:.4}, library {r:?}"));
+                self.nearer
+                    .push(format!("{what} point {p}: reference {d_ref:?}, b_useful {b_useful:.4}, library {r:?}"));
             }
         } else if r.status != Status::Clear {
             self.failures.push(format!("{what} point {p}: status {r:?} (the cube is inside every view)"));
@@ -1216,7 +1217,11 @@ impl CapabilityStats {
             "{} points, {} obstacle: library farther than the reference by at most {:.4} m, nearer by at most {:.4} m",
             self.checked, self.obstacle, self.worst_farther, self.worst_nearer
         );
-        println!("{} points nearer than the reference by more than b_useful:\n{}", self.nearer.len(), self.nearer.join("\n"));
+        println!(
+            "{} points nearer than the reference by more than b_useful:\n{}",
+            self.nearer.len(),
+            self.nearer.join("\n")
+        );
         assert!(self.failures.is_empty(), "{} failures:\n{}", self.failures.len(), self.failures.join("\n"));
         assert!(
             self.nearer.len() as f64 <= max_nearer * self.checked as f64,
@@ -1258,11 +1263,18 @@ fn run_capability_scenes(seed: u64, scenes: &[usize], per_kind: usize, max_neare
                 || min.status != all.status
                 || (min.distance - all.distance).abs() > 1e-12 && min.distance != all.distance
             {
-                stats.failures.push(format!("scene {n} point {p}: modes differ: all {all:?} image {image:?} min {min:?}"));
+                stats
+                    .failures
+                    .push(format!("scene {n} point {p}: modes differ: all {all:?} image {image:?} min {min:?}"));
             }
             let off = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
-            if all.status == Status::Obstacle && off.status == Status::Obstacle && all.distance < off.distance - rig.detection_capability / 2.0 - 1e-9 {
-                stats.failures.push(format!("scene {n} point {p}: {all:?} nearer than c/2 less than without the rule {off:?}"));
+            if all.status == Status::Obstacle
+                && off.status == Status::Obstacle
+                && all.distance < off.distance - rig.detection_capability / 2.0 - 1e-9
+            {
+                stats
+                    .failures
+                    .push(format!("scene {n} point {p}: {all:?} nearer than c/2 less than without the rule {off:?}"));
             }
         }
     }
@@ -1400,7 +1412,10 @@ fn run_robot_capability_scenes(
         assert!(points >= per_scene / 2, "scene {n}: only {points} usable points");
     }
     let (b, a) = (median(before.clone()), median(after.clone()));
-    println!("clearance of {} points on the links (distance - depth inside): median {b:.4} m without the rule, {a:.4} m with it", after.len());
+    println!(
+        "clearance of {} points on the links (distance - depth inside): median {b:.4} m without the rule, {a:.4} m with it",
+        after.len()
+    );
     println!(
         "without the rule, {} of {} points much nearer than the eroded reference; with it, {}",
         off_stats.nearer.len(),
@@ -1474,7 +1489,11 @@ fn capability_rule_keeps_balls_behind_a_thin_rod_and_across_the_image_edge() {
         if rod {
             let at = eye + (centre - eye).normalize() * 0.9;
             let across = principal.world_from_camera.rotation * DVec3::Y;
-            primitives.push(Primitive::obstacle(Capsule { a: at - across * 0.3, b: at + across * 0.3, radius: c / 4.0 }));
+            primitives.push(Primitive::obstacle(Capsule {
+                a: at - across * 0.3,
+                b: at + across * 0.3,
+                radius: c / 4.0,
+            }));
         }
         let scene = Scene::new(primitives);
         if rod && !scene.visible_from(eye, centre + (eye - centre).normalize() * radius, 1e-3) {
@@ -1488,7 +1507,7 @@ fn capability_rule_keeps_balls_behind_a_thin_rod_and_across_the_image_edge() {
         for _ in 0..8 {
             let p = centre + rng.unit_vector() * (radius + rng.range(0.01, 0.2));
             let (u, v, z) = project(&principal, p);
-            if scene.distance_to_obstacles(p) <= 0.0 || !i.contains(u, v) || !(z > rig.grid.d_min + 0.05) {
+            if scene.distance_to_obstacles(p) <= 0.0 || !i.contains(u, v) || z <= rig.grid.d_min + 0.05 {
                 continue;
             }
             let truth = ball.distance(p);

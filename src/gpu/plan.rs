@@ -394,7 +394,14 @@ impl Plan {
         let nearest = DVec3::from(accum.nearest.map(f64::from));
         let sum = DVec3::from(accum.sum.map(f64::from));
         // The GPU path has no capability rule: no margin (an engine on it refuses the option).
-        self.volume.finish(&self.world_from_principal, prepared.p, point.rho, (best, nearest, sum, accum.count), mode, 0.0)
+        self.volume.finish(
+            &self.world_from_principal,
+            prepared.p,
+            point.rho,
+            (best, nearest, sum, accum.count),
+            mode,
+            0.0,
+        )
     }
 }
 

@@ -480,18 +480,25 @@ impl<'m> Query<'m> {
                         }
                         let column = Column { gx, gy, pixel: row + gx as usize };
                         let nearest = match &memo_tile {
-                            _ if options.capability_rule => {
-                                self.nearest_obstacle_capability(evidence, cache, column, &ray, (lo, hi), options, &mut judge)
-                            }
+                            _ if options.capability_rule => self.nearest_obstacle_capability(
+                                evidence,
+                                cache,
+                                column,
+                                &ray,
+                                (lo, hi),
+                                options,
+                                &mut judge,
+                            ),
                             Some((tile, cells)) => {
                                 let (x, y) = (gx as usize % TILE, gy as usize % TILE);
                                 let known = (tile.column(x, y), cells[y * TILE + x]);
-                                let nearest = self.nearest_obstacle_memoized(known, (gx, gy, start), &ray, lo, hi, &mut judge);
+                                let nearest =
+                                    self.nearest_obstacle_memoized(known, (gx, gy, start), &ray, lo, hi, &mut judge);
                                 nearest.map(|t| (t, ray.distance_at(t)))
                             }
                             None => {
-                                let nearest =
-                                    self.nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge);
+                                let nearest = self
+                                    .nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge);
                                 nearest.map(|t| (t, ray.distance_at(t)))
                             }
                         };
@@ -519,7 +526,6 @@ impl<'m> Query<'m> {
     /// [`Query::nearest_obstacle_depth`] through the frame's verdict memo (the options it serves,
     /// [`memoized`]): the same walk, cells read from the memo's bits, those not judged yet judged
     /// in runs first.
-    #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
     fn nearest_obstacle_memoized(
         &self,
         (m, cells): (ColumnVerdicts, ColumnCells),
@@ -719,7 +725,13 @@ impl<'m> Query<'m> {
 
     /// Whether gray `cell` is discounted by the capability rule's probes, through the frame's
     /// memo where it serves `options`.
-    fn is_discounted_cached(&self, evidence: &Evidence, cache: &FrameCache, cell: Cell, options: &QueryOptions) -> bool {
+    fn is_discounted_cached(
+        &self,
+        evidence: &Evidence,
+        cache: &FrameCache,
+        cell: Cell,
+        options: &QueryOptions,
+    ) -> bool {
         let Cell { gx, gy, gd } = cell;
         let memo = memoized(options);
         if memo && let Some(kept) = cache.kept.get(gx as usize, gy as usize, gd) {
@@ -829,9 +841,12 @@ impl<'m> Query<'m> {
             PrincipalView::Surface => true,
             PrincipalView::Free | PrincipalView::Robot => false,
             PrincipalView::Gray => {
-                !verdicts.contains(&Some(SecondaryVerdict::Clears))
-                    && !(options.capability_rule
-                        && self.probes.discounted(evidence, &cache, Cell { gx, gy, gd }, (near, far), options))
+                let cleared = verdicts.contains(&Some(SecondaryVerdict::Clears));
+                let discounted = || {
+                    options.capability_rule
+                        && self.probes.discounted(evidence, &cache, Cell { gx, gy, gd }, (near, far), options)
+                };
+                !(cleared || discounted())
             }
         };
         CellState { principal, verdicts, obstacle }

@@ -124,10 +124,10 @@ impl CellVerdicts {
     pub fn set_cleared(&self, x: usize, y: usize, g0: u32, g1: u32) {
         let (words, _, _) = self.slot(x, y, 0);
         let (w0, w1) = (g0 as usize / 64, g1 as usize / 64);
-        for w in w0..=w1 {
+        for (w, word) in words.iter().enumerate().take(w1 + 1).skip(w0) {
             let lo = if w == w0 { u64::MAX << (g0 % 64) } else { u64::MAX };
             let hi = if w == w1 { u64::MAX >> (63 - g1 % 64) } else { u64::MAX };
-            words[w].fetch_or(lo & hi, Ordering::Release);
+            word.fetch_or(lo & hi, Ordering::Release);
         }
     }
 
@@ -156,7 +156,7 @@ impl<'a> TileVerdicts<'a> {
     /// Column `(x, y)` of the tile (`x, y < TILE`).
     pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'a> {
         let at = 2 * self.words * (y * TILE + x);
-        let (known, confirmed) = (&self.bits[at..at + 2 * self.words]).split_at(self.words);
+        let (known, confirmed) = self.bits[at..at + 2 * self.words].split_at(self.words);
         ColumnVerdicts { known, confirmed }
     }
 }

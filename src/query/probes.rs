@@ -76,7 +76,14 @@ impl Probes {
 
     /// Whether gray `cell` (between principal depths `near` and `far`, metres) is discounted:
     /// some camera `options` lets speak shows one of its translations entirely free.
-    pub fn discounted(&self, evidence: &Evidence, cache: &FrameCache, cell: Cell, (near, far): (f64, f64), options: &QueryOptions) -> bool {
+    pub fn discounted(
+        &self,
+        evidence: &Evidence,
+        cache: &FrameCache,
+        cell: Cell,
+        (near, far): (f64, f64),
+        options: &QueryOptions,
+    ) -> bool {
         let i = &self.principal;
         let Cell { gx, gy, .. } = cell;
         let (x0, x1) = ((gx as f64 - 0.5 - i.cx) / i.fx, (gx as f64 + 0.5 - i.cx) / i.fx);
