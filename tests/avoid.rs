@@ -1,5 +1,7 @@
 //! The paper's experiment shortened (Sec. VIII): the arm avoids a person reaching into its
-//! hexagon and resumes its task, on the CPU engine with the bundled cameras at 30 Hz.
+//! hexagon and resumes its task, on the CPU engine with the bundled cameras at 30 Hz, under the
+//! detection-capability rule (README, deviation 17): without it every link point reads the
+//! sliver behind its own link and the arm flees its own body.
 
 use std::sync::Arc;
 
@@ -17,12 +19,17 @@ const MARGIN: f64 = 0.05;
 const RESUMED: f64 = 0.01;
 
 #[test]
-#[ignore = "fails: every link point reads its own link at clearance ~0 (see the branch report); the arm flees its own body"]
+#[ignore = "fails under the capability rule too: closest approach 0.198 m (margin held) but the task does not resume, \
+            tracking error 1.06 m after the withdrawal, peak repulsion 0.998 m/s (measured; Geometry \
+            shadow: 0.316 m, 1.38 m; Geometry with body padding 0: 0.252 m, 0.71 m)"]
 fn the_arm_avoids_the_person_and_resumes_its_task() {
     let rig = bundled::rig();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let mut source =
-        EngineSource { engine: Engine::cpu(map), shadow: RobotShadow::Free, options: QueryOptions::default() };
+    let mut source = EngineSource {
+        engine: Engine::cpu(map),
+        shadow: RobotShadow::Free,
+        options: QueryOptions { capability_rule: true, ..QueryOptions::default() },
+    };
     let scenario = Scenario::bundled(Timeline::SHORT);
     let run = run(&scenario, &rig, &mut source).unwrap();
     let s = run.summary(2.0);
