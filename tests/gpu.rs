@@ -754,3 +754,27 @@ fn robot_body_pass_with_too_many_hits_assumes_nothing_behind_the_entry() {
         assert_eq!(image.exit[centre], image.entry[centre], "exit = entry on overflow");
     }
 }
+
+#[test]
+fn the_gpu_path_refuses_the_capability_rule_it_does_not_have() {
+    // The GPU path computes the method without the detection-capability rule (README, deviation
+    // 17): an engine on it says so rather than answer a different function. The CPU answers.
+    use depthgrid::engine::{GpuDevice, Target};
+    let (rig, _, frame, mut rng) = gpu_common::random_case(0x17, 0.02, true);
+    let points = random_points(&rig, &mut rng, 4);
+    let map = std::sync::Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+    let options = QueryOptions { capability_rule: true, ..QueryOptions::default() };
+    for target in [Target::Cpu, Target::Twin, Target::Gpu(GpuDevice::from(gpu()))] {
+        let mut engine = target.engine(map.clone()).expect("an engine");
+        engine.new_frame(&frame, RobotShadow::default()).expect("the rig's own frame");
+        let got = engine.evaluate(&points, &options);
+        match (&target, got) {
+            (Target::Cpu, Ok(results)) => assert_eq!(results.len(), points.len()),
+            (Target::Cpu, Err(e)) => panic!("the CPU engine has the rule: {e}"),
+            (_, Err(depthgrid::Error::Option { option, message })) => {
+                assert!(option == "capability_rule" && message.contains("CPU"), "{option}: {message}")
+            }
+            (_, other) => panic!("{}: {other:?}", target.name()),
+        }
+    }
+}
