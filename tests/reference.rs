@@ -1523,3 +1523,31 @@ fn capability_rule_keeps_balls_behind_a_thin_rod_and_across_the_image_edge() {
     assert!(checked >= 40 && hidden >= 2, "{checked} points, {hidden} hidden balls");
     assert!(failures.is_empty(), "{} misses:\n{}", failures.len(), failures.join("\n"));
 }
+
+#[test]
+fn bundled_control_points_on_the_links_read_beyond_their_own_surface_under_the_capability_rule() {
+    // The bundled scene without noise, the arm's body from its URDF. Without the rule every point
+    // reads the sliver behind its own link: clearance (distance - link radius) -2 to -4 mm. With
+    // it, measured: 4.8 mm (cp4, the nearest unknown space then lies at the next link) to 13 cm
+    // (cp0), median 2.0 cm.
+    let b = bundled();
+    let posed = b.scene.robot.clone().expect("the bundled arm");
+    let frame = b.images.frame(&b.rig, true).with_robot_body(&b.rig, &posed);
+    let evidence = Evidence::new(&b.rig, &frame, RobotShadow::Geometry);
+    let query = Query::new(&b.map);
+    let specs = depthgrid::scene::bundled::point_set().points;
+    let mut clearances = Vec::new();
+    for (cp, spec) in b.points.iter().zip(&specs) {
+        assert_eq!(cp.id, spec.id);
+        let radius = spec.radius.expect("the bundled points have their link's radius");
+        let off = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &options(Mode::All, false));
+        let on = query.evaluate_point(&evidence, &point(cp.position, cp.rho), &capability(Mode::All));
+        println!("{}: without {} | with {}", cp.id, describe(&off), describe(&on));
+        assert!(off.distance - radius < 0.0, "{}: without the rule it reads the sliver behind its link", cp.id);
+        assert_eq!(on.status, Status::Obstacle, "{}", cp.id);
+        clearances.push(on.distance - radius);
+    }
+    println!("clearances with the rule: {clearances:.4?}");
+    assert!(clearances.iter().all(|&c| c > 0.0), "{clearances:?}");
+    assert!(median(clearances.clone()) > 0.015, "{clearances:?}");
+}
