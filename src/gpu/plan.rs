@@ -139,6 +139,13 @@ impl Plan {
         self.principal.width * self.principal.height
     }
 
+    /// The secondary cameras as `query.wgsl` reads them (uniform).
+    pub fn query_secondaries(&self) -> QuerySecondaries {
+        let mut q = QuerySecondaries::default();
+        q.cameras[..self.secondaries.len()].copy_from_slice(&self.secondaries);
+        q
+    }
+
     /// The evidence pass's parameters for a frame with `has_robot[k]` per camera: the exit
     /// depths count under [`RobotShadow::Geometry`] only, so that the pass's robot end
     /// `max(exit, entry + thickness)` (or infinity for a secondary under `Free`) is

@@ -49,7 +49,7 @@ impl FrameCache {
             .collect();
         FrameCache {
             evidence: evidence.id(),
-            tiles: TileState::new(evidence, TileGrid::new(width, height), map.grid()),
+            tiles: TileState::new(TileGrid::new(width, height), map.grid()),
             free_minima,
             principal_free: OnceLock::new(),
             size: (width, height),
