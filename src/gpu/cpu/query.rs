@@ -259,7 +259,8 @@ impl QueryBindings<'_> {
                 }
                 searching = false;
             } else {
-                searching = first > 0 && first - 1 >= to;
+                // The WGSL's `first > 0u && first - 1u >= to`, the same on unsigned cells.
+                searching = first > to;
             }
             c = first.wrapping_sub(1);
         }
