@@ -19,12 +19,16 @@ const MARGIN: f64 = 0.05;
 const RESUMED: f64 = 0.01;
 
 #[test]
-#[ignore = "fails: every link point reads the unseen sliver behind its own link (~5 cm, its radius), so the \
-            repulsion is saturated from the start and the arm flees its own body; needs the thin-unknown-space rule"]
+#[ignore = "fails under the capability rule too (measured): closest approach 0.254 m, margin held, but the link \
+            points still read 4-20 cm and the end effector 1.4-6.5 cm (its own radius 4 cm) from real unseen space \
+            around the arm, under the sigmoid's midpoint rho/2 = 0.2 m: repulsion 0.56-1.0 m/s from the start, the \
+            arm reacts before the person reaches and its tracking error is still 0.9 m after the withdrawal"]
 fn the_arm_avoids_the_person_and_resumes_its_task() {
     let rig = bundled::rig();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let mut source = MonitorSource::new(&rig, map, Target::Cpu, QueryOptions::default()).unwrap();
+    let mut source =
+        MonitorSource::new(&rig, map, Target::Cpu, QueryOptions { capability_rule: true, ..QueryOptions::default() })
+            .unwrap();
     let scenario = Scenario::bundled(Timeline::SHORT);
     let run = run(&scenario, &rig, &mut source).unwrap();
     let s = run.summary(2.0);
