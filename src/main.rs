@@ -50,6 +50,9 @@ enum Command {
         /// With --avoid: the folder for avoid.png and avoid.csv.
         #[arg(long, default_value = "avoid", requires = "avoid")]
         out: PathBuf,
+        /// With --avoid: the distances under the capability rule (see `eval --capability-rule`).
+        #[arg(long, requires = "avoid")]
+        capability_rule: bool,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -119,6 +122,11 @@ struct EvalArgs {
     /// Robot thickness behind a robot pixel for `--robot-shadow thickness` (metres).
     #[arg(long, default_value_t = 0.15)]
     thickness: f64,
+    /// Unseen space counts only where a ball of the rig's detection capability fits (README,
+    /// deviation 17): points next to the robot stop reading the sliver behind their own link.
+    /// CPU only for now: `auto` then runs on the CPU, `gpu` is an error.
+    #[arg(long)]
+    capability_rule: bool,
     /// Where the query runs: a hardware GPU if there is one (auto), a GPU adapter, or the CPU.
     #[arg(long, default_value = "auto")]
     backend: Backend,
@@ -208,9 +216,12 @@ fn main() -> ExitCode {
         avoid: false,
         short: false,
         out: PathBuf::from("avoid"),
+        capability_rule: false,
     };
     let result = match cli.command.unwrap_or(default) {
-        Command::Demo { avoid: true, short, out, backend, .. } => demo_avoid(&out, short, backend),
+        Command::Demo { avoid: true, short, out, backend, capability_rule, .. } => {
+            demo_avoid(&out, short, backend, capability_rule)
+        }
         Command::Demo { scene, backend, .. } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
         Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
@@ -374,6 +385,12 @@ fn load(rig: &Path, frames: &Path, points: &Path, map: Option<&Path>) -> Result<
 }
 
 /// An engine on the device `backend` picks, saying on stderr which and why.
+/// The backend to run on: the capability rule is the CPU path's alone for now, so `auto` runs it
+/// on the CPU (an explicit `gpu` is refused by the engine, with the reason).
+fn backend_for(backend: Backend, capability_rule: bool) -> Backend {
+    if capability_rule && backend == Backend::Auto { Backend::Cpu } else { backend }
+}
+
 fn engine(map: &Arc<DepthGridMap>, backend: Backend) -> Result<Engine> {
     let choice = Target::choose(backend)?;
     eprintln!("depthgrid: {}", choice.reason);
@@ -395,6 +412,8 @@ struct OptionsJson {
     mode: Mode,
     confirmation: Confirmation,
     principal_only: bool,
+    /// Whether unseen space counts only where a ball of `detection_capability` fits.
+    capability_rule: bool,
     robot_shadow: RobotShadow,
     /// Per camera, its depth noise `sigma(z) = a + b z^2` and the margin `k sigma`.
     sensors: Vec<SensorJson>,
@@ -479,9 +498,10 @@ fn eval(args: &EvalArgs) -> Result<()> {
             ConfirmationArg::Printed => Confirmation::Printed,
         },
         principal_only: args.principal_only,
+        capability_rule: args.capability_rule,
         ..QueryOptions::default()
     };
-    let mut engine = engine(&l.map, args.backend)?;
+    let mut engine = engine(&l.map, backend_for(args.backend, args.capability_rule))?;
     let t = Instant::now();
     engine.new_frame(&l.frame, shadow)?;
     let evidence_ms = ms(t.elapsed());
@@ -497,6 +517,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
                 mode: options.mode,
                 confirmation: options.confirmation,
                 principal_only: options.principal_only,
+                capability_rule: options.capability_rule,
                 robot_shadow: shadow,
                 sensors: l
                     .rig()
@@ -671,21 +692,23 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
 
 /// `depthgrid demo --avoid`: the simulated experiment on the bundled scene, its summary printed,
 /// its plot and CSV written to `out`.
-fn demo_avoid(out: &Path, short: bool, backend: Backend) -> Result<()> {
+fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool) -> Result<()> {
     use depthgrid::scene::avoid::{MonitorSource, Scenario, Timeline, run};
     let rig = depthgrid::scene::bundled::rig();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let choice = Target::choose(backend)?;
+    let choice = Target::choose(backend_for(backend, capability_rule))?;
     let scenario = Scenario::bundled(if short { Timeline::SHORT } else { Timeline::FULL });
     println!(
         "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own clocks, \
-         the distances from the monitor on {}",
+         the distances from the monitor on {}{}",
         scenario.timeline.end,
         scenario.control_dt * 1e3,
         scenario.camera_dt * 1e3,
-        choice.target.describe()
+        choice.target.describe(),
+        if capability_rule { ", under the capability rule" } else { "" }
     );
-    let mut source = MonitorSource::new(&rig, map, choice.target, QueryOptions::default())?;
+    let options = QueryOptions { capability_rule, ..QueryOptions::default() };
+    let mut source = MonitorSource::new(&rig, map, choice.target, options)?;
     let started = Instant::now();
     let result = run(&scenario, &rig, &mut source)?;
     let deadline_ms = scenario.control_dt * 1e3;

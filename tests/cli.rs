@@ -71,6 +71,39 @@ fn eval_json_keeps_its_keys() {
     }
 }
 
+/// `eval --capability-rule` (CPU only for now): the option in the JSON; on the bundled noisy
+/// frame every link point's clearance is below 0 without the rule (the sliver behind its own
+/// link; measured -5.4 to -2.5 mm) and their median above 1 cm with it (measured 1.9 cm, from
+/// 0.8 mm to 14 cm); `--backend gpu` refused with the option's name.
+#[test]
+fn eval_capability_rule() {
+    let b = bundled();
+    let (rig, frames, points) = (b.join("rig.toml"), b.join("frame"), b.join("points.csv"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["eval", "--rig", rig.to_str().unwrap(), "--frames", frames.to_str().unwrap(), "--json"];
+        args.extend(["--points", points.to_str().unwrap()]);
+        args.extend(extra);
+        depthgrid(&args)
+    };
+    let parse = |out: &str| serde_json::from_str::<serde_json::Value>(out).expect("JSON");
+    let (ok, off, err) = run(&["--backend", "cpu"]);
+    assert!(ok, "{err}");
+    let (ok, on, err) = run(&["--capability-rule"]);
+    assert!(ok, "{err}");
+    let (off, on) = (parse(&off), parse(&on));
+    assert_eq!(off["options"]["capability_rule"], false);
+    assert_eq!(on["options"]["capability_rule"], true);
+    assert!(on["backend"].as_str().unwrap().starts_with("cpu"), "{}", on["backend"]);
+    let clearances =
+        |j: &serde_json::Value| -> Vec<f64> { (0..9).map(|i| j["points"][i]["clearance"].as_f64().unwrap()).collect() };
+    assert!(clearances(&off).iter().all(|&c| c < 0.0), "{:?}", clearances(&off));
+    let mut with = clearances(&on);
+    with.sort_by(f64::total_cmp);
+    assert!(with[4] > 0.01, "median clearance under the rule: {with:?}");
+    let (ok, _, err) = run(&["--capability-rule", "--backend", "gpu"]);
+    assert!(!ok && err.contains("capability_rule"), "{err}");
+}
+
 #[test]
 fn eval_follows_the_joints_of_the_frames_folder() {
     let b = bundled();
