@@ -121,8 +121,8 @@ pub fn urdf(bytes: &[u8]) -> Result<()> {
     assert_eq!(posed.triangle_count(), model.triangle_count(), "triangles lost in the pose");
     assert_eq!(posed.link_names().len(), model.link_names().count(), "links lost in the pose");
     let body = render_body(&posed, &fuzz_camera());
-    assert_eq!(body.entry.len(), 16 * 12, "pixel count");
-    for (p, (entry, exit)) in body.entry.iter().zip(&body.exit).enumerate() {
+    assert_eq!(body.entry().len(), 16 * 12, "pixel count");
+    for (p, (entry, exit)) in body.entry().iter().zip(body.exit()).enumerate() {
         assert!(entry.is_finite() && exit.is_finite() && 0.0 <= *entry && entry <= exit, "pixel {p}: {entry}, {exit}");
     }
     Ok(())

@@ -684,12 +684,13 @@ fn errors_are_typed() {
 /// hit with an entry or exit more than `tolerance` apart (`depth`); and the pixels hit.
 fn body_differences(a: &BodyImage, b: &BodyImage, tolerance: f32) -> (usize, usize, usize) {
     let (mut coverage, mut depth, mut hit) = (0, 0, 0);
-    for p in 0..a.entry.len() {
-        let (ha, hb) = (a.entry[p] > 0.0, b.entry[p] > 0.0);
+    for p in 0..a.entry().len() {
+        let (ha, hb) = (a.entry()[p] > 0.0, b.entry()[p] > 0.0);
         hit += ha as usize;
         if ha != hb {
             coverage += 1;
-        } else if !((a.entry[p] - b.entry[p]).abs() <= tolerance && (a.exit[p] - b.exit[p]).abs() <= tolerance) {
+        } else if !((a.entry()[p] - b.entry()[p]).abs() <= tolerance && (a.exit()[p] - b.exit()[p]).abs() <= tolerance)
+        {
             depth += 1;
         }
     }
@@ -740,7 +741,10 @@ fn gpu_robot_body_equals_twin_and_the_cpu_rasterizer() {
         let input = BodyInput::new(&posed, &camera);
         let twin = depthgrid::gpu::cpu::robot_body::robot_body_image(&input);
         let on_gpu = body.render(&posed, &camera).expect("the GPU render");
-        assert!(on_gpu.entry.iter().chain(&on_gpu.exit).all(|z| z.is_finite()), "seed {seed}: a pixel left unwritten");
+        assert!(
+            on_gpu.entry().iter().chain(on_gpu.exit()).all(|z| z.is_finite()),
+            "seed {seed}: a pixel left unwritten"
+        );
         let cpu = render_body(&posed, &camera);
         let (c, d, hit) = body_differences(&on_gpu, &twin, 1e-5);
         eprintln!("seed {seed}: {hit} pixels hit; GPU against twin: {c} coverage, {d} depth differences");
@@ -788,10 +792,10 @@ fn robot_body_pass_with_too_many_hits_assumes_nothing_behind_the_entry() {
     let twin = depthgrid::gpu::cpu::robot_body::robot_body_image(&BodyInput::new(&posed, &camera));
     let on_gpu = GpuRobotBody::from_context(gpu()).unwrap().render(&posed, &camera).unwrap();
     let centre = 12 * 32 + 16;
-    assert!((cpu.entry[centre] - 0.99).abs() < 1e-6 && (cpu.exit[centre] - 1.01).abs() < 1e-6);
+    assert!((cpu.entry()[centre] - 0.99).abs() < 1e-6 && (cpu.exit()[centre] - 1.01).abs() < 1e-6);
     for image in [&twin, &on_gpu] {
-        assert!((image.entry[centre] - 0.99).abs() < 1e-5, "entry {}", image.entry[centre]);
-        assert_eq!(image.exit[centre], image.entry[centre], "exit = entry on overflow");
+        assert!((image.entry()[centre] - 0.99).abs() < 1e-5, "entry {}", image.entry()[centre]);
+        assert_eq!(image.exit()[centre], image.entry()[centre], "exit = entry on overflow");
     }
 }
 

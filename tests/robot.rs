@@ -510,7 +510,7 @@ fn compare(body: &BodyImage, reference: &Reference, what: &str) -> (usize, usize
             aside += 1;
             continue;
         }
-        let (e, x) = (body.entry[p] as f64, body.exit[p] as f64);
+        let (e, x) = (body.entry()[p] as f64, body.exit()[p] as f64);
         if entry > 0.0 {
             covered += 1;
         }
@@ -548,7 +548,7 @@ fn the_arm_rasterized_equals_the_brute_force_ray_caster_in_random_poses() {
         let (c, a) = compare(&body, &brute_force(&posed, &cam), &format!("seed {seed}"));
         covered += c;
         aside += a;
-        stretches += (0..body.entry.len()).filter(|&p| body.exit[p] > body.entry[p] + 0.01).count();
+        stretches += (0..body.entry().len()).filter(|&p| body.exit()[p] > body.entry()[p] + 0.01).count();
     }
     eprintln!("arm: {covered} pixels covered, {aside} near an edge set aside, {stretches} with a stretch > 1 cm");
     assert!(covered > 5_000 && stretches > 3_000, "the arm must be well in view");
@@ -578,7 +578,7 @@ fn the_result_does_not_depend_on_the_thread_count() {
     let posed = m.pose(&Pose::IDENTITY, &random_arm_joints(6, 2.0, &mut rng)).unwrap();
     let cam = camera(320, 240, 300.0, DVec3::new(1.5, -1.0, 1.0), DVec3::Z * 0.5);
     let one = render_body_with_threads(&posed, &cam, 1);
-    assert!(one.entry.iter().filter(|&&e| e > 0.0).count() > 2_000);
+    assert!(one.entry().iter().filter(|&&e| e > 0.0).count() > 2_000);
     for threads in [2, 3, 7] {
         assert!(render_body_with_threads(&posed, &cam, threads) == one, "{threads} threads");
     }
@@ -599,7 +599,7 @@ fn cameras_rendered_at_once_equal_each_rendered_alone() {
                 renderer.render_cameras(&posed, &cameras[..count], &mut images[..count]);
                 for (k, camera) in cameras[..count].iter().enumerate() {
                     let alone = render_body_with_threads(&posed, camera, 1);
-                    assert!(alone.entry.iter().any(|&e| e > 0.0), "camera {k} sees the arm");
+                    assert!(alone.entry().iter().any(|&e| e > 0.0), "camera {k} sees the arm");
                     assert!(images[k] == alone, "{threads} threads, frame {frame}, {count} cameras: camera {k}");
                 }
             }
@@ -637,7 +637,7 @@ fn a_sphere_lies_between_the_true_sphere_and_the_tessellation_bound() {
                 let disc = b * b - a * c;
                 (disc > 0.0).then(|| ((-b - disc.sqrt()) / a, (-b + disc.sqrt()) / a))
             };
-            let (e, x) = (body.entry[p] as f64, body.exit[p] as f64);
+            let (e, x) = (body.entry()[p] as f64, body.exit()[p] as f64);
             match (span(r), span(inner)) {
                 (None, _) => {
                     assert_eq!((e, x), (0.0, 0.0), "pixel ({u}, {v}) misses the true sphere");
@@ -730,17 +730,17 @@ fn a_gap_between_two_links_stays_a_gap_and_touching_or_overlapping_links_are_one
     for (slide, exit) in [(0.0, 1.2), (-0.2, 1.4), (-0.3, 1.3), (-0.2 + 2e-6, 1.4 + 2e-6)] {
         let posed = m.pose(&Pose::IDENTITY, &slides(&[slide])).unwrap();
         let body = render_body(&posed, &cam);
-        assert!((body.entry[centre] as f64 - 1.0).abs() < 1e-6, "slide {slide}: entry {}", body.entry[centre]);
+        assert!((body.entry()[centre] as f64 - 1.0).abs() < 1e-6, "slide {slide}: entry {}", body.entry()[centre]);
         assert!(
-            (body.exit[centre] as f64 - exit).abs() < 1e-6,
+            (body.exit()[centre] as f64 - exit).abs() < 1e-6,
             "slide {slide}: exit {} against {exit}",
-            body.exit[centre]
+            body.exit()[centre]
         );
         compare(&body, &brute_force(&posed, &cam), &format!("slide {slide}"));
     }
     // A gap of 2e-6 m is touching (within TOUCH_M); a gap of 1 mm stays a gap.
     let posed = m.pose(&Pose::IDENTITY, &slides(&[-0.2 + 1e-3])).unwrap();
-    assert!((render_body(&posed, &cam).exit[centre] as f64 - 1.2).abs() < 1e-6);
+    assert!((render_body(&posed, &cam).exit()[centre] as f64 - 1.2).abs() < 1e-6);
 }
 
 #[test]
@@ -755,8 +755,8 @@ fn a_joint_moved_between_two_frames_moves_the_body() {
     let first = render_body(&m.pose(&Pose::IDENTITY, &slides(&[0.0])).unwrap(), &cam);
     let second = render_body(&m.pose(&Pose::IDENTITY, &slides(&[0.3])).unwrap(), &cam);
     let centre = (36 * 96 + 48) as usize;
-    assert!((first.entry[centre] as f64 - 1.0).abs() < 1e-6 && (first.exit[centre] as f64 - 1.3).abs() < 1e-6);
-    assert!((second.entry[centre] as f64 - 1.3).abs() < 1e-6, "pushed back by 0.3 m along z");
+    assert!((first.entry()[centre] as f64 - 1.0).abs() < 1e-6 && (first.exit()[centre] as f64 - 1.3).abs() < 1e-6);
+    assert!((second.entry()[centre] as f64 - 1.3).abs() < 1e-6, "pushed back by 0.3 m along z");
     let mut moved = m.pose(&Pose::IDENTITY, &slides(&[0.0])).unwrap();
     assert!(moved.contains(DVec3::new(0.0, 0.0, 1.1)));
     moved = m.pose(&Pose::IDENTITY, &slides(&[0.3])).unwrap();
@@ -799,7 +799,7 @@ fn boxes_crossing_the_camera_plane_and_around_the_camera_equal_the_exact_slabs()
                 if !camera_inside && expected.0 == NEAR_M {
                     continue; // cut by the near plane: the ray starts inside the clipped box
                 }
-                let (e, x) = (body.entry[p] as f64, body.exit[p] as f64);
+                let (e, x) = (body.entry()[p] as f64, body.exit()[p] as f64);
                 assert!(
                     (e - expected.0).abs() < 1e-6 && (x - expected.1).abs() < 1e-6,
                     "({u}, {v}): entry {e} exit {x} against {expected:?}"
@@ -818,9 +818,9 @@ fn an_open_mesh_is_a_surface_only() {
     let posed = m.pose(&Pose::IDENTITY, &none()).unwrap();
     let cam = forward_camera(64, 48, 60.0);
     let body = render_body(&posed, &cam);
-    let covered = (0..body.entry.len()).filter(|&p| body.entry[p] > 0.0).count();
+    let covered = (0..body.entry().len()).filter(|&p| body.entry()[p] > 0.0).count();
     assert!(covered > 100);
-    assert!(body.entry.iter().zip(&body.exit).all(|(e, x)| e == x), "nothing assumed behind an open surface");
+    assert!(body.entry().iter().zip(body.exit()).all(|(e, x)| e == x), "nothing assumed behind an open surface");
     assert!(!posed.contains(DVec3::new(0.0, 0.0, 1.1)));
     compare(&body, &brute_force(&posed, &cam), "open box");
 }

@@ -86,7 +86,7 @@ fn the_body_follows_a_joint_moved_between_two_frames() {
         let posed = posed_arm(q);
         // Each frame carries the body at its own joints.
         for (c, f) in rig.cameras.iter().zip(&frame.cameras) {
-            assert_eq!(f.robot_exit.as_ref().unwrap().metres, render_body(&posed, c).exit, "{}", c.name);
+            assert_eq!(f.robot_exit.as_ref().unwrap().metres, render_body(&posed, c).exit(), "{}", c.name);
         }
         engine.new_frame(frame, RobotShadow::Geometry).unwrap();
         let robot_pixels = engine.evidence().unwrap().kinds()[0].iter().filter(|k| **k == PixelKind::Robot).count();

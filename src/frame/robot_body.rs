@@ -18,8 +18,9 @@ impl Frame {
     /// rig's robot posed at this frame's joint positions), in place of any robot images.
     pub fn with_robot_body(mut self, rig: &Rig, robot: &PosedRobot) -> Frame {
         for (body, f) in render_bodies(robot, &rig.cameras).into_iter().zip(&mut self.cameras) {
-            f.robot = DepthImage::from_metres(body.width, body.height, body.entry);
-            f.robot_exit = DepthImage::from_metres(body.width, body.height, body.exit);
+            let (width, height, entry, exit) = body.into_parts();
+            f.robot = DepthImage::from_metres(width, height, entry);
+            f.robot_exit = DepthImage::from_metres(width, height, exit);
         }
         self
     }

@@ -48,7 +48,7 @@ impl GpuRobotBody {
         let input = BodyInput::new(robot, camera);
         let pixels = input.params.width as usize * input.params.height as usize;
         if pixels == 0 {
-            return Ok(BodyImage { width: input.params.width, height: input.params.height, ..BodyImage::default() });
+            return Ok(BodyImage::from_parts(input.params.width, input.params.height, Vec::new(), Vec::new()));
         }
         let (device, queue) = (&self.device, &self.queue);
         let (pass, limits, poison) = (&mut self.pass, &self.limits, self.poison);
@@ -64,11 +64,11 @@ impl GpuRobotBody {
         })??;
         self.readback.resize(pixels, [0.0; 2]);
         read_back(device, &self.pass.staging, submission, &mut self.readback, self.timeout, "reading the robot body")?;
-        Ok(BodyImage {
-            width: input.params.width,
-            height: input.params.height,
-            entry: self.readback.iter().map(|b| b[0]).collect(),
-            exit: self.readback.iter().map(|b| b[1]).collect(),
-        })
+        Ok(BodyImage::from_parts(
+            input.params.width,
+            input.params.height,
+            self.readback.iter().map(|b| b[0]).collect(),
+            self.readback.iter().map(|b| b[1]).collect(),
+        ))
     }
 }

@@ -45,9 +45,9 @@ impl RobotRenderer for UrdfRenderer {
 
     fn render_body(&self, joints: &JointState, camera: usize) -> Result<Option<(DepthImage, Option<DepthImage>)>> {
         let posed = self.robot.pose(joints)?;
-        let body = render_body(&posed, &self.cameras[camera]);
-        let image = |metres| DepthImage { width: body.width, height: body.height, metres };
-        Ok(Some((image(body.entry.clone()), Some(image(body.exit.clone())))))
+        let (width, height, entry, exit) = render_body(&posed, &self.cameras[camera]).into_parts();
+        let image = |metres| DepthImage { width, height, metres };
+        Ok(Some((image(entry), Some(image(exit)))))
     }
 }
 

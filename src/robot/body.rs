@@ -44,12 +44,46 @@ const NARROW_PX: i32 = 4;
 
 /// Per pixel (row-major), camera-frame depths (metres) where the pixel's ray enters the robot and
 /// where it leaves the first stretch inside it; 0 where the ray misses the robot. `exit >= entry`.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Read-only outside the renderers: a [`BodyRenderer`] rendering into an image it rendered before
+/// clears only what it wrote then, which holds because nothing else writes the depths.
+#[derive(Clone, Debug, Default)]
 pub struct BodyImage {
     pub width: u32,
     pub height: u32,
-    pub entry: Vec<f32>,
-    pub exit: Vec<f32>,
+    entry: Vec<f32>,
+    exit: Vec<f32>,
+    /// Per row, the columns `[lo, hi)` that may be non-zero; empty when not known (clear all).
+    written: Vec<[u32; 2]>,
+}
+
+impl PartialEq for BodyImage {
+    /// The same size and depths; what the renderer knows of them does not count.
+    fn eq(&self, o: &Self) -> bool {
+        (self.width, self.height) == (o.width, o.height) && self.entry == o.entry && self.exit == o.exit
+    }
+}
+
+impl BodyImage {
+    /// An image from its depths (row-major, `width * height` each).
+    pub(crate) fn from_parts(width: u32, height: u32, entry: Vec<f32>, exit: Vec<f32>) -> BodyImage {
+        debug_assert!(entry.len() == width as usize * height as usize && exit.len() == entry.len());
+        BodyImage { width, height, entry, exit, written: Vec::new() }
+    }
+
+    /// Where each pixel's ray enters the robot (metres, 0: misses it).
+    pub fn entry(&self) -> &[f32] {
+        &self.entry
+    }
+
+    /// Where each pixel's ray leaves the first stretch inside the robot (metres, 0: misses it).
+    pub fn exit(&self) -> &[f32] {
+        &self.exit
+    }
+
+    /// `(width, height, entry, exit)`.
+    pub fn into_parts(self) -> (u32, u32, Vec<f32>, Vec<f32>) {
+        (self.width, self.height, self.entry, self.exit)
+    }
 }
 
 /// One ray-triangle crossing: depth (metres), +1 entry, -1 exit, 0 surface of an open shell.
@@ -202,6 +236,13 @@ impl BodyRenderer {
     pub fn render(&mut self, robot: &PosedRobot, camera: &Camera, image: &mut BodyImage) {
         let k = &camera.intrinsics;
         let (width, height) = (k.width as usize, k.height as usize);
+        // What the last render wrote is known only in an image of this size that it made.
+        let known = image.written.len() == height && (image.width, image.height) == (k.width, k.height);
+        let mut written = std::mem::take(&mut image.written);
+        if !known {
+            written.clear();
+        }
+        written.resize(height, [0, width as u32]);
         image.width = k.width;
         image.height = k.height;
         image.entry.resize(width * height, 0.0);
@@ -271,20 +312,33 @@ impl BodyRenderer {
         let buckets = &self.buckets;
         let hits: usize = buckets.iter().flatten().map(Vec::len).sum();
         let work = Mutex::new(
-            image.entry.chunks_mut(BAND_ROWS * width).zip(image.exit.chunks_mut(BAND_ROWS * width)).enumerate(),
+            image
+                .entry
+                .chunks_mut(BAND_ROWS * width)
+                .zip(image.exit.chunks_mut(BAND_ROWS * width))
+                .zip(written.chunks_mut(BAND_ROWS))
+                .enumerate(),
         );
         let resolve = &|scratch: &mut BandScratch| loop {
             let next = work.lock().expect("band queue").next();
-            let Some((band, (entry, exit))) = next else { break };
-            entry.fill(0.0);
-            exit.fill(0.0);
+            let Some((band, ((entry, exit), written))) = next else { break };
+            // Only the columns the last render may have written are cleared.
+            for (r, span) in written.iter_mut().enumerate() {
+                let row = r * width..(r + 1) * width;
+                let (lo, hi) = (span[0] as usize, span[1] as usize);
+                if lo < hi {
+                    entry[row.clone()][lo..hi].fill(0.0);
+                    exit[row][lo..hi].fill(0.0);
+                }
+                *span = [0, 0];
+            }
             let mut lists = [&[][..]; 64];
             let mut n = 0;
             for list in buckets.iter().filter_map(|b| b.get(band)).filter(|l| !l.is_empty()) {
                 lists[n] = list;
                 n += 1;
             }
-            resolve_band(&lists[..n], width, entry, exit, scratch);
+            resolve_band(&lists[..n], width, entry, exit, written, scratch);
         };
         let helpers = if hits >= PARALLEL_MIN { threads.min(bands) - 1 } else { 0 };
         std::thread::scope(|s| {
@@ -295,6 +349,8 @@ impl BodyRenderer {
             }
             resolve(mine);
         });
+        drop(work);
+        image.written = written;
     }
 }
 
@@ -446,8 +502,15 @@ struct BandScratch {
 }
 
 /// Sorts a band's hits (from each thread's list) by pixel, counting sort over the columns each
-/// row was hit in, and resolves each pixel's stretch.
-fn resolve_band(lists: &[&[BandHit]], width: usize, entry: &mut [f32], exit: &mut [f32], scratch: &mut BandScratch) {
+/// row was hit in, and resolves each pixel's stretch; `written` gets each row's columns hit.
+fn resolve_band(
+    lists: &[&[BandHit]],
+    width: usize,
+    entry: &mut [f32],
+    exit: &mut [f32],
+    written: &mut [[u32; 2]],
+    scratch: &mut BandScratch,
+) {
     let rows = entry.len() / width;
     let mut row_lo = [usize::MAX; BAND_ROWS];
     let mut row_hi = [0; BAND_ROWS];
@@ -465,6 +528,9 @@ fn resolve_band(lists: &[&[BandHit]], width: usize, entry: &mut [f32], exit: &mu
     for r in 0..rows {
         let span = if row_lo[r] <= row_hi[r] { row_hi[r] - row_lo[r] + 1 } else { 0 };
         row_base[r + 1] = row_base[r] + span;
+        if span > 0 {
+            written[r] = [row_lo[r] as u32, (row_hi[r] + 1) as u32];
+        }
     }
     let local = |key: u32| {
         let r = (key >> ROW_SHIFT) as usize;

@@ -82,8 +82,9 @@ impl ArmScene {
 
     /// The robot's body in camera `k` at `q`, from its URDF: entry and exit depths.
     pub fn robot(&self, k: usize, q: [f64; 7]) -> (DepthImage, Option<DepthImage>) {
-        let body = render_body(&depthgrid::scene::bundled::posed_arm(q), &self.rig.cameras[k]);
-        (self.image(body.entry, k), Some(self.image(body.exit, k)))
+        let (_, _, entry, exit) =
+            render_body(&depthgrid::scene::bundled::posed_arm(q), &self.rig.cameras[k]).into_parts();
+        (self.image(entry, k), Some(self.image(exit, k)))
     }
 }
 

@@ -104,10 +104,10 @@ pub fn robot_body_image(input: &crate::gpu::pass::robot_body::BodyInput) -> crat
     let p = &input.params;
     let mut body = vec![[f32::NAN; 2]; p.width as usize * p.height as usize];
     robot_body(p, &input.tile_start, &input.tile_entries, &input.triangles, &mut body);
-    crate::robot::BodyImage {
-        width: p.width,
-        height: p.height,
-        entry: body.iter().map(|b| b[0]).collect(),
-        exit: body.iter().map(|b| b[1]).collect(),
-    }
+    crate::robot::BodyImage::from_parts(
+        p.width,
+        p.height,
+        body.iter().map(|b| b[0]).collect(),
+        body.iter().map(|b| b[1]).collect(),
+    )
 }
