@@ -349,7 +349,6 @@ impl BodyRenderer {
             }
             resolve(mine);
         });
-        drop(work);
         image.written = written;
     }
 }
