@@ -1,7 +1,8 @@
 //! The simulated avoidance run as a PNG in the manner of the paper's Fig. 15: on top the distance
 //! `D` of each control point over time (metres, a clear point drawn at `rho`), below the end
 //! effector's repulsive speed (m/s) and the exact distance between the arm's and the person's
-//! surfaces (metres). Same font and encoder as the bench's plot.
+//! surfaces (metres). Same font and encoder as the bench's plot. Lines one pixel wide: plotters
+//! joins wider ones with miters, which spike far past the axes at the runs' sudden jumps.
 
 use plotters::prelude::*;
 
@@ -34,7 +35,7 @@ pub fn avoid_png(run: &Run, rho: f64) -> Vec<u8> {
             let color = Palette99::pick(k).to_rgba();
             let line = run.ticks.iter().map(|t| (t.t, t.distances[k].min(rho)));
             chart
-                .draw_series(LineSeries::new(line, color.stroke_width(2)))?
+                .draw_series(LineSeries::new(line, color.stroke_width(1)))?
                 .label(id.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
         }
@@ -57,12 +58,12 @@ pub fn avoid_png(run: &Run, rho: f64) -> Vec<u8> {
         chart.configure_mesh().x_desc("s").label_style((FONT, 12)).draw()?;
         let red = RED.to_rgba();
         chart
-            .draw_series(LineSeries::new(run.ticks.iter().map(|t| (t.t, t.repulsion)), red.stroke_width(2)))?
+            .draw_series(LineSeries::new(run.ticks.iter().map(|t| (t.t, t.repulsion)), red.stroke_width(1)))?
             .label("repulsive speed (m/s)")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(3)));
         let blue = BLUE.to_rgba();
         chart
-            .draw_series(LineSeries::new(run.ticks.iter().map(|t| (t.t, surface(t))), blue.stroke_width(2)))?
+            .draw_series(LineSeries::new(run.ticks.iter().map(|t| (t.t, surface(t))), blue.stroke_width(1)))?
             .label("surface distance (m, up to 1)")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(3)));
         let black = BLACK.to_rgba();
