@@ -969,6 +969,51 @@ fn exactly_unseen_within(scene: &Scene, rig: &Rig, x: DVec3, radius: f64) -> boo
     })
 }
 
+/// A random scene around the arm: no obstacle inside it (a solid that overlaps the robot is
+/// part of neither), the arm's exact solids and its tessellated body.
+fn arm_scene(
+    rng: &mut SplitMix64,
+    robot: Vec<Primitive>,
+    posed: &std::sync::Arc<depthgrid::robot::PosedRobot>,
+) -> Scene {
+    let mut primitives = random_scene(rng).primitives;
+    let robot_scene = Scene::new(robot.clone());
+    primitives.retain(|p| {
+        let Some(b) = p.shape.bounding_sphere() else { return true };
+        robot_scene.distance_to_robot(b.centre) > b.radius + 0.02
+    });
+    primitives.extend(robot);
+    Scene { primitives, robot: Some(posed.clone()) }
+}
+
+/// A random point on a link's axis, on its surface or 8-20 cm around it, when its surveillance
+/// cube is in every camera's view and it lies in no obstacle.
+fn link_point(
+    rng: &mut SplitMix64,
+    links: &[(String, f64)],
+    posed: &depthgrid::robot::PosedRobot,
+    rig: &Rig,
+    scene: &Scene,
+) -> Option<DVec3> {
+    let (link, length) = &links[rng.below(links.len())];
+    let pose = posed.link_pose(link).unwrap();
+    let along = rng.range(0.0, *length);
+    let radial = match rng.below(3) {
+        0 => 0.0,
+        1 => 0.035,
+        _ => rng.range(0.08, 0.2),
+    };
+    let phi = rng.range(0.0, std::f64::consts::TAU);
+    let p = pose.transform_point(DVec3::new(radial * phi.cos(), radial * phi.sin(), along));
+    let half = RHO + VIEW_MARGIN;
+    let grid = &rig.grid;
+    let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
+    let (principal, rest) = rig.cameras.split_first().unwrap();
+    let in_view = cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05)
+        && rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0));
+    (in_view && scene.distance_to_obstacles(p) > 0.0).then_some(p)
+}
+
 fn run_robot_scenes(
     seed: u64,
     cameras: &[usize],
@@ -981,15 +1026,7 @@ fn run_robot_scenes(
     let (mut worst_farther, mut worst_nearer, mut robot_distance_sum) = (0.0f64, 0.0f64, 0.0);
     for (n, &count) in cameras.iter().enumerate() {
         let ArmDraw { solids: robot, posed, links } = draw_arm(&mut rng);
-        let mut primitives = random_scene(&mut rng).primitives;
-        // No obstacle inside the arm: a solid that overlaps the robot is part of neither.
-        let robot_scene = Scene::new(robot.clone());
-        primitives.retain(|p| {
-            let Some(b) = p.shape.bounding_sphere() else { return true };
-            robot_scene.distance_to_robot(b.centre) > b.radius + 0.02
-        });
-        primitives.extend(robot);
-        let scene = Scene { primitives, robot: Some(posed.clone()) };
+        let scene = arm_scene(&mut rng, robot, &posed);
         let rig = random_rig(&mut rng, count);
         let frame = scene.frame(&rig, |_, _| {});
         let depth: Vec<Vec<f32>> = frame.cameras.iter().map(|c| c.depth.metres.clone()).collect();
@@ -1007,23 +1044,7 @@ fn run_robot_scenes(
             if points.len() >= per_scene {
                 break;
             }
-            let (link, length) = &links[rng.below(links.len())];
-            let pose = posed.link_pose(link).unwrap();
-            let along = rng.range(0.0, *length);
-            let radial = match rng.below(3) {
-                0 => 0.0,
-                1 => 0.035,
-                _ => rng.range(0.08, 0.2),
-            };
-            let phi = rng.range(0.0, std::f64::consts::TAU);
-            let p = pose.transform_point(DVec3::new(radial * phi.cos(), radial * phi.sin(), along));
-            let half = RHO + VIEW_MARGIN;
-            let grid = &rig.grid;
-            let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
-            let (principal, rest) = rig.cameras.split_first().unwrap();
-            let in_view = cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05)
-                && rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0));
-            if in_view && scene.distance_to_obstacles(p) > 0.0 {
+            if let Some(p) = link_point(&mut rng, &links, &posed, &rig, &scene) {
                 points.push((p, scene.distance_to_robot(p) == 0.0));
             }
         }
@@ -1321,14 +1342,7 @@ fn run_robot_capability_scenes(
     let (mut before, mut after) = (Vec::new(), Vec::new());
     for (n, &count) in cameras.iter().enumerate() {
         let ArmDraw { solids: robot, posed, links } = draw_arm(&mut rng);
-        let mut primitives = random_scene(&mut rng).primitives;
-        let robot_scene = Scene::new(robot.clone());
-        primitives.retain(|p| {
-            let Some(b) = p.shape.bounding_sphere() else { return true };
-            robot_scene.distance_to_robot(b.centre) > b.radius + 0.02
-        });
-        primitives.extend(robot);
-        let scene = Scene { primitives, robot: Some(posed.clone()) };
+        let scene = arm_scene(&mut rng, robot, &posed);
         let rig = kinect_rig(&mut rng, count);
         let frame = scene.frame(&rig, |_, _| {});
         let depth: Vec<Vec<f32>> = frame.cameras.iter().map(|c| c.depth.metres.clone()).collect();
@@ -1343,25 +1357,7 @@ fn run_robot_capability_scenes(
             if points >= per_scene {
                 break;
             }
-            let (link, length) = &links[rng.below(links.len())];
-            let pose = posed.link_pose(link).unwrap();
-            let along = rng.range(0.0, *length);
-            let radial = match rng.below(3) {
-                0 => 0.0,
-                1 => 0.035,
-                _ => rng.range(0.08, 0.2),
-            };
-            let phi = rng.range(0.0, std::f64::consts::TAU);
-            let p = pose.transform_point(DVec3::new(radial * phi.cos(), radial * phi.sin(), along));
-            let half = RHO + VIEW_MARGIN;
-            let grid = &rig.grid;
-            let d_max = grid.d_min + grid.delta_d * grid.cells as f64;
-            let (principal, rest) = rig.cameras.split_first().unwrap();
-            let in_view = cube_in_view(principal, p, half, 1.0, grid.d_min + 0.05, d_max - 0.05)
-                && rest.iter().all(|c| cube_in_view(c, p, half, 1.0, 0.2, 100.0));
-            if !(in_view && scene.distance_to_obstacles(p) > 0.0) {
-                continue;
-            }
+            let Some(p) = link_point(&mut rng, &links, &posed, &rig, &scene) else { continue };
             points += 1;
             let (b_safe, b_useful) = bounds(&rig, p, RHO);
             // The module doc's silhouette allowance, as in `run_robot_scenes`.
