@@ -146,6 +146,16 @@ impl Prepared {
     }
 }
 
+/// What [`Query::column_span`] gives: depths (metres) and cells of a column's scan.
+struct ColumnSpan {
+    a: f64,
+    b: f64,
+    surface: Option<u32>,
+    g_lo: u32,
+    g_hi: u32,
+    g_c: u32,
+}
+
 /// A principal pixel: its column `(gx, gy)` and row-major index.
 #[derive(Clone, Copy)]
 struct Column {
@@ -637,6 +647,25 @@ impl<'m> Query<'m> {
         }
     }
 
+    /// The part of pixel `pixel`'s column a scan of `[lo, hi]` (metres) looks at: depths `[a, b]`
+    /// from the first not-free depth on, clamped to the grid, its cells `g_lo..=g_hi`, the cell
+    /// `g_c` of `t*`, and the observed surface's cell (an obstacle without confirmation, case
+    /// ii; a surface in front of the grid leaves the whole column gray). `None`: nothing to scan.
+    #[inline(always)]
+    fn column_span(&self, evidence: &Evidence, pixel: usize, ray: &ColumnRay, lo: f64, hi: f64) -> Option<ColumnSpan> {
+        let grid = self.map.grid();
+        let start = evidence.occupied_from()[pixel] as f64;
+        let a = lo.max(start).max(grid.d_min());
+        let b = hi.min(grid.d_max());
+        if !(a < b) {
+            return None;
+        }
+        let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
+        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
+        let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
+        Some(ColumnSpan { a, b, surface, g_lo, g_hi, g_c })
+    }
+
     /// Under the capability rule: the depth (metres) of the obstacle point on `ray` within `[lo,
     /// hi]` that reports the least distance, and that distance: the observed surface's cell at
     /// its distance, a confirmed gray cell that no probe discounts at `max(0, d - c/2)`. Walks
@@ -655,15 +684,7 @@ impl<'m> Query<'m> {
     ) -> Option<(f64, f64)> {
         let grid = self.map.grid();
         let half = self.probes.half;
-        let start = evidence.occupied_from()[pixel] as f64;
-        let a = lo.max(start).max(grid.d_min());
-        let b = hi.min(grid.d_max());
-        if !(a < b) {
-            return None;
-        }
-        let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
-        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
-        let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
+        let ColumnSpan { a, b, surface, g_lo, g_hi, g_c } = self.column_span(evidence, pixel, ray, lo, hi)?;
         // The surface's cell is the first not free: `g_lo` when in range.
         let surface = surface.filter(|&s| s == g_lo);
         let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
@@ -771,17 +792,7 @@ impl<'m> Query<'m> {
         judge: &mut Judge,
     ) -> Option<f64> {
         let grid = self.map.grid();
-        let start = evidence.occupied_from()[pixel] as f64;
-        let a = lo.max(start).max(grid.d_min());
-        let b = hi.min(grid.d_max());
-        if !(a < b) {
-            return None;
-        }
-        // The observed surface's cell is an obstacle without confirmation (case ii); a surface in
-        // front of the grid leaves the whole column gray.
-        let surface = (evidence.observed()[pixel] && start >= grid.d_min()).then(|| grid.cell_of_depth_clamped(start));
-        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(a), grid.cell_of_depth_clamped(b));
-        let g_c = grid.cell_of_depth_clamped(ray.t_star.clamp(a, b));
+        let ColumnSpan { a, b, surface, g_lo, g_hi, g_c } = self.column_span(evidence, pixel, ray, lo, hi)?;
         let mut candidate = |g: u32| {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
             let obstacle = (surface == Some(g)
