@@ -553,7 +553,8 @@ fn dls(j: &[DVec3; DOF], v: DVec3, lambda: f64) -> ([f64; DOF], Vec<f64>) {
 /// Runs `scenario` on `rig` (the bundled rig) with distances from `source`.
 pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> Result<Run> {
     let chain = Chain::bundled();
-    let model = Arc::new(padded_model(scenario.body_padding));
+    let model =
+        if scenario.body_padding == 0.0 { bundled::arm_model() } else { Arc::new(padded_model(scenario.body_padding)) };
     let spec = bundled::point_set();
     let c = scenario.controller;
     let mut q = scenario.q0;
@@ -576,14 +577,14 @@ pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> R
                 continue;
             }
             let started = Instant::now();
-            let posed = bundled::posed_arm(q);
+            // One pose for both: a padding changes the radii, not where the links are.
+            let body: PosedRobot = model.pose(&Pose::IDENTITY, &joints).expect("every bundled joint has a position");
             let mut primitives = bundled::room();
             primitives.extend(
-                robot_primitives(ARM_URDF, &arm_urdf_path(), GeometrySource::Visual, &posed)
+                robot_primitives(ARM_URDF, &arm_urdf_path(), GeometrySource::Visual, &body)
                     .expect("the bundled URDF has primitive geometry only"),
             );
             primitives.extend(scenario.person(t));
-            let body: PosedRobot = model.pose(&Pose::IDENTITY, &joints).expect("every bundled joint has a position");
             let scene = Scene::new(primitives);
             let n = captured[k] as u64;
             let image = scene.camera_frame(camera, |r| {
