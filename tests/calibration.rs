@@ -71,7 +71,11 @@ fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
     // Machines and cabinets along the walls, beyond the cameras.
     for _ in 0..3 + rng.below(2) {
         let half = DVec3::new(rng.range(0.2, 0.5), rng.range(0.2, 0.5), rng.range(0.5, 0.9));
-        let at = DMat3::from_rotation_z(rng.range(0.0, TAU)) * DVec3::X * rng.range(3.7, 4.2) + DVec3::Z * half.z;
+        let mut at = DMat3::from_rotation_z(rng.range(0.0, TAU)) * DVec3::X * rng.range(3.7, 4.2) + DVec3::Z * half.z;
+        // Not around a camera (it would see only the machine's inside): drawn again.
+        while eyes.iter().any(|e| (e.truncate() - at.truncate()).length() < half.truncate().length() + 0.3) {
+            at = DMat3::from_rotation_z(rng.range(0.0, TAU)) * DVec3::X * rng.range(3.7, 4.2) + DVec3::Z * half.z;
+        }
         p.push(Primitive::obstacle(Cuboid { centre: at, half_extents: half, rotation: yaw(rng) }));
     }
     for _ in 0..4 + rng.below(4) {
@@ -153,10 +157,9 @@ fn render(rig: &Rig, scene: &Scene, noise: NoiseModel, seed: u64) -> Frame {
 fn cells() -> &'static [Cell] {
     static CELLS: OnceLock<Vec<Cell>> = OnceLock::new();
     CELLS.get_or_init(|| {
-        [(0xCA11_0001, 2), (0xCA11_0002, 3), (0xCA11_0003, 4), (0xCA11_0004, 3), (0xCA11_0005, 2), (0xCA11_0006, 4)]
-            .iter()
-            .map(|&(seed, n)| random_cell(seed, n))
-            .collect()
+        // 14 cells, 2 to 4 cameras in turn (the first 6 as before; 8 more found a camera inside
+        // a machine, fixed in `cell_scene`, and the wide gate's slide along the floor).
+        (1..=14u64).map(|i| random_cell(0xCA11_0000 + i, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6])).collect()
     })
 }
 
@@ -292,7 +295,7 @@ fn perturbed_secondaries_never_pass_and_fail_with_the_applied_error() {
             );
             let again = check(&fixed, &cell.frame);
             let c = again.cameras.iter().find(|c| c.camera == k).unwrap();
-            assert_eq!(c.verdict, Verdict::Passed, "{label}, refined: {}", c.reason);
+            assert_eq!(c.verdict, Verdict::Passed, "{label}, refined: {}\n{}", c.reason, again.table());
         }
     }
     eprintln!(

@@ -38,6 +38,19 @@
 //! point meets a curved principal surface's local plane slightly outside on average, a bias that
 //! the weakest direction amplified to 1-3 cm on cells with people.
 //!
+//! **Two starts, and the free space.** The shrinking gate can also find a wrong pose: on a view
+//! dominated by the floor, sliding the samples along it (a turn about the vertical and a shift)
+//! moves floor the principal camera cannot see onto floor it sees, and the match count grows
+//! while the boxes and people stop matching. On the randomized cells a true rig was so reported
+//! 11° and 25 cm off, and a small overlap walked 89° away. So each step stays within the gate (a
+//! trust region), a run whose correction moves the samples by more than the initial gate is
+//! dropped (the association cannot follow that far from the rig's pose: it has fitted something
+//! else), and a second run starts at the final gate, which stays at a pose the data already fit.
+//! The run kept is the one with the lower [`robust_cost`] over all samples, which charges a
+//! sample left in the space the principal camera sees through ten times one hidden behind its
+//! surface: the slid pose put 3 600 samples there, the true one none. At the final gate a step
+//! that undoes the last is halved (the association flipping between two sets of samples).
+//!
 //! **Observability.** A direction of `ξ` that the shared view does not constrain (a single plane
 //! leaves three) has no information in `A`; the solve is a pseudo-inverse that leaves it
 //! unchanged, and [`super::observability`] reports it to the verdict.
@@ -148,15 +161,8 @@ struct Problem<'a> {
 }
 
 /// The normal equations at `correction` with the iteration gate `gate_m`, linearised about
-/// `centre` with rotation scale `scale_m`; the normals' noise part only `with_noise`.
-fn normal_equations(
-    problem: &Problem,
-    correction: &Pose,
-    gate_m: f64,
-    centre: DVec3,
-    scale_m: f64,
-    with_noise: bool,
-) -> NormalEquations {
+/// `centre` with rotation scale `scale_m`.
+fn normal_equations(problem: &Problem, correction: &Pose, gate_m: f64, centre: DVec3, scale_m: f64) -> NormalEquations {
     let options = problem.options;
     let mut e = NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0 };
     for s in problem.samples {
@@ -176,7 +182,7 @@ fn normal_equations(
             DVec3::new(-arm.z, 0.0, arm.x),
             DVec3::new(arm.y, -arm.x, 0.0),
         );
-        let cov = if with_noise { plane.normal_covariance } else { DMat3::ZERO };
+        let cov = plane.normal_covariance;
         let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
         for i in 0..6 {
             for k in 0..6 {
@@ -198,19 +204,19 @@ fn normal_equations(
 
 /// `x = −A⁺ b`, the pseudo-inverse leaving out directions with no information to rounding
 /// error (below `1e-12` of the largest eigenvalue): a step there would be noise.
-fn solve(values: &[f64; 6], vectors: &Mat6, b: &Twist) -> Twist {
-    let min_conditioning = 1e-12;
+fn solve(e: &NormalEquations) -> Twist {
+    let (values, vectors) = symmetric_eigen(e.a);
     let largest = values[5];
     let mut x = [0.0; 6];
     if !(largest > 0.0) {
         return x;
     }
     for k in 0..6 {
-        if values[k] < min_conditioning * largest {
+        if values[k] < 1e-12 * largest {
             continue;
         }
-        let along: f64 = (0..6).map(|i| vectors[i][k] * b[i]).sum::<f64>() / values[k];
-        for (xi, row) in x.iter_mut().zip(vectors) {
+        let along: f64 = (0..6).map(|i| vectors[i][k] * e.b[i]).sum::<f64>() / values[k];
+        for (xi, row) in x.iter_mut().zip(&vectors) {
             *xi -= along * row[k];
         }
     }
@@ -243,6 +249,121 @@ fn median_abs_residual(problem: &Problem, correction: &Pose) -> f64 {
     *v.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
+/// Gauss-Newton from the rig's pose with the iteration gate starting at `start_gate` and
+/// shrinking to `floor_gate`: the correction, the iterations run, and whether it converged;
+/// `None` when the correction leaves the range the association can follow (it moves the samples
+/// by more than [`CalibrationOptions::initial_gate_m`]): then it has found another fit of part of
+/// the samples (floor slid onto floor), not the rig's pose corrected.
+fn iterate(
+    problem: &Problem,
+    centre: DVec3,
+    scale_m: f64,
+    start_gate: f64,
+    floor_gate: f64,
+) -> Option<(Pose, usize, bool)> {
+    let options = problem.options;
+    let mut correction = Pose::IDENTITY;
+    let mut gate_m = start_gate;
+    let mut iterations = 0;
+    let (mut last, mut last_step, mut damping) = ([0.0; 6], 0.0, 1.0);
+    while iterations < options.max_iterations {
+        iterations += 1;
+        // The linearisation centre moves with the samples it stands for.
+        let moved_centre = correction.transform_point(centre);
+        let e = normal_equations(problem, &correction, gate_m, moved_centre, scale_m);
+        if e.inliers < 6 {
+            break;
+        }
+        let mut xi = solve(&e);
+        // A trust region: no step moves the samples by more than the gate within which their
+        // correspondences mean anything. Without it a weakly determined direction can take a step
+        // of metres on a small overlap and land the samples on other surfaces.
+        let mut step = xi.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if step > gate_m {
+            xi = xi.map(|x| x * gate_m / step);
+            step = gate_m;
+        }
+        // At the final gate, a step that undoes the last one is the association flipping
+        // between two sets of samples (seen on a 4 % overlap: a millimetre back and forth for 40
+        // iterations); the least lies between them, so such steps are halved, each time again.
+        // (While the gate shrinks, the objective changes between steps and a reversal is not that.)
+        let reverses = gate_m <= floor_gate && (0..6).map(|i| xi[i] * last[i]).sum::<f64>() < -0.5 * step * last_step;
+        if reverses {
+            damping *= 0.5;
+        }
+        xi = xi.map(|x| x * damping);
+        step *= damping;
+        (last, last_step) = (xi, step);
+        correction = twist_pose(&xi, moved_centre, scale_m).compose(&correction);
+        if displacement(&correction, centre, scale_m) > options.initial_gate_m {
+            return None;
+        }
+        if gate_m <= floor_gate && step < CONVERGED_M {
+            return Some((correction, iterations, true));
+        }
+        gate_m = (gate_m * options.gate_shrink).max(floor_gate);
+    }
+    Some((correction, iterations, false))
+}
+
+/// How far `correction` moves the samples at most, about: the centre's displacement plus the
+/// rotation angle times the samples' spread (metres).
+fn displacement(correction: &Pose, centre: DVec3, scale_m: f64) -> f64 {
+    let angle = glam::DQuat::from_mat3(&correction.rotation).to_axis_angle().1;
+    (correction.transform_point(centre) - centre).length() + angle.abs() * scale_m
+}
+
+/// What a sample in the principal camera's free space costs the pose, against 1 for one
+/// hidden behind the principal surface. The principal camera saw through that point, so the
+/// pose contradicts it; at the true pose only motion between the cameras' exposures does that
+/// (18 of 195 000 samples on the test cells), at a pose the wide gate wandered to thousands did
+/// (3 600 of 215 000 on a view of the floor and a person, which the wide pose matched in 10 000
+/// more samples by sliding hidden floor onto seen floor). Any weight from 3 to several hundred
+/// picked the true pose there; 10 is the likelihood ratio of a rare event, e^-10 against 1.
+const FREE_SPACE_COST: f64 = 10.0;
+
+/// A sample counts as in the principal camera's free space this many gates in front of its
+/// surface (along the principal normal): beyond the noise and a plane's curvature error.
+const FREE_SPACE_GATES: f64 = 3.0;
+
+/// How well `correction` explains every sample, lower is better: the biweight's loss
+/// `1 − (1 − u²)³` of a matched sample (`u = r / g`, gate `g` at iteration gate `gate_m`), 1 for
+/// a sample beyond its gate behind the principal surface or without a correspondence (what the
+/// principal camera cannot see), [`FREE_SPACE_COST`] for one in front of it. Every sample counts,
+/// so poses compare.
+fn robust_cost(problem: &Problem, correction: &Pose, gate_m: f64) -> f64 {
+    let Problem { surface, intrinsics, options, .. } = *problem;
+    problem
+        .samples
+        .iter()
+        .map(|s| {
+            let p = correction.transform_point(s.point);
+            if !(p.z > 0.0) {
+                return 1.0;
+            }
+            let q = intrinsics.depth_point_from_camera(p);
+            let (x, y) = (pixel_index(q.px), pixel_index(q.py));
+            if x < 0 || y < 0 || x >= surface.width as i64 || y >= surface.height as i64 {
+                return 1.0;
+            }
+            let Some(plane) = surface.plane(x as usize, y as usize) else { return 1.0 };
+            let sigma = (s.sigma * s.sigma + plane.sigma * plane.sigma).sqrt();
+            let g = gate(gate_m, sigma, options);
+            // Positive toward the principal camera (the normal faces it).
+            let r = plane.normal.dot(p - plane.point);
+            let agrees = (correction.rotation * s.normal).dot(plane.normal) >= options.min_normal_cosine();
+            let u = r / g;
+            if agrees && u.abs() < 1.0 {
+                1.0 - (1.0 - u * u).powi(3)
+            } else if u > FREE_SPACE_GATES {
+                FREE_SPACE_COST
+            } else {
+                1.0
+            }
+        })
+        .sum()
+}
+
 /// Registers `samples` (principal frame, at the rig's pose) onto `surface`, starting from the
 /// rig's pose.
 pub fn register(
@@ -261,30 +382,25 @@ pub fn register(
     // Below every sample's own gate (`final_gate_sigmas σ`, σ at least the noise floor), the
     // iteration gate no longer matters.
     let floor_gate = options.final_gate_sigmas * options.noise_floor_m;
-    let mut correction = Pose::IDENTITY;
-    let mut gate_m = options.initial_gate_m;
-    let (mut iterations, mut converged) = (0, false);
-    while iterations < options.max_iterations {
-        iterations += 1;
-        // The linearisation centre moves with the samples it stands for.
-        let moved_centre = correction.transform_point(centre);
-        let e = normal_equations(&problem, &correction, gate_m, moved_centre, scale_m, false);
-        if e.inliers < 6 {
-            break;
+    // Two starts at the rig's pose: the shrinking gate, which finds errors of centimetres and
+    // degrees, and the final gate alone, which stays at a pose the data already fit. On a small
+    // or symmetric overlap the wide gate's first steps can follow occluders to another pose that
+    // fits a part of the samples; the one whose pose fits more of them wins.
+    let wide = iterate(&problem, centre, scale_m, options.initial_gate_m, floor_gate);
+    let local = iterate(&problem, centre, scale_m, floor_gate, floor_gate);
+    let (correction, iterations, converged) = match (wide, local) {
+        (Some(w), Some(l)) => {
+            if robust_cost(&problem, &l.0, floor_gate) < robust_cost(&problem, &w.0, floor_gate) {
+                l
+            } else {
+                w
+            }
         }
-        let (values, vectors) = symmetric_eigen(e.a);
-        let xi = solve(&values, &vectors, &e.b);
-        correction = twist_pose(&xi, moved_centre, scale_m).compose(&correction);
-        let step = xi.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let at_floor = gate_m <= floor_gate;
-        if at_floor && step < CONVERGED_M {
-            converged = true;
-            break;
-        }
-        gate_m = (gate_m * options.gate_shrink).max(floor_gate);
-    }
+        (Some(run), None) | (None, Some(run)) => run,
+        (None, None) => (Pose::IDENTITY, options.max_iterations, false),
+    };
     let moved_centre = correction.transform_point(centre);
-    let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m, true);
+    let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m);
     Registration {
         correction,
         inliers: e.inliers,
