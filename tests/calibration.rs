@@ -5,9 +5,9 @@
 //!
 //! The reference is the rig the frames were rendered with: a perturbed rig's error is the exact
 //! correction from the perturbed pose back to that one, so the estimate is compared with the
-//! applied perturbation, not with itself. The tests fail both ways: a true rig must never fail
-//! and mostly pass, a perturbed one must never pass and mostly fail with the applied error;
-//! `undecided` (a direction the shared view leaves free) stays a minority.
+//! applied perturbation, not with itself. The tests fail both ways, as the issue asks: every
+//! camera of a true rig must pass, every perturbed one must fail with the applied error within
+//! 30 %; a view that cannot decide (a floor alone, no shared view) must say undecided.
 
 mod common;
 
@@ -180,13 +180,9 @@ fn angle_between(a: &PoseCorrection, b: &PoseCorrection) -> f64 {
     PoseCorrection { rotation: a.rotation * b.rotation.transpose(), translation: DVec3::ZERO }.angle_deg()
 }
 
-/// The share of cameras that must pass (true rigs) or fail (perturbed ones) over all cells: the
-/// rest may be undecided (a direction the shared view leaves free, or an estimate within its
-/// uncertainty of a threshold), never the wrong verdict.
-const DECIDED_SHARE: f64 = 0.8;
-
+/// The issue's criterion: on every cell the true rig passes for every camera.
 #[test]
-fn true_rigs_never_fail_and_mostly_pass() {
+fn true_rigs_pass_every_camera() {
     let (mut passed, mut total) = (0, 0);
     for cell in cells() {
         let report = check(&cell.rig, &cell.frame);
@@ -196,7 +192,7 @@ fn true_rigs_never_fail_and_mostly_pass() {
             total += 1;
             match c.verdict {
                 Verdict::Passed => passed += 1,
-                Verdict::Undecided => {}
+                Verdict::Undecided => eprintln!("{}: a true camera undecided: {}", cell.name, c.reason),
                 Verdict::Failed => panic!("{}: a true rig failed: {}", cell.name, c.reason),
             }
             let image = &c.residual_before;
@@ -206,7 +202,7 @@ fn true_rigs_never_fail_and_mostly_pass() {
         }
     }
     eprintln!("true rigs: {passed} of {total} secondary cameras passed, the rest undecided");
-    assert!(passed as f64 >= DECIDED_SHARE * total as f64, "only {passed} of {total} passed");
+    assert_eq!(passed, total, "only {passed} of {total} passed");
 }
 
 /// The perturbations applied to one secondary camera of each cell: 1° and 2° about random axes,
@@ -225,8 +221,10 @@ fn perturbations(rng: &mut SplitMix64) -> Vec<(String, Pose)> {
     out
 }
 
+/// The issue's criterion: every perturbed camera fails with the applied error within 30 %, and
+/// refining brings it within the thresholds.
 #[test]
-fn perturbed_secondaries_never_pass_and_fail_with_the_applied_error() {
+fn perturbed_secondaries_fail_with_the_applied_error() {
     let o = CalibrationOptions::default();
     let (mut failed, mut total, mut determined, mut within_30) = (0, 0, 0, 0);
     let mut worst = (0.0f64, 0.0f64);
@@ -259,20 +257,19 @@ fn perturbed_secondaries_never_pass_and_fail_with_the_applied_error() {
                 continue;
             }
             // The estimate against the exact perturbation: within 30 % of the applied rotation or
-            // translation, or within the `c σ` uncertainty the check reports with it, and no error
-            // of the other kind beyond its threshold.
+            // translation (the issue's criterion), and no error of the other kind beyond its
+            // threshold.
             let rotation_off = angle_between(&c.correction, &applied);
             let translation_off = (c.correction.translation - applied.translation).length();
             let (applied_deg, applied_m) = (applied.angle_deg(), applied.translation.length());
-            let c_sigma = o.confidence_sigmas;
             if applied_deg > 0.0 {
-                let bound = (0.3 * applied_deg).max(c_sigma * c.rotation_sigma_deg);
+                let bound = 0.3 * applied_deg;
                 assert!(rotation_off <= bound, "{label}: rotation off by {rotation_off:.3}° (bound {bound:.3}°)");
                 assert!(c.translation_error_m < o.max_translation_m, "{label}: {}", c.reason);
                 worst.0 = worst.0.max(rotation_off / applied_deg);
                 within_30 += usize::from(rotation_off <= 0.3 * applied_deg);
             } else {
-                let bound = (0.3 * applied_m).max(c_sigma * c.translation_sigma_m);
+                let bound = 0.3 * applied_m;
                 assert!(
                     translation_off <= bound,
                     "{label}: translation off by {:.1} mm (bound {:.1} mm)",
@@ -304,7 +301,8 @@ fn perturbed_secondaries_never_pass_and_fail_with_the_applied_error() {
         worst.0 * 100.0,
         worst.1 * 100.0
     );
-    assert!(failed as f64 >= DECIDED_SHARE * total as f64, "only {failed} of {total} failed");
+    assert_eq!(failed, total, "only {failed} of {total} failed");
+    assert_eq!(determined, total, "only {determined} of {total} estimates fully determined");
 }
 
 #[test]

@@ -1,10 +1,15 @@
-//! Point-to-plane ICP of a secondary camera's points onto the principal camera's surface.
+//! Point-to-plane ICP of a secondary camera's points onto the principal camera's surface, and of
+//! the principal camera's points onto the secondary's (symmetric: each direction has its own
+//! camera's noise, and the two together determined a horizontal shift that one alone left at
+//! 4σ = 1.1 thresholds on a randomized cell).
 //!
 //! **Model.** A secondary sample `p` (principal camera frame, where the rig's poses put it) and
 //! the principal plane `(m, n)` of the pixel it projects into (eqs. 1-2, pixel centres at
 //! integers) give the residual `r = n · (C p − m)` (metres), with `C` the correction sought: the
 //! rigid motion, in the principal camera frame, that takes the rig's `principal_from_secondary`
-//! to the true one. Projective data association (the pixel `p` falls in, as in KinectFusion) is
+//! to the true one; the reverse [`View`] matches a principal sample `m` against the secondary
+//! plane `(a, n)` it projects into at `C ∘ principal_from_secondary`, `r = n · (m − a)` with the
+//! plane moved, so its Jacobian is the forward one's negative at `(m, n)`. Projective data association (the pixel `p` falls in, as in KinectFusion) is
 //! exact for the point-to-plane distance whatever the in-plane offset, and costs one projection.
 //!
 //! **Step.** Linearising `C ← exp(ξ) C` about the samples' centroid `c`, with the twist
@@ -99,31 +104,75 @@ pub struct Registration {
 /// A step below this displacement (metres, at distance `L` from the centre) ends the iteration.
 pub const CONVERGED_M: f64 = 5e-4;
 
-/// One sample's correspondence at the pose `correction`: the moved point, the plane, the
-/// residual and its standard deviation.
-fn residual<'a>(
-    problem: &Problem<'a>,
-    correction: &Pose,
+/// One direction of the registration: samples of one camera (principal frame) matched against
+/// the other camera's planes.
+#[derive(Clone, Copy)]
+pub struct View<'a> {
+    /// The planes matched against, in their own camera's frame, and that camera's intrinsics.
+    pub surface: &'a SurfacePlanes,
+    pub intrinsics: &'a Intrinsics,
+    /// The samples (principal camera frame).
+    pub samples: &'a [Sample],
+    /// `None`: the secondary camera's samples onto the principal planes, which the correction
+    /// moves. `Some(principal_from_secondary)` (the rig's): the principal camera's samples onto
+    /// the secondary planes, which the correction moves instead.
+    pub principal_from_secondary: Option<Pose>,
+}
+
+impl View<'_> {
+    /// At `correction`: the pose from the samples' frame to the planes' camera frame, and from
+    /// that frame to the principal one.
+    fn frames(&self, correction: &Pose) -> (Pose, Pose) {
+        match self.principal_from_secondary {
+            None => (*correction, Pose::IDENTITY),
+            Some(p) => {
+                let secondary = correction.compose(&p);
+                (secondary.inverse(), secondary)
+            }
+        }
+    }
+
+    /// `+1` when the correction moves the samples, `−1` when it moves the planes.
+    fn sign(&self) -> f64 {
+        if self.principal_from_secondary.is_none() { 1.0 } else { -1.0 }
+    }
+}
+
+/// A sample against the plane of the pixel it falls in.
+struct Correspondence<'a> {
+    plane: &'a LocalPlane,
+    /// `n · (q − m)` in the planes' frame: positive toward their camera (metres).
+    r: f64,
+    /// Its standard deviation (metres).
+    sigma: f64,
+    /// Whether the sample's own normal agrees with the plane's.
+    agrees: bool,
+}
+
+/// `sample` at `frames` ([`View::frames`]) against the plane of the pixel it projects into.
+fn correspond<'a>(
+    view: &View<'a>,
+    surface_from_sample: &Pose,
+    options: &CalibrationOptions,
     sample: &Sample,
-) -> Option<(DVec3, DVec3, &'a LocalPlane, f64, f64)> {
-    let Problem { surface, intrinsics, options, .. } = *problem;
-    let p = correction.transform_point(sample.point);
+) -> Option<Correspondence<'a>> {
+    let p = surface_from_sample.transform_point(sample.point);
     if !(p.z > 0.0) {
         return None;
     }
-    let q = intrinsics.depth_point_from_camera(p);
+    let q = view.intrinsics.depth_point_from_camera(p);
     let (x, y) = (pixel_index(q.px), pixel_index(q.py));
-    if x < 0 || y < 0 || x >= surface.width as i64 || y >= surface.height as i64 {
+    if x < 0 || y < 0 || x >= view.surface.width as i64 || y >= view.surface.height as i64 {
         return None;
     }
-    let plane = surface.plane(x as usize, y as usize)?;
-    if (correction.rotation * sample.normal).dot(plane.normal) < options.min_normal_cosine() {
-        return None;
-    }
-    let normal = plane.normal;
-    let r = normal.dot(p - plane.point);
-    let sigma = (sample.sigma * sample.sigma + plane.sigma * plane.sigma).sqrt();
-    Some((p, normal, plane, r, sigma))
+    let plane = view.surface.plane(x as usize, y as usize)?;
+    let agrees = (surface_from_sample.rotation * sample.normal).dot(plane.normal) >= options.min_normal_cosine();
+    Some(Correspondence {
+        plane,
+        r: plane.normal.dot(p - plane.point),
+        sigma: (sample.sigma * sample.sigma + plane.sigma * plane.sigma).sqrt(),
+        agrees,
+    })
 }
 
 /// Tukey's biweight `(1 − u²)²` for `|u| < 1`, else 0.
@@ -148,15 +197,16 @@ struct NormalEquations {
     noise: Mat6,
     /// `Σ wᵢ rᵢ²`.
     chi2: f64,
+    /// Samples within their gate: of the first view, and of all.
     inliers: usize,
+    all_inliers: usize,
 }
 
-/// What one registration matches: the samples, the principal surface and its camera.
+/// What one registration matches: its views (the first the secondary camera's samples onto the
+/// principal planes, the one the report's overlap and residuals describe).
 #[derive(Clone, Copy)]
 struct Problem<'a> {
-    surface: &'a SurfacePlanes,
-    intrinsics: &'a Intrinsics,
-    samples: &'a [Sample],
+    views: &'a [View<'a>],
     options: &'a CalibrationOptions,
 }
 
@@ -164,40 +214,57 @@ struct Problem<'a> {
 /// `centre` with rotation scale `scale_m`.
 fn normal_equations(problem: &Problem, correction: &Pose, gate_m: f64, centre: DVec3, scale_m: f64) -> NormalEquations {
     let options = problem.options;
-    let mut e = NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0 };
-    for s in problem.samples {
-        let Some((p, n, plane, r, sigma)) = residual(problem, correction, s) else { continue };
-        let g = gate(gate_m, sigma, options);
-        let w = biweight(r / g) / (sigma * sigma);
-        if w == 0.0 {
-            continue;
-        }
-        e.inliers += 1;
-        let arm = (p - centre) / scale_m;
-        let m = arm.cross(n);
-        let j = [m.x, m.y, m.z, n.x, n.y, n.z];
-        // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks.
-        let cross = DMat3::from_cols(
-            DVec3::new(0.0, arm.z, -arm.y),
-            DVec3::new(-arm.z, 0.0, arm.x),
-            DVec3::new(arm.y, -arm.x, 0.0),
-        );
-        let cov = plane.normal_covariance;
-        let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
-        for i in 0..6 {
-            for k in 0..6 {
-                let gsg = match (i < 3, k < 3) {
-                    (true, true) => rr.col(k)[i],
-                    (true, false) => rt.col(k - 3)[i],
-                    (false, true) => rt.col(i - 3)[k],
-                    (false, false) => cov.col(k - 3)[i - 3],
-                };
-                e.a[i][k] += w * j[i] * j[k];
-                e.noise[i][k] += w * gsg;
+    let mut e =
+        NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0, all_inliers: 0 };
+    for (v, view) in problem.views.iter().enumerate() {
+        let (surface_from_sample, principal_from_surface) = view.frames(correction);
+        let rotation = principal_from_surface.rotation;
+        for s in view.samples {
+            let Some(c) = correspond(view, &surface_from_sample, options, s) else { continue };
+            let g = gate(gate_m, c.sigma, options);
+            let w = if c.agrees { biweight(c.r / g) / (c.sigma * c.sigma) } else { 0.0 };
+            if w == 0.0 {
+                continue;
             }
-            e.b[i] += w * j[i] * r;
+            e.all_inliers += 1;
+            if v == 0 {
+                e.inliers += 1;
+            }
+            // The point on the plane and the plane's normal, principal frame: the sample itself
+            // where the planes move (the offset along the normal drops out of the cross product).
+            let p = if view.principal_from_secondary.is_none() {
+                surface_from_sample.transform_point(s.point)
+            } else {
+                s.point
+            };
+            let n = rotation * c.plane.normal;
+            let arm = (p - centre) / scale_m;
+            let m = arm.cross(n) * view.sign();
+            let n_signed = n * view.sign();
+            let j = [m.x, m.y, m.z, n_signed.x, n_signed.y, n_signed.z];
+            // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks (the sign squares away).
+            let cross = DMat3::from_cols(
+                DVec3::new(0.0, arm.z, -arm.y),
+                DVec3::new(-arm.z, 0.0, arm.x),
+                DVec3::new(arm.y, -arm.x, 0.0),
+            );
+            let cov = rotation * c.plane.normal_covariance * rotation.transpose();
+            let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
+            for i in 0..6 {
+                for k in 0..6 {
+                    let gsg = match (i < 3, k < 3) {
+                        (true, true) => rr.col(k)[i],
+                        (true, false) => rt.col(k - 3)[i],
+                        (false, true) => rt.col(i - 3)[k],
+                        (false, false) => cov.col(k - 3)[i - 3],
+                    };
+                    e.a[i][k] += w * j[i] * j[k];
+                    e.noise[i][k] += w * gsg;
+                }
+                e.b[i] += w * j[i] * c.r;
+            }
+            e.chi2 += w * c.r * c.r;
         }
-        e.chi2 += w * r * r;
     }
     e
 }
@@ -232,14 +299,17 @@ pub fn twist_pose(xi: &Twist, centre: DVec3, scale_m: f64) -> Pose {
     Pose { rotation, translation: centre - rotation * centre + v }
 }
 
-/// Median `|r|` over the samples within the initial gate of the surface at `correction`.
+/// Median `|r|` over the first view's samples within the initial gate at `correction`.
 fn median_abs_residual(problem: &Problem, correction: &Pose) -> f64 {
     let gate_m = problem.options.initial_gate_m;
-    let mut v: Vec<f64> = problem
+    let view = &problem.views[0];
+    let (surface_from_sample, _) = view.frames(correction);
+    let mut v: Vec<f64> = view
         .samples
         .iter()
-        .filter_map(|s| residual(problem, correction, s))
-        .map(|(_, _, _, r, _)| r.abs())
+        .filter_map(|s| correspond(view, &surface_from_sample, problem.options, s))
+        .filter(|c| c.agrees)
+        .map(|c| c.r.abs())
         .filter(|r| *r <= gate_m)
         .collect();
     if v.is_empty() {
@@ -271,7 +341,7 @@ fn iterate(
         // The linearisation centre moves with the samples it stands for.
         let moved_centre = correction.transform_point(centre);
         let e = normal_equations(problem, &correction, gate_m, moved_centre, scale_m);
-        if e.inliers < 6 {
+        if e.all_inliers < 6 {
             break;
         }
         let mut xi = solve(&e);
@@ -332,52 +402,40 @@ const FREE_SPACE_GATES: f64 = 3.0;
 /// principal camera cannot see), [`FREE_SPACE_COST`] for one in front of it. Every sample counts,
 /// so poses compare.
 fn robust_cost(problem: &Problem, correction: &Pose, gate_m: f64) -> f64 {
-    let Problem { surface, intrinsics, options, .. } = *problem;
-    problem
-        .samples
-        .iter()
-        .map(|s| {
-            let p = correction.transform_point(s.point);
-            if !(p.z > 0.0) {
-                return 1.0;
-            }
-            let q = intrinsics.depth_point_from_camera(p);
-            let (x, y) = (pixel_index(q.px), pixel_index(q.py));
-            if x < 0 || y < 0 || x >= surface.width as i64 || y >= surface.height as i64 {
-                return 1.0;
-            }
-            let Some(plane) = surface.plane(x as usize, y as usize) else { return 1.0 };
-            let sigma = (s.sigma * s.sigma + plane.sigma * plane.sigma).sqrt();
-            let g = gate(gate_m, sigma, options);
-            // Positive toward the principal camera (the normal faces it).
-            let r = plane.normal.dot(p - plane.point);
-            let agrees = (correction.rotation * s.normal).dot(plane.normal) >= options.min_normal_cosine();
-            let u = r / g;
-            if agrees && u.abs() < 1.0 {
-                1.0 - (1.0 - u * u).powi(3)
-            } else if u > FREE_SPACE_GATES {
-                FREE_SPACE_COST
-            } else {
-                1.0
-            }
-        })
-        .sum()
+    let options = problem.options;
+    let mut cost = 0.0;
+    for view in problem.views {
+        let (surface_from_sample, _) = view.frames(correction);
+        for s in view.samples {
+            cost += match correspond(view, &surface_from_sample, options, s) {
+                None => 1.0,
+                Some(c) => {
+                    let u = c.r / gate(gate_m, c.sigma, options);
+                    if c.agrees && u.abs() < 1.0 {
+                        1.0 - (1.0 - u * u).powi(3)
+                    } else if u > FREE_SPACE_GATES {
+                        FREE_SPACE_COST
+                    } else {
+                        1.0
+                    }
+                }
+            };
+        }
+    }
+    cost
 }
 
-/// Registers `samples` (principal frame, at the rig's pose) onto `surface`, starting from the
-/// rig's pose.
-pub fn register(
-    surface: &SurfacePlanes,
-    intrinsics: &Intrinsics,
-    samples: &[Sample],
-    options: &CalibrationOptions,
-) -> Registration {
-    let problem = Problem { surface, intrinsics, samples, options };
+/// Registers the secondary camera of `views` onto the principal one, starting from the rig's
+/// pose: `views[0]` its samples onto the principal planes, the rest (the principal camera's
+/// samples onto its planes) adding their evidence.
+pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
+    let problem = Problem { views, options };
+    let all = || views.iter().flat_map(|v| v.samples);
     // Weighted by 1/σ² like the fit, so that far, noisy points do not set the scale.
     let weight = |s: &Sample| 1.0 / (s.sigma * s.sigma);
-    let total = samples.iter().map(weight).sum::<f64>().max(f64::MIN_POSITIVE);
-    let centre = samples.iter().map(|s| s.point * weight(s)).sum::<DVec3>() / total;
-    let spread = (samples.iter().map(|s| (s.point - centre).length_squared() * weight(s)).sum::<f64>() / total).sqrt();
+    let total = all().map(weight).sum::<f64>().max(f64::MIN_POSITIVE);
+    let centre = all().map(|s| s.point * weight(s)).sum::<DVec3>() / total;
+    let spread = (all().map(|s| (s.point - centre).length_squared() * weight(s)).sum::<f64>() / total).sqrt();
     let scale_m = if spread > 1e-3 { spread } else { 1.0 };
     // Below every sample's own gate (`final_gate_sigmas σ`, σ at least the noise floor), the
     // iteration gate no longer matters.
@@ -412,6 +470,6 @@ pub fn register(
         normal_noise: e.noise,
         scale_m,
         centre: moved_centre,
-        chi2_per_dof: if e.inliers > 6 { e.chi2 / (e.inliers - 6) as f64 } else { f64::NAN },
+        chi2_per_dof: if e.all_inliers > 6 { e.chi2 / (e.all_inliers - 6) as f64 } else { f64::NAN },
     }
 }

@@ -36,9 +36,9 @@ pub struct CalibrationOptions {
     /// Gauss-Newton iterations at most. Default 40: the gate reaches its floor after 12; the
     /// rest is for convergence, which takes 3 to 10 more on the test rigs.
     pub max_iterations: usize,
-    /// Every `sample_stride`-th pixel of a secondary camera in each direction is registered.
-    /// Default 2: a quarter of a VGA image, about 77 000 points, far more than the six
-    /// parameters need, at a quarter of the cost.
+    /// Every `sample_stride`-th pixel of each camera in each direction is registered. Default 1:
+    /// every surface pixel (about 200 000 of a VGA image per camera); the information on a
+    /// weakly seen direction grows with the samples.
     pub sample_stride: usize,
     /// Half-side of the window a principal plane is fitted to (pixels). Default 5 (11×11): at 3 m
     /// the Kinect noise (13.5 mm) is twice the pixel spacing, and a smaller window gives normals
@@ -56,9 +56,11 @@ pub struct CalibrationOptions {
     /// `c`: a direction of the pose counts as determined when `c σ` of the estimate along it
     /// is within its threshold, and a camera fails only when its error exceeds a threshold by
     /// more than `c σ` (the `verdict` module). Default 4: `σ` comes from the noise model, which
-    /// ignores correlated errors (neighbouring samples share their plane fits); on the
+    /// ignores correlated errors (neighbouring samples share their plane fits); on the 14
     /// randomized cells of `tests/calibration.rs` the true rigs' estimates were off by at most
-    /// 3.7 mm and 0.07° (up to 4.4σ where σ was smallest), within half the thresholds.
+    /// 4.7 mm and 0.06° (about 5σ where σ was smallest, 0.5-0.9 mm), within half the
+    /// thresholds; a true rig fails only beyond a threshold plus `c σ`, which such errors do not
+    /// reach.
     pub confidence_sigmas: f64,
 }
 

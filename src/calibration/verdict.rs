@@ -15,17 +15,18 @@
 
 use glam::{DMat3, DVec3};
 
+use crate::camera::Pose;
 use crate::frame::Frame;
 use crate::rig::Rig;
 
 use super::correction::PoseCorrection;
 use super::error::CalibrationError;
-use super::icp::{Registration, register};
+use super::icp::{Registration, View, register};
 use super::observability::{Observability, observability};
 use super::options::CalibrationOptions;
 use super::report::{CalibrationReport, CameraCheck, Verdict};
 use super::residual::residual_image;
-use super::surface::{SurfacePlanes, samples, surface_mask};
+use super::surface::{Sample, SurfacePlanes, samples, surface_mask};
 
 /// Checks every secondary camera of `rig` against the principal one on `frame`.
 pub fn check_calibration(
@@ -45,8 +46,18 @@ pub fn check_calibration(
         options.noise_per_m2,
         options.noise_floor_m,
     );
-    let cameras =
-        (1..rig.cameras.len()).map(|k| check_secondary(rig, frame, k, &surface, &principal_mask, options)).collect();
+    // The principal camera's own samples, matched against each secondary camera's planes too.
+    let principal_samples = samples(
+        principal,
+        &surface,
+        &Pose::IDENTITY,
+        options.sample_stride,
+        options.noise_per_m2,
+        options.noise_floor_m,
+    );
+    let cameras = (1..rig.cameras.len())
+        .map(|k| check_secondary(rig, frame, k, (&surface, &principal_samples), &principal_mask, options))
+        .collect();
     Ok(CalibrationReport { cameras, options: *options })
 }
 
@@ -75,7 +86,7 @@ fn check_secondary(
     rig: &Rig,
     frame: &Frame,
     k: usize,
-    surface: &SurfacePlanes,
+    (surface, principal_samples): (&SurfacePlanes, &[Sample]),
     principal_mask: &[bool],
     options: &CalibrationOptions,
 ) -> CameraCheck {
@@ -99,7 +110,14 @@ fn check_secondary(
         options.noise_per_m2,
         options.noise_floor_m,
     );
-    let reg = register(surface, &principal.intrinsics, &points, options);
+    let forward = View { surface, intrinsics: &principal.intrinsics, samples: &points, principal_from_secondary: None };
+    let reverse = View {
+        surface: &planes,
+        intrinsics: &camera.intrinsics,
+        samples: principal_samples,
+        principal_from_secondary: Some(principal_from_secondary),
+    };
+    let reg = register(&[forward, reverse], options);
     let correction =
         PoseCorrection::from_principal_frame(&principal.world_from_camera, &camera.world_from_camera, &reg.correction);
     let residual =
