@@ -25,6 +25,10 @@ pub enum Error {
     #[error("{}: line {line}: {message}", path.display())]
     Points { path: PathBuf, line: usize, message: String },
 
+    /// A recorded avoidance run (`avoid.csv`, [`crate::scene::run_csv`]).
+    #[error("{}: line {line}: {message}", path.display())]
+    Recording { path: PathBuf, line: usize, message: String },
+
     /// The robot's model: its URDF (`path`), the link or joint involved and, for geometry, the
     /// mesh file in the message.
     #[error("{}: {}{message}", path.display(), robot_prefix(link, joint))]

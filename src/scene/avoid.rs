@@ -709,39 +709,6 @@ impl Run {
             max_repulsion: self.ticks.iter().map(|t| t.repulsion).fold(0.0, f64::max),
         }
     }
-
-    /// The run as CSV: one row per tick (seconds, metres, m/s, milliseconds; an empty distance
-    /// when the point is clear).
-    pub fn to_csv(&self) -> String {
-        let mut s = String::from("t_s");
-        for id in &self.point_ids {
-            s.push_str(&format!(",d_{id}_m"));
-        }
-        s.push_str(",repulsion_m_s,tracking_error_m,surface_distance_m,query_ms,frames,stopped,tip_x,tip_y,tip_z\n");
-        for t in &self.ticks {
-            s.push_str(&format!("{:.3}", t.t));
-            for d in &t.distances {
-                if d.is_finite() {
-                    s.push_str(&format!(",{d:.4}"));
-                } else {
-                    s.push(',');
-                }
-            }
-            s.push_str(&format!(
-                ",{:.4},{:.4},{:.4},{:.3},{},{},{:.4},{:.4},{:.4}\n",
-                t.repulsion,
-                t.tracking_error,
-                t.surface_distance,
-                t.query_ms,
-                t.frames,
-                u8::from(t.stopped),
-                t.tip.x,
-                t.tip.y,
-                t.tip.z
-            ));
-        }
-        s
-    }
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ pub mod primitive;
 pub mod render;
 pub mod rng;
 pub mod robot;
+pub mod run_csv;
 pub mod world;
 
 pub use noise::NoiseModel;
