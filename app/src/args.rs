@@ -24,15 +24,22 @@ pub struct Args {
     /// Render one view to this PNG and exit, without a window.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,
-    /// The view: cameras, slices, principal or calibration.
-    #[arg(long, default_value = "principal")]
-    pub view: String,
+    /// The view: cameras, slices, principal, calibration or run (default: principal, or run
+    /// with `--play`).
+    #[arg(long)]
+    pub view: Option<String>,
     /// Window size of the screenshot (points), `WIDTHxHEIGHT`.
     #[arg(long, default_value = "1280x800")]
     pub size: String,
     /// Start in live mode (the animated bundled scene), at this animation time (seconds).
     #[arg(long)]
     pub live: Option<f64>,
+    /// Play a recorded avoidance run (`avoid.csv` of `depthgrid demo --avoid`).
+    #[arg(long)]
+    pub play: Option<PathBuf>,
+    /// Where the playback starts (seconds of the run).
+    #[arg(long)]
+    pub play_at: Option<f64>,
 }
 
 impl Args {

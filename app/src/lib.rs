@@ -14,6 +14,7 @@ pub mod clock;
 pub mod colormap;
 pub mod inputs;
 pub mod live;
+pub mod playback;
 pub mod screenshot;
 pub mod state;
 pub mod textures;

@@ -7,17 +7,34 @@ use std::time::Duration;
 use clap::Parser;
 use depthgrid_inspector::args::Args;
 use depthgrid_inspector::clock::ManualClock;
+use depthgrid_inspector::playback::Playback;
 use depthgrid_inspector::{Inspector, View, app, screenshot};
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let Some(view) = View::from_name(&args.view) else {
+    let name = args.view.as_deref().unwrap_or(if args.play.is_some() { "run" } else { "principal" });
+    let Some(view) = View::from_name(name) else {
         let names: Vec<&str> = View::ALL.iter().map(|v| v.name()).collect();
-        eprintln!("depthgrid-inspector: unknown --view `{}`: expected one of {}", args.view, names.join(", "));
+        eprintln!("depthgrid-inspector: unknown --view `{name}`: expected one of {}", names.join(", "));
         return ExitCode::FAILURE;
     };
     let mut inspector = Inspector::from_paths(&args.input_paths());
     inspector.view = view;
+    if let Some(path) = &args.play {
+        match Playback::load(path) {
+            Ok(mut playback) => {
+                if let Some(t) = args.play_at {
+                    playback.t = t.clamp(playback.span().0, playback.span().1);
+                }
+                inspector.fields.run = path.display().to_string();
+                inspector.playback = Some(playback);
+            }
+            Err(e) => {
+                eprintln!("depthgrid-inspector: --play: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
     if let Some(t) = args.live {
         inspector.live_start_t = t;
         if args.screenshot.is_some() {

@@ -27,10 +27,12 @@ pub enum View {
     Principal,
     /// The calibration check's residual images and verdicts.
     Calibration,
+    /// A recorded avoidance run played back.
+    Run,
 }
 
 impl View {
-    pub const ALL: [View; 4] = [View::Cameras, View::Slices, View::Principal, View::Calibration];
+    pub const ALL: [View; 5] = [View::Cameras, View::Slices, View::Principal, View::Calibration, View::Run];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -38,6 +40,7 @@ impl View {
             View::Slices => "slices",
             View::Principal => "principal",
             View::Calibration => "calibration",
+            View::Run => "run",
         }
     }
 
@@ -47,6 +50,7 @@ impl View {
             View::Slices => "Grid slices",
             View::Principal => "Control points",
             View::Calibration => "Calibration",
+            View::Run => "Avoidance run",
         }
     }
 
@@ -105,6 +109,8 @@ pub struct PathFields {
     pub points: String,
     /// Where the calibration view saves the refined rig.
     pub refined_rig: String,
+    /// A recorded avoidance run (`avoid.csv`).
+    pub run: String,
 }
 
 impl PathFields {
@@ -123,6 +129,10 @@ pub struct Inspector {
     pub data: Option<Data>,
     pub clock: Arc<dyn Clock>,
     pub live: Option<Live>,
+    /// A recorded avoidance run being played ([`View::Run`]).
+    pub playback: Option<crate::playback::Playback>,
+    /// The last recorded run that could not be read, and why.
+    pub run_error: Option<String>,
     /// Animation time at which live mode starts (seconds).
     pub live_start_t: f64,
     /// Every camera's maximum age in live mode (the monitor's `max_age`).
@@ -149,6 +159,8 @@ impl Inspector {
             data: None,
             clock,
             live: None,
+            playback: None,
+            run_error: None,
             live_start_t: 0.0,
             live_max_age: depthgrid::monitor::DEFAULT_MAX_AGE,
             hovered: None,

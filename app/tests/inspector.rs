@@ -425,3 +425,90 @@ fn gpu_backend_answers_like_the_cpu() {
         assert!((g.distance - c.distance).abs() < 1e-4, "{} vs {}", g.distance, c.distance);
     }
 }
+
+/// A run in which a person comes within 0.15 m of the arm and leaves: the distances dip and the
+/// repulsion rises in the middle, with a point clear at the start.
+fn synthetic_run() -> depthgrid::scene::avoid::Run {
+    use depthgrid::scene::avoid::{Run, Tick};
+    let ticks = (0..=2000)
+        .map(|i| {
+            let t = i as f64 * 0.002;
+            let near = (-((t - 2.0) / 0.6).powi(2)).exp();
+            Tick {
+                t,
+                distances: (0..9)
+                    .map(|k| if t < 0.5 && k == 0 { f64::INFINITY } else { 0.35 - 0.25 * near + 0.005 * k as f64 })
+                    .collect(),
+                repulsion: 0.8 * near,
+                tracking_error: 0.1 * near,
+                surface_distance: 0.8 - 0.65 * near,
+                query_ms: 1.0,
+                frames: (t * 30.0) as usize,
+                stopped: false,
+                tip: DVec3::ZERO,
+            }
+        })
+        .collect();
+    Run { ticks, point_ids: (0..9).map(|k| format!("cp{k}")).collect(), render_s: 0.0, submit_s: 0.0 }
+}
+
+/// The synthetic run written as the demo writes it and read back through the inspector.
+fn playback_of(run: &depthgrid::scene::avoid::Run) -> depthgrid_inspector::playback::Playback {
+    let dir = std::env::temp_dir().join(format!("depthgrid-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("avoid.csv");
+    std::fs::write(&path, run.to_csv()).unwrap();
+    depthgrid_inspector::playback::Playback::load(&path).unwrap()
+}
+
+#[test]
+fn snapshot_run_view() {
+    let mut inspector = inspector(bundled(), View::Run);
+    let mut playback = playback_of(&synthetic_run());
+    playback.t = 2.0;
+    // Not the temporary path, which changes from run to run.
+    playback.source = "avoid.csv (synthetic)".into();
+    inspector.playback = Some(playback);
+    let mut harness = harness(inspector, 900.0, 640.0);
+    harness.snapshot("run");
+}
+
+#[test]
+fn playback_follows_the_clock_shows_the_tick_and_stops_at_the_end() {
+    // The run as the file holds it (rounded to its decimals), read by the library.
+    let run =
+        depthgrid::scene::avoid::Run::from_csv(&synthetic_run().to_csv(), std::path::Path::new("avoid.csv")).unwrap();
+    let clock = ManualClock::new(Duration::ZERO);
+    let mut inspector = Inspector::new(Ok(bundled()), Arc::new(clock.clone()));
+    inspector.view = View::Run;
+    let mut playback = playback_of(&run);
+    playback.play();
+    inspector.playback = Some(playback);
+    let mut harness = harness(inspector, 900.0, 640.0);
+    // 1.5 s of clock at 1×: the cursor at the tick of t = 1.5 s, whose values the panel shows.
+    clock.advance(Duration::from_millis(1500));
+    harness.run_steps(1);
+    let t = harness.state().state.playback.as_ref().unwrap().t;
+    assert!((t - 1.5).abs() < 1e-9, "playback at {t} s");
+    let tick = run.ticks.iter().rfind(|tick| tick.t <= t + 1e-12).unwrap();
+    let label = text_containing(&harness, "t = ");
+    assert!(label.starts_with(&format!("t = {:.3} s: repulsion {:.3} m/s", tick.t, tick.repulsion)), "{label}");
+    harness.get_by_label(&format!("{:.3} m", tick.distances[8]));
+    // Past the end it stops there.
+    clock.advance(Duration::from_secs(10));
+    harness.run_steps(1);
+    let playback = harness.state().state.playback.as_ref().unwrap();
+    assert!(!playback.playing && playback.t == run.ticks.last().unwrap().t);
+}
+
+#[test]
+fn a_bad_recorded_run_names_the_file_and_line() {
+    let dir = std::env::temp_dir().join(format!("depthgrid-badrun-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("avoid.csv");
+    let mut text = synthetic_run().to_csv();
+    text.push_str("9.000,x\n");
+    std::fs::write(&path, text).unwrap();
+    let e = depthgrid_inspector::playback::Playback::load(&path).err().expect("an error");
+    assert!(e.contains(&path.display().to_string()) && e.contains("line 2003"), "{e}");
+}

@@ -104,11 +104,10 @@ impl Run {
             if ticks.last().is_some_and(|last| t < last.t) {
                 return Err(error(line, format!("`t_s` goes back in time ({t} s)")));
             }
-            let mut distances = Vec::with_capacity(n);
-            for k in 1..=n {
-                // Empty: the point is clear.
-                distances.push(if fields[k].trim().is_empty() { f64::INFINITY } else { number(k)? });
-            }
+            // Empty: the point is clear.
+            let distances = (1..=n)
+                .map(|k| if fields[k].trim().is_empty() { Ok(f64::INFINITY) } else { number(k) })
+                .collect::<Result<Vec<f64>>>()?;
             let tail = |i: usize| number(1 + n + i);
             let count = |i: usize| -> Result<u64> {
                 let k = 1 + n + i;

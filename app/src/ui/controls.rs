@@ -1,4 +1,5 @@
-//! The side panel: input, settings, camera switches, live mode and the cell under the pointer.
+//! The side panel: input, a recorded run, settings, camera switches, live mode and the cell under
+//! the pointer.
 
 use std::time::Duration;
 
@@ -6,10 +7,13 @@ use depthgrid::monitor::{CameraState, Unknown, Warning};
 use depthgrid::query::{PrincipalView, SecondaryVerdict};
 
 use crate::inputs::Inputs;
-use crate::state::{HoveredCell, Inspector};
+use crate::playback::Playback;
+use crate::state::{HoveredCell, Inspector, View};
 
 pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
     input(ui, inspector);
+    ui.separator();
+    recorded_run(ui, inspector);
     if inspector.data.is_none() {
         return;
     }
@@ -72,6 +76,28 @@ fn settings(ui: &mut egui::Ui, inspector: &mut Inspector) {
         if ui.checkbox(&mut enabled, format!("use {}", camera.name)).changed() {
             inspector.set_secondary_enabled(s, enabled);
         }
+    }
+}
+
+/// Loads a recorded avoidance run and shows it in the run view.
+fn recorded_run(ui: &mut egui::Ui, inspector: &mut Inspector) {
+    ui.strong("Recorded run");
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut inspector.fields.run).desired_width(150.0).hint_text("avoid.csv"));
+        if ui.button("Play").clicked() {
+            match Playback::load(std::path::Path::new(inspector.fields.run.trim())) {
+                Ok(mut playback) => {
+                    playback.play();
+                    inspector.playback = Some(playback);
+                    inspector.view = View::Run;
+                    inspector.run_error = None;
+                }
+                Err(e) => inspector.run_error = Some(e),
+            }
+        }
+    });
+    if let Some(e) = &inspector.run_error {
+        ui.colored_label(egui::Color32::from_rgb(230, 60, 50), e);
     }
 }
 

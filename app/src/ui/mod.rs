@@ -5,6 +5,7 @@ pub mod cameras;
 pub mod controls;
 pub mod image;
 pub mod principal;
+pub mod run;
 pub mod slices;
 
 use crate::state::{Inspector, View};
@@ -30,6 +31,10 @@ pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
             ui.label("Fix the paths on the left and press Load, or open the bundled scene.");
             ui.separator();
         }
+        if inspector.view == View::Run {
+            egui::ScrollArea::both().auto_shrink(false).show(ui, |ui| run::show(ui, inspector));
+            return;
+        }
         if inspector.data.is_none() {
             ui.label("Nothing loaded.");
             return;
@@ -39,6 +44,7 @@ pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
             View::Slices => slices::show(ui, inspector),
             View::Principal => principal::show(ui, inspector),
             View::Calibration => calibration::show(ui, inspector),
+            View::Run => run::show(ui, inspector),
         });
     });
     if inspector.live.is_some() {
