@@ -79,7 +79,7 @@ pub struct Registration {
     /// The correction `C` (principal camera frame): the true `principal_from_secondary` is
     /// estimated as `C ∘ principal_from_secondary`.
     pub correction: Pose,
-    /// Samples within their final gate at the final pose.
+    /// The secondary camera's samples (the first view) within their final gate at the final pose.
     pub inliers: usize,
     /// Gauss-Newton iterations run.
     pub iterations: usize,
@@ -97,7 +97,8 @@ pub struct Registration {
     /// The twist's rotation scale `L` and linearisation centre `c` (principal frame, metres).
     pub scale_m: f64,
     pub centre: DVec3,
-    /// `Σ wᵢ rᵢ² / (inliers − 6)` at the final pose: 1 when the noise model holds.
+    /// `Σ wᵢ rᵢ² / (n − 6)` over the `n` samples of all views within their final gate, at the
+    /// final pose: 1 when the noise model holds.
     pub chi2_per_dof: f64,
 }
 
