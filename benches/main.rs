@@ -1,6 +1,7 @@
 //! The on-line phase on the bundled scene (the paper's setup: 2 cameras at 640x480, 343 cells,
 //! 9 control points, rho 0.4 m), the offline map build, the remap of a distorted camera's
-//! frame and the hole rule. Inputs are loaded before timing.
+//! frame, the hole rule, the robot's body and the calibration check. Inputs are loaded before
+//! timing.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -8,6 +9,7 @@ use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
+use depthgrid::calibration::{CalibrationOptions, check_calibration};
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
 use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
@@ -253,5 +255,18 @@ fn robot_body(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga, robot_body);
+/// The calibration check of the bundled rig's one secondary camera at 640x480 (the goal:
+/// at most 1 s per camera).
+fn calibration(c: &mut Criterion) {
+    let (rig, frame, _) = bundled_inputs();
+    let options = CalibrationOptions::default();
+    let mut group = c.benchmark_group("calibration");
+    group.sample_size(10);
+    group.bench_function("check_bundled_one_secondary_640x480", |b| {
+        b.iter(|| black_box(check_calibration(&rig, &frame, &options).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bundled, cpu_and_gpu, remap_vga, holes_vga, robot_body, calibration);
 criterion_main!(benches);
