@@ -118,12 +118,19 @@ pub fn hit_order(a: &Hit, b: &Hit) -> std::cmp::Ordering {
     a.z.total_cmp(&b.z).then(b.facing.cmp(&a.facing))
 }
 
-/// Sorts by [`hit_order`]; a pixel has a few hits.
+/// `hit_order(a, b) == Greater` for the renderer's hits, whose depths are finite and positive
+/// (where `total_cmp` is `>`).
+#[inline(always)]
+fn after(a: &Hit, b: &Hit) -> bool {
+    a.z > b.z || (a.z == b.z && b.facing > a.facing)
+}
+
+/// Sorts the renderer's hits by [`hit_order`]; a pixel has a few.
 fn insertion_sort(hits: &mut [Hit]) {
     for i in 1..hits.len() {
         let h = hits[i];
         let mut j = i;
-        while j > 0 && hit_order(&hits[j - 1], &h) == std::cmp::Ordering::Greater {
+        while j > 0 && after(&hits[j - 1], &h) {
             hits[j] = hits[j - 1];
             j -= 1;
         }
@@ -154,13 +161,14 @@ pub fn render_body_with_threads(robot: &PosedRobot, camera: &Camera, threads: us
     image
 }
 
-/// Renders bodies, keeping its working buffers between calls (none grows per pixel).
+/// Renders bodies, keeping its working buffers between calls (none grows per pixel of the image;
+/// a band's scratch has one counter per pixel of the band).
 #[derive(Debug)]
 pub struct BodyRenderer {
     threads: usize,
     vertices: Vec<Vertex>,
     /// Per thread, per band of rows, the hits its triangles gave.
-    buckets: Vec<Vec<Vec<BandHit>>>,
+    buckets: Vec<Vec<Band>>,
     scratch: Vec<BandScratch>,
     /// One renderer per camera rendered at once by [`BodyRenderer::render_cameras`].
     per_camera: Vec<BodyRenderer>,
@@ -281,19 +289,11 @@ impl BodyRenderer {
         let vertices = &self.vertices;
         let parallel = threads > 1 && indices.len() >= PARALLEL_MIN;
         let chunk = indices.len().div_ceil(if parallel { threads } else { 1 }).max(1);
-        let rasterize = |buckets: &mut Vec<Vec<BandHit>>, start: usize| {
-            buckets.resize(bands, Vec::new());
-            buckets.iter_mut().for_each(Vec::clear);
-            for i in start..(start + chunk).min(indices.len()) {
-                let Some(t) = setup_triangle(indices[i].map(|v| &vertices[v as usize]), closed[i], k) else {
-                    continue;
-                };
-                for row in t.v0 as usize..=t.v1 as usize {
-                    let bucket = &mut buckets[row / BAND_ROWS];
-                    let high = ((row % BAND_ROWS) as u32) << ROW_SHIFT;
-                    rasterize_row(&t, row, |u, z| bucket.push(BandHit { z, key: high | u as u32, facing: t.facing }));
-                }
-            }
+        let rasterize = |buckets: &mut Vec<Band>, start: usize| {
+            buckets.resize(bands, Band::default());
+            buckets.iter_mut().for_each(|b| b.len = 0);
+            let range = start..(start + chunk).min(indices.len());
+            raster_chunk(&indices[range.clone()], &closed[range], vertices, k, buckets);
         };
         std::thread::scope(|s| {
             let mut parts = self.buckets.iter_mut().enumerate();
@@ -302,7 +302,7 @@ impl BodyRenderer {
                 if c * chunk < indices.len() {
                     s.spawn(move || rasterize(buckets, c * chunk));
                 } else {
-                    buckets.iter_mut().for_each(Vec::clear);
+                    buckets.iter_mut().for_each(|b| b.len = 0);
                 }
             }
             rasterize(first, 0);
@@ -310,7 +310,7 @@ impl BodyRenderer {
 
         // Bands in parallel, each cleared and resolved by whichever thread takes it.
         let buckets = &self.buckets;
-        let hits: usize = buckets.iter().flatten().map(Vec::len).sum();
+        let hits: usize = buckets.iter().flatten().map(|b| b.len).sum();
         let work = Mutex::new(
             image
                 .entry
@@ -334,7 +334,7 @@ impl BodyRenderer {
             }
             let mut lists = [&[][..]; 64];
             let mut n = 0;
-            for list in buckets.iter().filter_map(|b| b.get(band)).filter(|l| !l.is_empty()) {
+            for list in buckets.iter().filter_map(|b| b.get(band)).map(Band::hits).filter(|l| !l.is_empty()) {
                 lists[n] = list;
                 n += 1;
             }
@@ -350,6 +350,52 @@ impl BodyRenderer {
             resolve(mine);
         });
         image.written = written;
+    }
+}
+
+/// Sets up and rasterizes `indices`' triangles into `buckets` (one per band). Kept out of line:
+/// everything it calls is inlined into one loop.
+#[inline(never)]
+fn raster_chunk(indices: &[[u32; 3]], closed: &[bool], vertices: &[Vertex], k: &Intrinsics, buckets: &mut [Band]) {
+    for (tri, &closed) in indices.iter().zip(closed) {
+        let Some(t) = setup_triangle(tri.map(|v| &vertices[v as usize]), closed, k) else {
+            continue;
+        };
+        raster_triangle(&t, buckets);
+    }
+}
+
+/// Appends the triangle's hits to the bands of its rows.
+#[inline(always)]
+fn raster_triangle(t: &Setup, buckets: &mut [Band]) {
+    for row in t.v0 as usize..=t.v1 as usize {
+        let Some((lo, hi)) = row_span(t, row) else { continue };
+        let band = &mut buckets[row / BAND_ROWS];
+        let high = ((row % BAND_ROWS) as u32) << ROW_SHIFT;
+        // Room for every column tested (and the pair's spare one): each is written, and kept only
+        // where it hit, without a branch per pixel.
+        let need = band.len + hi - lo + 2;
+        if band.hits.len() < need {
+            band.hits.resize(need.max(2 * band.hits.len()).max(256), BandHit { z: 0.0, key: 0, facing: 0 });
+        }
+        let (hits, len) = (&mut band.hits, &mut band.len);
+        scan(t, row, lo, hi, |u, z, ok| {
+            hits[*len] = BandHit { z, key: high | u as u32, facing: t.facing };
+            *len += ok as usize;
+        });
+    }
+}
+
+/// A band's hits: the first `len` of `hits` (the rest is room, written over).
+#[derive(Clone, Debug, Default)]
+struct Band {
+    hits: Vec<BandHit>,
+    len: usize,
+}
+
+impl Band {
+    fn hits(&self) -> &[BandHit] {
+        &self.hits[..self.len]
     }
 }
 
@@ -410,6 +456,7 @@ fn edge_normal(p: DVec3, q: DVec3) -> DVec3 {
     if less { p.cross(q) } else { -q.cross(p) }
 }
 
+#[inline(always)]
 fn setup_triangle(v: [&Vertex; 3], closed: bool, k: &Intrinsics) -> Option<Setup> {
     let (u0, u1, v0, v1) = pixel_box(v, k)?;
     let p = v.map(|v| v.p);
@@ -446,6 +493,7 @@ fn setup_triangle(v: [&Vertex; 3], closed: bool, k: &Intrinsics) -> Option<Setup
 
 /// The pixel centres (inclusive, on the image) that the part of the triangle at `z >= NEAR_M`
 /// can cover: its clipped polygon's projection, widened by a hair for rounding.
+#[inline(always)]
 fn pixel_box(v: [&Vertex; 3], k: &Intrinsics) -> Option<(i32, i32, i32, i32)> {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut add = |uv: [f64; 2]| {
@@ -497,7 +545,8 @@ fn ceil(x: f64) -> i32 {
 #[derive(Debug, Default)]
 struct BandScratch {
     sorted: Vec<Hit>,
-    end: Vec<u32>,
+    /// One per pixel of a band (`BAND_ROWS` rows of the image), 0 between bands.
+    slots: Vec<u32>,
 }
 
 /// Sorts a band's hits (from each thread's list) by pixel, counting sort over the columns each
@@ -510,85 +559,119 @@ fn resolve_band(
     written: &mut [[u32; 2]],
     scratch: &mut BandScratch,
 ) {
+    const COLUMN: u32 = (1 << ROW_SHIFT) - 1;
     let rows = entry.len() / width;
+    // Per pixel of the band, its hit count, then where its hits start, then where they end; all
+    // 0 again on return.
+    let slots = &mut scratch.slots;
+    if slots.len() < BAND_ROWS * width {
+        slots.clear();
+        slots.resize(BAND_ROWS * width, 0);
+    }
     let mut row_lo = [usize::MAX; BAND_ROWS];
     let mut row_hi = [0; BAND_ROWS];
     let mut count = 0;
-    for h in lists.iter().flat_map(|l| l.iter()) {
-        let (r, u) = ((h.key >> ROW_SHIFT) as usize, (h.key & ((1 << ROW_SHIFT) - 1)) as usize);
-        row_lo[r] = row_lo[r].min(u);
-        row_hi[r] = row_hi[r].max(u);
-        count += 1;
+    for l in lists {
+        for h in l.iter() {
+            let (r, u) = ((h.key >> ROW_SHIFT) as usize, (h.key & COLUMN) as usize);
+            row_lo[r] = row_lo[r].min(u);
+            row_hi[r] = row_hi[r].max(u);
+            slots[r * width + u] += 1;
+        }
+        count += l.len();
     }
     if count == 0 {
         return;
     }
-    let mut row_base = [0; BAND_ROWS + 1];
+    let mut total = 0;
     for r in 0..rows {
-        let span = if row_lo[r] <= row_hi[r] { row_hi[r] - row_lo[r] + 1 } else { 0 };
-        row_base[r + 1] = row_base[r] + span;
-        if span > 0 {
+        if row_lo[r] <= row_hi[r] {
             written[r] = [row_lo[r] as u32, (row_hi[r] + 1) as u32];
+            for slot in &mut slots[r * width + row_lo[r]..=r * width + row_hi[r]] {
+                let n = *slot;
+                *slot = total;
+                total += n;
+            }
         }
-    }
-    let local = |key: u32| {
-        let r = (key >> ROW_SHIFT) as usize;
-        row_base[r] + (key & ((1 << ROW_SHIFT) - 1)) as usize - row_lo[r]
-    };
-    let pixels = row_base[rows];
-    let end = &mut scratch.end;
-    end.clear();
-    end.resize(pixels + 1, 0);
-    for l in lists {
-        for h in l.iter() {
-            end[local(h.key) + 1] += 1;
-        }
-    }
-    for p in 0..pixels {
-        end[p + 1] += end[p];
     }
     let sorted = &mut scratch.sorted;
     sorted.clear();
     sorted.resize(count, Hit { z: 0.0, facing: 0 });
     for l in lists {
         for h in l.iter() {
-            let slot = &mut end[local(h.key)];
+            let slot = &mut slots[(h.key >> ROW_SHIFT) as usize * width + (h.key & COLUMN) as usize];
             sorted[*slot as usize] = Hit { z: h.z, facing: h.facing };
             *slot += 1;
         }
     }
     let mut start = 0;
     for r in 0..rows {
-        for (i, &stop) in end[row_base[r]..row_base[r + 1]].iter().enumerate() {
-            let stop = stop as usize;
-            if stop > start {
-                let pixel_hits = &mut sorted[start..stop];
-                insertion_sort(pixel_hits);
-                let (z_in, z_out) = resolve_stretch(pixel_hits);
-                let out = r * width + row_lo[r] + i;
-                entry[out] = z_in as f32;
-                exit[out] = z_out as f32;
-            }
+        if row_lo[r] > row_hi[r] {
+            continue;
+        }
+        let first = r * width + row_lo[r];
+        for (i, slot) in slots[first..=r * width + row_hi[r]].iter_mut().enumerate() {
+            let stop = *slot as usize;
+            *slot = 0;
+            let (z_in, z_out) = match stop - start {
+                0 => continue,
+                // The common cases of resolve_stretch, without sorting a list.
+                1 => (sorted[start].z, sorted[start].z),
+                2 => {
+                    let (mut a, mut b) = (sorted[start], sorted[start + 1]);
+                    if after(&a, &b) {
+                        (a, b) = (b, a);
+                    }
+                    (a.z, if a.facing == 1 && b.facing == -1 { b.z } else { a.z })
+                }
+                _ => {
+                    let pixel_hits = &mut sorted[start..stop];
+                    insertion_sort(pixel_hits);
+                    resolve_stretch(pixel_hits)
+                }
+            };
             start = stop;
+            entry[first + i] = z_in as f32;
+            exit[first + i] = z_out as f32;
         }
     }
 }
 
-/// Calls `hit(u, z)` for every pixel centre of `row` inside the triangle with `z > NEAR_M`.
-#[inline(always)]
+/// Calls `hit(u, z)` for every pixel centre of `row` inside the triangle with `z > NEAR_M`, in
+/// increasing `u`.
+#[cfg(test)]
 fn rasterize_row(t: &Setup, row: usize, mut hit: impl FnMut(usize, f64)) {
+    if let Some((lo, hi)) = row_span(t, row) {
+        scan(t, row, lo, hi, |u, z, ok| {
+            if ok {
+                hit(u, z)
+            }
+        });
+    }
+}
+
+/// Row `row`'s edge functions at `u = 0`: `b v + c`.
+#[inline(always)]
+fn row_values(t: &Setup, row: usize) -> [f64; 3] {
     let v = row as f64;
-    let rv = t.edges.map(|[_, b, c]| b * v + c);
+    t.edges.map(|[_, b, c]| b * v + c)
+}
+
+/// The columns of `row` to test, `lo..=hi`.
+#[inline(always)]
+fn row_span(t: &Setup, row: usize) -> Option<(usize, usize)> {
+    let v = row as f64;
     // The span where every edge function can be >= 0, widened for rounding; each pixel is then
     // tested exactly. A narrow box is scanned whole.
     let (mut lo, mut hi) = (t.u0, t.u1);
     if t.u1 - t.u0 >= NARROW_PX {
+        let rv = row_values(t, row);
         let (mut lo_f, mut hi_f) = (t.u0 as f64, t.u1 as f64);
         for ((edge, &r), [p, q]) in t.edges.iter().zip(&rv).zip(t.crossing) {
             let a = edge[0];
             if a == 0.0 {
                 if r < 0.0 {
-                    return;
+                    return None;
                 }
                 continue;
             }
@@ -601,11 +684,68 @@ fn rasterize_row(t: &Setup, row: usize, mut hit: impl FnMut(usize, f64)) {
             }
         }
         if !(lo_f <= hi_f) {
-            return;
+            return None;
         }
         (lo, hi) = (ceil(lo_f), floor(hi_f));
     }
-    for u in lo as usize..=hi as usize {
+    (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+/// Calls `hit(u, z, ok)` for every column `u` of `lo..=hi`, and for `hi + 1` where that makes a
+/// pair, in increasing `u`: `ok` where the pixel centre is inside the triangle (every edge
+/// function positive, or 0 on a tie edge) with `z > NEAR_M` (and finite), `z = det / sum`.
+/// Two pixels at a time with SSE2 (in every x86-64), with the same operations in the same order
+/// per pixel as [`scan_scalar`], so the same bits; a branch per pixel costs more than the
+/// arithmetic here.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[inline(always)]
+fn scan(t: &Setup, row: usize, lo: usize, hi: usize, mut hit: impl FnMut(usize, f64, bool)) {
+    use std::arch::x86_64::*;
+    // SAFETY: these intrinsics need SSE2 alone, which the cfg above says the target has; none
+    // reads or writes memory.
+    unsafe {
+        let zero = _mm_setzero_pd();
+        let all = _mm_castsi128_pd(_mm_set1_epi32(-1));
+        let a = t.edges.map(|e| _mm_set1_pd(e[0]));
+        // Each edge's row value on its own (not through an array in memory: loading two of them
+        // as one vector would wait on the stores).
+        let v = row as f64;
+        let r = [0, 1, 2].map(|i| _mm_set1_pd(t.edges[i][1] * v + t.edges[i][2]));
+        let tie = t.tie.map(|tie| if tie { all } else { zero });
+        let (det, near, inf) = (_mm_set1_pd(t.det), _mm_set1_pd(NEAR_M), _mm_set1_pd(f64::INFINITY));
+        let mut u = lo;
+        while u <= hi {
+            let uf = _mm_set_pd((u + 1) as f64, u as f64);
+            let mut sum = zero;
+            let mut inside = all;
+            for i in 0..3 {
+                let e = _mm_add_pd(_mm_mul_pd(a[i], uf), r[i]);
+                let ok = _mm_or_pd(_mm_cmpgt_pd(e, zero), _mm_and_pd(_mm_cmpeq_pd(e, zero), tie[i]));
+                inside = _mm_and_pd(inside, ok);
+                sum = _mm_add_pd(sum, e);
+            }
+            let z = _mm_div_pd(det, sum);
+            let valid = _mm_and_pd(inside, _mm_and_pd(_mm_cmpgt_pd(z, near), _mm_cmplt_pd(z, inf)));
+            let mask = _mm_movemask_pd(valid);
+            hit(u, _mm_cvtsd_f64(z), mask & 1 != 0);
+            hit(u + 1, _mm_cvtsd_f64(_mm_unpackhi_pd(z, z)), (mask & 2 != 0) & (u < hi));
+            u += 2;
+        }
+    }
+}
+
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+#[inline(always)]
+fn scan(t: &Setup, row: usize, lo: usize, hi: usize, hit: impl FnMut(usize, f64, bool)) {
+    scan_scalar(t, row, lo, hi, hit)
+}
+
+/// [`scan`] one pixel at a time (each column of `lo..=hi` once).
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "sse2", not(test)), allow(dead_code))]
+#[inline(always)]
+fn scan_scalar(t: &Setup, row: usize, lo: usize, hi: usize, mut hit: impl FnMut(usize, f64, bool)) {
+    let rv = row_values(t, row);
+    for u in lo..=hi {
         let uf = u as f64;
         let mut sum = 0.0;
         let mut inside = true;
@@ -614,12 +754,8 @@ fn rasterize_row(t: &Setup, row: usize, mut hit: impl FnMut(usize, f64)) {
             inside &= e > 0.0 || (e == 0.0 && tie);
             sum += e;
         }
-        if inside {
-            let z = t.det / sum;
-            if z > NEAR_M && z.is_finite() {
-                hit(u, z);
-            }
-        }
+        let z = t.det / sum;
+        hit(u, z, inside && z > NEAR_M && z.is_finite());
     }
 }
 
@@ -715,6 +851,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_paired_scan_gives_the_scalar_scans_bits() {
+        // Random triangles, some with edges through pixel centres (vertices on pixel rays at
+        // whole pixels), some crossing the near plane; every row of each box, every column.
+        let k = intrinsics();
+        let mut rng = crate::scene::rng::SplitMix64::new(0x5ca9);
+        let mut rows = 0;
+        for trial in 0..3000 {
+            let p = [0; 3].map(|_| {
+                let (u, v) = if trial % 2 == 0 {
+                    (rng.below(33) as f64, rng.below(33) as f64)
+                } else {
+                    (rng.range(-4.0, 37.0), rng.range(-4.0, 37.0))
+                };
+                let z = if trial % 5 == 0 { rng.range(-0.5, 2.0) } else { rng.range(0.5, 3.0) };
+                on_ray(&k, u, v, z.abs().max(1e-4)) * if z < 0.0 { -1.0 } else { 1.0 }
+            });
+            let v = p.map(|p| Vertex::new(p, &k));
+            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], true, &k) else { continue };
+            for row in t.v0 as usize..=t.v1 as usize {
+                let (lo, hi) = (t.u0 as usize, t.u1 as usize);
+                let (mut paired, mut single) = (Vec::new(), Vec::new());
+                scan(&t, row, lo, hi, |u, z, ok| paired.push((u, z.to_bits(), ok)));
+                scan_scalar(&t, row, lo, hi, |u, z, ok| single.push((u, z.to_bits(), ok)));
+                // The pair's spare column past `hi` is never kept.
+                if paired.len() > single.len() {
+                    assert!(!paired.pop().unwrap().2);
+                }
+                let keep = |l: Vec<(usize, u64, bool)>| l.into_iter().filter(|h| h.2).collect::<Vec<_>>();
+                let (paired, single) = (keep(paired), keep(single));
+                assert_eq!(paired, single, "trial {trial}, row {row}");
+                rows += !single.is_empty() as usize;
+            }
+        }
+        assert!(rows > 1000, "{rows} rows with hits");
     }
 
     #[test]
