@@ -7,6 +7,8 @@
 //! Data flows one way: [`rig`] → [`grid`] → [`map`] → [`frame`] → [`query`] → [`query::PointResult`].
 
 #![allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(a < b)` is how a NaN is turned away")]
+// No unsafe code but the one SSE2 pixel loop of the robot body (`robot::body::scan`), allowed there.
+#![deny(unsafe_code)]
 
 pub mod avoidance;
 pub mod camera;

@@ -698,6 +698,7 @@ fn row_span(t: &Setup, row: usize) -> Option<(usize, usize)> {
 /// per pixel as [`scan_scalar`], so the same bits; a branch per pixel costs more than the
 /// arithmetic here.
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[allow(unsafe_code, reason = "SSE2 arithmetic intrinsics; no memory is read or written")]
 #[inline(always)]
 fn scan(t: &Setup, row: usize, lo: usize, hi: usize, mut hit: impl FnMut(usize, f64, bool)) {
     use std::arch::x86_64::*;
