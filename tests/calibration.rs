@@ -105,6 +105,11 @@ fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
 /// A cell with `cameras` cameras 2.5-3.5 m from its centre, 1.4-2.2 m up, looking at a point
 /// near the robot; the secondaries 30°-90° in azimuth from the principal, either side.
 fn random_cell(seed: u64, cameras: usize) -> Cell {
+    random_cell_spread(seed, cameras, (30.0, 90.0))
+}
+
+/// [`random_cell`] with the secondaries `spread` degrees (from, to) in azimuth from the principal.
+fn random_cell_spread(seed: u64, cameras: usize, spread: (f64, f64)) -> Cell {
     let mut rng = SplitMix64::new(seed);
     let base = rng.range(0.0, TAU);
     let eyes: Vec<DVec3> = (0..cameras)
@@ -113,7 +118,7 @@ fn random_cell(seed: u64, cameras: usize) -> Cell {
                 base
             } else {
                 let side = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-                base + side * rng.range(30.0f64, 90.0).to_radians()
+                base + side * rng.range(spread.0, spread.1).to_radians()
             };
             let r = rng.range(2.5, 3.5);
             DVec3::new(r * azimuth.cos(), r * azimuth.sin(), rng.range(1.4, 2.2))
@@ -303,6 +308,43 @@ fn perturbed_secondaries_fail_with_the_applied_error() {
     );
     assert_eq!(failed, total, "only {failed} of {total} failed");
     assert_eq!(determined, total, "only {determined} of {total} estimates fully determined");
+}
+
+/// Cells whose secondaries stand 90°-170° from the principal, facing it more than beside it:
+/// the two share mostly the floor, which leaves the turn about the vertical and the horizontal
+/// shift nearly free, so some cameras stay undecided and some estimates miss the 30 % (README,
+/// Calibration check). What must hold there too: no true camera fails, no perturbed one passes.
+#[test]
+fn cameras_facing_each_other_never_get_the_wrong_verdict() {
+    let (mut passed, mut failed, mut true_total, mut perturbed_total) = (0, 0, 0, 0);
+    for i in 15..=20u64 {
+        let seed = 0xCA11_0000 + i;
+        let cell = random_cell_spread(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let report = check(&cell.rig, &cell.frame);
+        eprintln!("{} (90-170°):\n{}", cell.name, report.table());
+        for c in &report.cameras {
+            true_total += 1;
+            assert_ne!(c.verdict, Verdict::Failed, "{}: a true camera failed: {}", cell.name, c.reason);
+            passed += usize::from(c.verdict == Verdict::Passed);
+        }
+        let mut rng = SplitMix64::new(0x9E27_1000 + i);
+        let k = 1 + rng.below(cell.rig.cameras.len() - 1);
+        for (what, change) in perturbations(&mut rng) {
+            let report = check(&perturbed(&cell.rig, k, change), &cell.frame);
+            let c = report.cameras.iter().find(|c| c.camera == k).unwrap();
+            perturbed_total += 1;
+            assert_ne!(
+                c.verdict,
+                Verdict::Passed,
+                "{}, {} {what}: a perturbed camera passed: {}",
+                cell.name,
+                c.name,
+                c.reason
+            );
+            failed += usize::from(c.verdict == Verdict::Failed);
+        }
+    }
+    eprintln!("facing: {passed} of {true_total} true cameras passed, {failed} of {perturbed_total} perturbed failed");
 }
 
 #[test]

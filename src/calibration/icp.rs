@@ -106,7 +106,7 @@ pub struct Registration {
 pub const CONVERGED_M: f64 = 5e-4;
 
 /// One direction of the registration: samples of one camera (principal frame) matched against
-/// the other camera's planes.
+/// another camera's planes.
 #[derive(Clone, Copy)]
 pub struct View<'a> {
     /// The planes matched against, in their own camera's frame, and that camera's intrinsics.
@@ -114,20 +114,31 @@ pub struct View<'a> {
     pub intrinsics: &'a Intrinsics,
     /// The samples (principal camera frame).
     pub samples: &'a [Sample],
-    /// `None`: the secondary camera's samples onto the principal planes, which the correction
-    /// moves. `Some(principal_from_secondary)` (the rig's): the principal camera's samples onto
-    /// the secondary planes, which the correction moves instead.
-    pub principal_from_secondary: Option<Pose>,
+    /// Which side the correction moves.
+    pub moves: Moves,
+}
+
+/// What the correction `C` moves in a [`View`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Moves {
+    /// The samples (the checked camera's), matched against planes of a camera at
+    /// `principal_from_surface` (the rig's; identity for the principal camera).
+    Samples { principal_from_surface: Pose },
+    /// The planes (the checked camera's, at `C ∘ principal_from_secondary`, the rig's pose),
+    /// against another camera's samples.
+    Planes { principal_from_secondary: Pose },
 }
 
 impl View<'_> {
     /// At `correction`: the pose from the samples' frame to the planes' camera frame, and from
     /// that frame to the principal one.
     fn frames(&self, correction: &Pose) -> (Pose, Pose) {
-        match self.principal_from_secondary {
-            None => (*correction, Pose::IDENTITY),
-            Some(p) => {
-                let secondary = correction.compose(&p);
+        match self.moves {
+            Moves::Samples { principal_from_surface } => {
+                (principal_from_surface.inverse().compose(correction), principal_from_surface)
+            }
+            Moves::Planes { principal_from_secondary } => {
+                let secondary = correction.compose(&principal_from_secondary);
                 (secondary.inverse(), secondary)
             }
         }
@@ -135,7 +146,10 @@ impl View<'_> {
 
     /// `+1` when the correction moves the samples, `−1` when it moves the planes.
     fn sign(&self) -> f64 {
-        if self.principal_from_secondary.is_none() { 1.0 } else { -1.0 }
+        match self.moves {
+            Moves::Samples { .. } => 1.0,
+            Moves::Planes { .. } => -1.0,
+        }
     }
 }
 
@@ -233,10 +247,9 @@ fn normal_equations(problem: &Problem, correction: &Pose, gate_m: f64, centre: D
             }
             // The point on the plane and the plane's normal, principal frame: the sample itself
             // where the planes move (the offset along the normal drops out of the cross product).
-            let p = if view.principal_from_secondary.is_none() {
-                surface_from_sample.transform_point(s.point)
-            } else {
-                s.point
+            let p = match view.moves {
+                Moves::Samples { .. } => correction.transform_point(s.point),
+                Moves::Planes { .. } => s.point,
             };
             let n = rotation * c.plane.normal;
             let arm = (p - centre) / scale_m;

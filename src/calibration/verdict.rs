@@ -1,5 +1,9 @@
 //! The check of each secondary camera: register it onto the principal camera
-//! ([`super::icp`]), then judge the estimated correction.
+//! ([`super::icp`]), then judge the estimated correction. A camera that did not pass is
+//! registered and judged again with the views of the secondaries that passed added (its samples
+//! onto their planes and theirs onto its, at the rig's poses): where the principal camera shares
+//! mostly the floor with it, another secondary may see what pins the rest down. A result that
+//! stays undecided keeps the first.
 //!
 //! The verdict, in order:
 //! 1. `undecided` when fewer than [`CalibrationOptions::min_overlap_points`] samples match the
@@ -21,7 +25,7 @@ use crate::rig::Rig;
 
 use super::correction::PoseCorrection;
 use super::error::CalibrationError;
-use super::icp::{Registration, View, register};
+use super::icp::{Moves, Registration, View, register};
 use super::observability::{Observability, observability};
 use super::options::CalibrationOptions;
 use super::report::{CalibrationReport, CameraCheck, Verdict};
@@ -36,28 +40,25 @@ pub fn check_calibration(
 ) -> Result<CalibrationReport, CalibrationError> {
     options.validate()?;
     check_frame(rig, frame)?;
-    let principal = rig.principal();
-    let principal_mask = surface_mask(&frame.cameras[0], &rig.robot_tolerance);
-    let surface = SurfacePlanes::new(
-        principal,
-        &frame.cameras[0].depth.metres,
-        &principal_mask,
-        options.normal_window_px,
-        options.noise_per_m2,
-        options.noise_floor_m,
-    );
-    // The principal camera's own samples, matched against each secondary camera's planes too.
-    let principal_samples = samples(
-        principal,
-        &surface,
-        &Pose::IDENTITY,
-        options.sample_stride,
-        options.noise_per_m2,
-        options.noise_floor_m,
-    );
-    let cameras = (1..rig.cameras.len())
-        .map(|k| check_secondary(rig, frame, k, (&surface, &principal_samples), &principal_mask, options))
-        .collect();
+    let surfaces: Vec<CameraSurface> =
+        (0..rig.cameras.len()).map(|k| CameraSurface::new(rig, frame, k, options)).collect();
+    let mut cameras: Vec<CameraCheck> =
+        (1..rig.cameras.len()).map(|k| check_secondary(rig, frame, k, &surfaces, &[], options)).collect();
+    // A second round for the cameras that did not pass: the secondaries that passed add their
+    // views of the camera (the secondary-to-secondary evidence), at the rig's poses. An
+    // undecided camera may be decided by them, a failed one's estimate is made with more of the
+    // scene; a result that stays undecided keeps the first.
+    let passed: Vec<usize> = cameras.iter().filter(|c| c.verdict == Verdict::Passed).map(|c| c.camera).collect();
+    for check in cameras.iter_mut().filter(|c| c.verdict != Verdict::Passed) {
+        let helpers: Vec<usize> = passed.iter().copied().filter(|&j| j != check.camera).collect();
+        if helpers.is_empty() {
+            continue;
+        }
+        let again = check_secondary(rig, frame, check.camera, &surfaces, &helpers, options);
+        if again.verdict != Verdict::Undecided {
+            *check = again;
+        }
+    }
     Ok(CalibrationReport { cameras, options: *options })
 }
 
@@ -81,47 +82,68 @@ fn check_frame(rig: &Rig, frame: &Frame) -> Result<(), CalibrationError> {
     Ok(())
 }
 
-/// Checks secondary camera `k` (rig index, not 0) against the principal surface.
+/// A camera's surface as the registration uses it.
+struct CameraSurface {
+    /// Surface pixels (not robot, not invalid).
+    mask: Vec<bool>,
+    planes: SurfacePlanes,
+    /// Its samples in the principal camera frame, at the rig's pose.
+    samples: Vec<Sample>,
+    /// `principal_from_camera`, the rig's.
+    pose: Pose,
+}
+
+impl CameraSurface {
+    fn new(rig: &Rig, frame: &Frame, k: usize, options: &CalibrationOptions) -> CameraSurface {
+        let camera = &rig.cameras[k];
+        let mask = surface_mask(&frame.cameras[k], &rig.robot_tolerance);
+        let pose = rig.principal().world_from_camera.inverse().compose(&camera.world_from_camera);
+        let (k_noise, floor) = (options.noise_per_m2, options.noise_floor_m);
+        let planes =
+            SurfacePlanes::new(camera, &frame.cameras[k].depth.metres, &mask, options.normal_window_px, k_noise, floor);
+        let samples = samples(camera, &planes, &pose, options.sample_stride, k_noise, floor);
+        CameraSurface { mask, planes, samples, pose }
+    }
+}
+
+/// Checks secondary camera `k` (rig index, not 0) against the principal surface, and against
+/// those of the secondaries `helpers` (rig indices) at the rig's poses.
 fn check_secondary(
     rig: &Rig,
     frame: &Frame,
     k: usize,
-    (surface, principal_samples): (&SurfacePlanes, &[Sample]),
-    principal_mask: &[bool],
+    surfaces: &[CameraSurface],
+    helpers: &[usize],
     options: &CalibrationOptions,
 ) -> CameraCheck {
     let principal = rig.principal();
     let camera = &rig.cameras[k];
-    let mask = surface_mask(&frame.cameras[k], &rig.robot_tolerance);
-    let principal_from_secondary = principal.world_from_camera.inverse().compose(&camera.world_from_camera);
-    let planes = SurfacePlanes::new(
-        camera,
-        &frame.cameras[k].depth.metres,
-        &mask,
-        options.normal_window_px,
-        options.noise_per_m2,
-        options.noise_floor_m,
-    );
-    let points = samples(
-        camera,
-        &planes,
-        &principal_from_secondary,
-        options.sample_stride,
-        options.noise_per_m2,
-        options.noise_floor_m,
-    );
-    let forward = View { surface, intrinsics: &principal.intrinsics, samples: &points, principal_from_secondary: None };
-    let reverse = View {
-        surface: &planes,
-        intrinsics: &camera.intrinsics,
-        samples: principal_samples,
-        principal_from_secondary: Some(principal_from_secondary),
+    let (own, principal_surface) = (&surfaces[k], &surfaces[0]);
+    let (mask, points, principal_from_secondary) = (&own.mask, &own.samples, own.pose);
+    // Its samples onto a camera's planes, and that camera's samples onto its planes.
+    let views_with = |j: usize| {
+        let other = &surfaces[j];
+        [
+            View {
+                surface: &other.planes,
+                intrinsics: &rig.cameras[j].intrinsics,
+                samples: points,
+                moves: Moves::Samples { principal_from_surface: other.pose },
+            },
+            View {
+                surface: &own.planes,
+                intrinsics: &camera.intrinsics,
+                samples: &other.samples,
+                moves: Moves::Planes { principal_from_secondary },
+            },
+        ]
     };
-    let reg = register(&[forward, reverse], options);
+    let views: Vec<View> = std::iter::once(0).chain(helpers.iter().copied()).flat_map(views_with).collect();
+    let principal_mask = &principal_surface.mask;
+    let reg = register(&views, options);
     let correction =
         PoseCorrection::from_principal_frame(&principal.world_from_camera, &camera.world_from_camera, &reg.correction);
-    let residual =
-        |p| residual_image(principal, &frame.cameras[0], principal_mask, camera, &frame.cameras[k], &mask, p);
+    let residual = |p| residual_image(principal, &frame.cameras[0], principal_mask, camera, &frame.cameras[k], mask, p);
     let residual_before = residual(&principal_from_secondary);
     let residual_after = residual(&reg.correction.compose(&principal_from_secondary));
 
@@ -139,7 +161,12 @@ fn check_secondary(
         camera: k,
         name: name.clone(),
         verdict,
-        reason: format!("`{name}`: {reason}"),
+        reason: if helpers.is_empty() {
+            format!("`{name}`: {reason}")
+        } else {
+            let names: Vec<String> = helpers.iter().map(|&j| format!("`{}`", rig.cameras[j].name)).collect();
+            format!("`{name}`, with the views of {}, which passed: {reason}", names.join(", "))
+        },
         rotation_error_deg: estimate.rotation_deg,
         rotation_axis: axis.to_array(),
         translation_error_m: estimate.translation_m,
