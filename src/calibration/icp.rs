@@ -226,8 +226,16 @@ struct Problem<'a> {
 }
 
 /// The normal equations at `correction` with the iteration gate `gate_m`, linearised about
-/// `centre` with rotation scale `scale_m`.
-fn normal_equations(problem: &Problem, correction: &Pose, gate_m: f64, centre: DVec3, scale_m: f64) -> NormalEquations {
+/// `centre` with rotation scale `scale_m`; the normals' noise part only `with_noise` (the
+/// observability needs it at the final pose, the steps never).
+fn normal_equations(
+    problem: &Problem,
+    correction: &Pose,
+    gate_m: f64,
+    centre: DVec3,
+    scale_m: f64,
+    with_noise: bool,
+) -> NormalEquations {
     let options = problem.options;
     let mut e =
         NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0, all_inliers: 0 };
@@ -256,28 +264,33 @@ fn normal_equations(problem: &Problem, correction: &Pose, gate_m: f64, centre: D
             let m = arm.cross(n) * view.sign();
             let n_signed = n * view.sign();
             let j = [m.x, m.y, m.z, n_signed.x, n_signed.y, n_signed.z];
-            // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks (the sign squares away).
-            let cross = DMat3::from_cols(
-                DVec3::new(0.0, arm.z, -arm.y),
-                DVec3::new(-arm.z, 0.0, arm.x),
-                DVec3::new(arm.y, -arm.x, 0.0),
-            );
-            let cov = rotation * c.plane.normal_covariance * rotation.transpose();
-            let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
             for i in 0..6 {
                 for k in 0..6 {
-                    let gsg = match (i < 3, k < 3) {
-                        (true, true) => rr.col(k)[i],
-                        (true, false) => rt.col(k - 3)[i],
-                        (false, true) => rt.col(i - 3)[k],
-                        (false, false) => cov.col(k - 3)[i - 3],
-                    };
                     e.a[i][k] += w * j[i] * j[k];
-                    e.noise[i][k] += w * gsg;
                 }
                 e.b[i] += w * j[i] * c.r;
             }
             e.chi2 += w * c.r * c.r;
+            if with_noise {
+                // G Σₙ Gᵀ for G = ([a]ₓ; I), a = (p − c) / L, in blocks (the sign squares away).
+                let cross = DMat3::from_cols(
+                    DVec3::new(0.0, arm.z, -arm.y),
+                    DVec3::new(-arm.z, 0.0, arm.x),
+                    DVec3::new(arm.y, -arm.x, 0.0),
+                );
+                let cov = rotation * c.plane.normal_covariance * rotation.transpose();
+                let (rr, rt) = (cross * cov * cross.transpose(), cross * cov);
+                for i in 0..6 {
+                    for k in 0..6 {
+                        e.noise[i][k] += w * match (i < 3, k < 3) {
+                            (true, true) => rr.col(k)[i],
+                            (true, false) => rt.col(k - 3)[i],
+                            (false, true) => rt.col(i - 3)[k],
+                            (false, false) => cov.col(k - 3)[i - 3],
+                        };
+                    }
+                }
+            }
         }
     }
     e
@@ -354,7 +367,7 @@ fn iterate(
         iterations += 1;
         // The linearisation centre moves with the samples it stands for.
         let moved_centre = correction.transform_point(centre);
-        let e = normal_equations(problem, &correction, gate_m, moved_centre, scale_m);
+        let e = normal_equations(problem, &correction, gate_m, moved_centre, scale_m, false);
         if e.all_inliers < 6 {
             break;
         }
@@ -472,7 +485,7 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
         (None, None) => (Pose::IDENTITY, options.max_iterations, false),
     };
     let moved_centre = correction.transform_point(centre);
-    let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m);
+    let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m, true);
     Registration {
         correction,
         inliers: e.inliers,
