@@ -17,13 +17,15 @@ use std::sync::OnceLock;
 
 use common::{SplitMix64, camera, intrinsics, look_at, rig, uniform_grid};
 use depthgrid::calibration::{
-    CalibrationError, CalibrationOptions, CalibrationReport, PoseCorrection, Verdict, check_calibration, refined_rig,
-    refined_rig_toml,
+    CalibrationError, CalibrationOptions, CalibrationReport, CameraCheck, PoseCorrection, Verdict, check_calibration,
+    refined_rig, refined_rig_toml,
 };
 use depthgrid::camera::Pose;
 use depthgrid::frame::Frame;
-use depthgrid::rig::Rig;
-use depthgrid::scene::{Capsule, Cuboid, NoiseModel, Plane, Primitive, Scene, Sphere};
+use depthgrid::rig::{Rig, RigRobot};
+use depthgrid::robot::{GeometrySource, JointPositions, LoadOptions};
+use depthgrid::scene::robot::robot_primitives;
+use depthgrid::scene::{Capsule, Cuboid, NoiseModel, Plane, Primitive, Scene, Sphere, bundled};
 use glam::{DMat3, DVec3};
 
 /// A cell: the true rig, and the frame rendered with it.
@@ -53,7 +55,9 @@ fn person(rng: &mut SplitMix64, feet: DVec3) -> Vec<Primitive> {
 /// The floor, the walls of a room, 3 or 4 machines along them, a table, 4 to 7 boxes at random
 /// yaw, a robot at the centre, and one person near each camera's line of sight to the centre
 /// (between 0.9 and 2 m in front of it) plus one in the middle of the cell.
-fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
+/// With `arm`, its solids (robot) stand in place of the capsule robot; the rest of the cell is the
+/// same for the same generator.
+fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3], arm: Option<Vec<Primitive>>) -> Scene {
     let mut p = vec![Primitive::obstacle(Plane { point: DVec3::ZERO, normal: DVec3::Z })];
     let yaw = |rng: &mut SplitMix64| DMat3::from_rotation_z(rng.range(0.0, TAU));
     let table_at = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).clamp_length(0.7, 1.0);
@@ -87,10 +91,15 @@ fn cell_scene(rng: &mut SplitMix64, eyes: &[DVec3]) -> Scene {
     let shoulder = DVec3::new(0.0, 0.0, 0.9);
     let elbow = shoulder + DVec3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(-0.1, 0.3));
     let wrist = elbow + DVec3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(-0.3, 0.1));
-    p.push(Primitive::robot(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, 0.25), DVec3::new(0.15, 0.15, 0.25))));
-    p.push(Primitive::robot(Capsule { a: DVec3::new(0.0, 0.0, 0.5), b: shoulder, radius: 0.08 }));
-    p.push(Primitive::robot(Capsule { a: shoulder, b: elbow, radius: 0.07 }));
-    p.push(Primitive::robot(Capsule { a: elbow, b: wrist, radius: 0.06 }));
+    match arm {
+        Some(solids) => p.extend(solids),
+        None => {
+            p.push(Primitive::robot(Cuboid::axis_aligned(DVec3::new(0.0, 0.0, 0.25), DVec3::new(0.15, 0.15, 0.25))));
+            p.push(Primitive::robot(Capsule { a: DVec3::new(0.0, 0.0, 0.5), b: shoulder, radius: 0.08 }));
+            p.push(Primitive::robot(Capsule { a: shoulder, b: elbow, radius: 0.07 }));
+            p.push(Primitive::robot(Capsule { a: elbow, b: wrist, radius: 0.06 }));
+        }
+    }
     for eye in eyes {
         let towards = DVec3::new(-eye.x, -eye.y, 0.0).normalize();
         let lateral = towards.cross(DVec3::Z) * rng.range(-0.4, 0.4);
@@ -110,6 +119,63 @@ fn random_cell(seed: u64, cameras: usize) -> Cell {
 
 /// [`random_cell`] with the secondaries `spread` degrees (from, to) in azimuth from the principal.
 fn random_cell_spread(seed: u64, cameras: usize, spread: (f64, f64)) -> Cell {
+    let (rig, scene) = random_rig_and_scene(seed, cameras, spread, None);
+    let frame = render(&rig, &scene, NoiseModel::kinect(), seed);
+    Cell { name: format!("cell {seed:#x} ({cameras} cameras)"), rig, frame }
+}
+
+/// A cell with the bundled arm from its URDF in place of the capsule robot, at random joint
+/// positions: the rig knows the robot, and each frame renders its body at the checked rig's poses
+/// (as `Frame::load_dir` does from `joints.csv`), not at the true ones.
+struct ArmCell {
+    name: String,
+    rig: Rig,
+    depth: Vec<Vec<f32>>,
+    joints: JointPositions,
+}
+
+impl ArmCell {
+    /// The frame as a user of `rig` has it: the measured depth, the robot's body where `rig` puts it.
+    fn frame(&self, rig: &Rig) -> Frame {
+        let depth: Vec<&[f32]> = self.depth.iter().map(Vec::as_slice).collect();
+        let posed = rig.robot.as_ref().unwrap().pose(&self.joints).unwrap();
+        Frame::from_slices(rig, &depth, None).unwrap().with_robot_body(rig, &posed)
+    }
+}
+
+fn random_arm_cell(seed: u64, cameras: usize, spread: (f64, f64)) -> ArmCell {
+    let mut rng = SplitMix64::new(seed ^ 0xA4A4);
+    let q: [f64; 7] = std::array::from_fn(|_| rng.range(-1.2, 1.2));
+    let joints = bundled::arm_joints(q);
+    // The pedestal (0.5 m, below the base link) on the floor.
+    let world_from_base = Pose { rotation: DMat3::IDENTITY, translation: DVec3::Z * 0.5 };
+    let robot = RigRobot {
+        model: bundled::arm_model(),
+        world_from_base,
+        urdf: bundled::arm_urdf_path(),
+        options: LoadOptions::default(),
+    };
+    let posed = robot.pose(&joints).unwrap();
+    let urdf = bundled::arm_urdf_path();
+    let solids = robot_primitives(bundled::ARM_URDF, &urdf, GeometrySource::Visual, &posed).unwrap();
+    let (mut rig, scene) = random_rig_and_scene(seed, cameras, spread, Some(solids));
+    rig.robot = Some(robot);
+    let depth = rig
+        .cameras
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let mut d: Vec<f32> =
+                scene.render(c).depth.iter().map(|&z| if z <= MAX_RANGE_M { z } else { 0.0 }).collect();
+            NoiseModel::kinect().apply(&mut d, 640, 480, seed.wrapping_mul(31).wrapping_add(k as u64));
+            d
+        })
+        .collect();
+    ArmCell { name: format!("arm cell {seed:#x} ({cameras} cameras)"), rig, depth, joints }
+}
+
+/// The true rig and the scene of a randomized cell (see [`random_cell`]), with `arm` for the robot.
+fn random_rig_and_scene(seed: u64, cameras: usize, spread: (f64, f64), arm: Option<Vec<Primitive>>) -> (Rig, Scene) {
     let mut rng = SplitMix64::new(seed);
     let base = rng.range(0.0, TAU);
     let eyes: Vec<DVec3> = (0..cameras)
@@ -124,7 +190,7 @@ fn random_cell_spread(seed: u64, cameras: usize, spread: (f64, f64)) -> Cell {
             DVec3::new(r * azimuth.cos(), r * azimuth.sin(), rng.range(1.4, 2.2))
         })
         .collect();
-    let scene = cell_scene(&mut rng, &eyes);
+    let scene = cell_scene(&mut rng, &eyes, arm);
     let cams = eyes
         .iter()
         .enumerate()
@@ -133,9 +199,7 @@ fn random_cell_spread(seed: u64, cameras: usize, spread: (f64, f64)) -> Cell {
             camera(&format!("cam{k}"), intrinsics(640, 480, 525.0), look_at(eye, target))
         })
         .collect();
-    let rig = rig(cams, uniform_grid(0.3, 0.01, 500));
-    let frame = render(&rig, &scene, NoiseModel::kinect(), seed);
-    Cell { name: format!("cell {seed:#x} ({cameras} cameras)"), rig, frame }
+    (rig(cams, uniform_grid(0.3, 0.01, 500)), scene)
 }
 
 const MAX_RANGE_M: f32 = 7.0;
@@ -226,11 +290,51 @@ fn perturbations(rng: &mut SplitMix64) -> Vec<(String, Pose)> {
     out
 }
 
+/// The estimate of a failed, fully determined camera against the exact perturbation `applied`:
+/// within 30 % of the applied rotation or translation (the issue's criterion), and no error of
+/// the other kind beyond its threshold; `worst` keeps the largest share of each kind.
+fn assert_estimate(label: &str, c: &CameraCheck, applied: &PoseCorrection, worst: &mut (f64, f64)) {
+    let o = CalibrationOptions::default();
+    let rotation_off = angle_between(&c.correction, applied);
+    let translation_off = (c.correction.translation - applied.translation).length();
+    let (applied_deg, applied_m) = (applied.angle_deg(), applied.translation.length());
+    if applied_deg > 0.0 {
+        let bound = 0.3 * applied_deg;
+        assert!(rotation_off <= bound, "{label}: rotation off by {rotation_off:.3}° (bound {bound:.3}°)");
+        assert!(c.translation_error_m < o.max_translation_m, "{label}: {}", c.reason);
+        worst.0 = worst.0.max(rotation_off / applied_deg);
+    } else {
+        let bound = 0.3 * applied_m;
+        assert!(
+            translation_off <= bound,
+            "{label}: translation off by {:.1} mm (bound {:.1} mm)",
+            translation_off * 1e3,
+            bound * 1e3
+        );
+        assert!(c.rotation_error_deg < o.max_rotation_deg, "{label}: {}", c.reason);
+        worst.1 = worst.1.max(translation_off / applied_m);
+    }
+}
+
+/// The rig `fixed` refines to has camera `k` within the thresholds of `truth`, and passes on `frame`.
+fn assert_refined(label: &str, fixed: &Rig, k: usize, truth: &Pose, frame: &Frame) {
+    let o = CalibrationOptions::default();
+    let left = PoseCorrection::between(&fixed.cameras[k].world_from_camera, truth);
+    assert!(
+        left.angle_deg() < o.max_rotation_deg && left.translation.length() < o.max_translation_m,
+        "{label}: refined rig still off by {:.3}° and {:.1} mm",
+        left.angle_deg(),
+        left.translation.length() * 1e3
+    );
+    let again = check(fixed, frame);
+    let c = again.cameras.iter().find(|c| c.camera == k).unwrap();
+    assert_eq!(c.verdict, Verdict::Passed, "{label}, refined: {}\n{}", c.reason, again.table());
+}
+
 /// The issue's criterion: every perturbed camera fails with the applied error within 30 %, and
 /// refining brings it within the thresholds.
 #[test]
 fn perturbed_secondaries_fail_with_the_applied_error() {
-    let o = CalibrationOptions::default();
     let (mut failed, mut total, mut determined, mut within_30) = (0, 0, 0, 0);
     let mut worst = (0.0f64, 0.0f64);
     for (n, cell) in cells().iter().enumerate() {
@@ -261,43 +365,12 @@ fn perturbed_secondaries_fail_with_the_applied_error() {
             if !c.determined {
                 continue;
             }
-            // The estimate against the exact perturbation: within 30 % of the applied rotation or
-            // translation (the issue's criterion), and no error of the other kind beyond its
-            // threshold.
-            let rotation_off = angle_between(&c.correction, &applied);
-            let translation_off = (c.correction.translation - applied.translation).length();
-            let (applied_deg, applied_m) = (applied.angle_deg(), applied.translation.length());
-            if applied_deg > 0.0 {
-                let bound = 0.3 * applied_deg;
-                assert!(rotation_off <= bound, "{label}: rotation off by {rotation_off:.3}° (bound {bound:.3}°)");
-                assert!(c.translation_error_m < o.max_translation_m, "{label}: {}", c.reason);
-                worst.0 = worst.0.max(rotation_off / applied_deg);
-                within_30 += usize::from(rotation_off <= 0.3 * applied_deg);
-            } else {
-                let bound = 0.3 * applied_m;
-                assert!(
-                    translation_off <= bound,
-                    "{label}: translation off by {:.1} mm (bound {:.1} mm)",
-                    translation_off * 1e3,
-                    bound * 1e3
-                );
-                assert!(c.rotation_error_deg < o.max_rotation_deg, "{label}: {}", c.reason);
-                worst.1 = worst.1.max(translation_off / applied_m);
-                within_30 += usize::from(translation_off <= 0.3 * applied_m);
-            }
+            assert_estimate(&label, c, &applied, &mut worst);
+            within_30 += 1;
             determined += 1;
             // Refine against the rig the frames were rendered with.
             let fixed = refined_rig(&wrong, &report);
-            let left = PoseCorrection::between(&fixed.cameras[k].world_from_camera, &truth);
-            assert!(
-                left.angle_deg() < o.max_rotation_deg && left.translation.length() < o.max_translation_m,
-                "{label}: refined rig still off by {:.3}° and {:.1} mm",
-                left.angle_deg(),
-                left.translation.length() * 1e3
-            );
-            let again = check(&fixed, &cell.frame);
-            let c = again.cameras.iter().find(|c| c.camera == k).unwrap();
-            assert_eq!(c.verdict, Verdict::Passed, "{label}, refined: {}\n{}", c.reason, again.table());
+            assert_refined(&label, &fixed, k, &truth, &cell.frame);
         }
     }
     eprintln!(
@@ -345,6 +418,54 @@ fn cameras_facing_each_other_never_get_the_wrong_verdict() {
         }
     }
     eprintln!("facing: {passed} of {true_total} true cameras passed, {failed} of {perturbed_total} perturbed failed");
+}
+
+/// Cameras facing each other (90°-170°) with the bundled arm in view, known from its URDF: the
+/// robot's links pin down what the floor leaves free, so the issue's criteria hold there too.
+#[test]
+fn cameras_facing_each_other_check_against_the_robot() {
+    let (mut passed, mut true_total, mut failed, mut perturbed_total, mut determined) = (0, 0, 0, 0, 0);
+    let mut worst = (0.0f64, 0.0f64);
+    for i in 15..=20u64 {
+        let seed = 0xCA11_0000 + i;
+        let cell = random_arm_cell(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let report = check(&cell.rig, &cell.frame(&cell.rig));
+        eprintln!("{} (90-170°):\n{}", cell.name, report.table());
+        for c in &report.cameras {
+            true_total += 1;
+            assert_ne!(c.verdict, Verdict::Failed, "{}: a true camera failed: {}", cell.name, c.reason);
+            passed += usize::from(c.verdict == Verdict::Passed);
+        }
+        let mut rng = SplitMix64::new(0x9E27_1000 + i);
+        let k = 1 + rng.below(cell.rig.cameras.len() - 1);
+        let truth = cell.rig.cameras[k].world_from_camera;
+        for (what, change) in perturbations(&mut rng) {
+            let wrong = perturbed(&cell.rig, k, change);
+            let applied = PoseCorrection::between(&wrong.cameras[k].world_from_camera, &truth);
+            let report = check(&wrong, &cell.frame(&wrong));
+            let c = report.cameras.iter().find(|c| c.camera == k).unwrap();
+            let label = format!("{}, {} {what}", cell.name, c.name);
+            eprintln!("{label}: {:?}, {}", c.verdict, c.reason);
+            perturbed_total += 1;
+            assert_ne!(c.verdict, Verdict::Passed, "{label}: a perturbed camera passed: {}", c.reason);
+            if c.verdict == Verdict::Failed {
+                failed += 1;
+                if c.determined {
+                    assert_estimate(&label, c, &applied, &mut worst);
+                    // The refined rig's frame renders the robot where that rig puts it.
+                    let fixed = refined_rig(&wrong, &report);
+                    assert_refined(&label, &fixed, k, &truth, &cell.frame(&fixed));
+                    determined += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "facing, with the robot: {passed} of {true_total} true cameras passed, {failed} of {perturbed_total} \
+         perturbed failed, {determined} fully determined, worst rotation {:.1} %, translation {:.1} %",
+        worst.0 * 100.0,
+        worst.1 * 100.0
+    );
 }
 
 #[test]

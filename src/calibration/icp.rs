@@ -81,6 +81,8 @@ pub struct Registration {
     pub correction: Pose,
     /// The secondary camera's samples (the first view) within their final gate at the final pose.
     pub inliers: usize,
+    /// The samples of the [`PlanesOf::Robot`] views within their final gate at the final pose.
+    pub robot_inliers: usize,
     /// Gauss-Newton iterations run.
     pub iterations: usize,
     /// Whether the last step moved every sample by less than [`CONVERGED_M`] with the gate at its
@@ -116,6 +118,19 @@ pub struct View<'a> {
     pub samples: &'a [Sample],
     /// Which side the correction moves.
     pub moves: Moves,
+    /// What the planes are: a camera's measurement, or the robot's body rendered from its model.
+    pub planes_of: PlanesOf,
+}
+
+/// What a [`View`]'s planes describe.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanesOf {
+    /// Another camera's measured surface: a sample in front of it lies in space that camera saw
+    /// through.
+    Camera,
+    /// The robot's body rendered at the rig's pose for the checked camera: it shows where the
+    /// robot is, nothing about what lies in front of it.
+    Robot,
 }
 
 /// What the correction `C` moves in a [`View`].
@@ -181,7 +196,10 @@ fn correspond<'a>(
         return None;
     }
     let plane = view.surface.plane(x as usize, y as usize)?;
-    let agrees = (surface_from_sample.rotation * sample.normal).dot(plane.normal) >= options.min_normal_cosine();
+    // A rendered body's normals are exact and what lies in front of or behind it is gated out;
+    // a measured sample's normal on a link a few centimetres across is mostly noise at 3 m.
+    let agrees = view.planes_of == PlanesOf::Robot
+        || (surface_from_sample.rotation * sample.normal).dot(plane.normal) >= options.min_normal_cosine();
     Some(Correspondence {
         plane,
         r: plane.normal.dot(p - plane.point),
@@ -212,8 +230,9 @@ struct NormalEquations {
     noise: Mat6,
     /// `Σ wᵢ rᵢ²`.
     chi2: f64,
-    /// Samples within their gate: of the first view, and of all.
+    /// Samples within their gate: of the first view, of the robot views, and of all.
     inliers: usize,
+    robot_inliers: usize,
     all_inliers: usize,
 }
 
@@ -237,8 +256,15 @@ fn normal_equations(
     with_noise: bool,
 ) -> NormalEquations {
     let options = problem.options;
-    let mut e =
-        NormalEquations { a: [[0.0; 6]; 6], b: [0.0; 6], noise: [[0.0; 6]; 6], chi2: 0.0, inliers: 0, all_inliers: 0 };
+    let mut e = NormalEquations {
+        a: [[0.0; 6]; 6],
+        b: [0.0; 6],
+        noise: [[0.0; 6]; 6],
+        chi2: 0.0,
+        inliers: 0,
+        robot_inliers: 0,
+        all_inliers: 0,
+    };
     for (v, view) in problem.views.iter().enumerate() {
         let (surface_from_sample, principal_from_surface) = view.frames(correction);
         let rotation = principal_from_surface.rotation;
@@ -252,6 +278,9 @@ fn normal_equations(
             e.all_inliers += 1;
             if v == 0 {
                 e.inliers += 1;
+            }
+            if view.planes_of == PlanesOf::Robot {
+                e.robot_inliers += 1;
             }
             // The point on the plane and the plane's normal, principal frame: the sample itself
             // where the planes move (the offset along the normal drops out of the cross product).
@@ -440,7 +469,7 @@ fn robust_cost(problem: &Problem, correction: &Pose, gate_m: f64) -> f64 {
                     let u = c.r / gate(gate_m, c.sigma, options);
                     if c.agrees && u.abs() < 1.0 {
                         1.0 - (1.0 - u * u).powi(3)
-                    } else if u > FREE_SPACE_GATES {
+                    } else if u > FREE_SPACE_GATES && view.planes_of == PlanesOf::Camera {
                         FREE_SPACE_COST
                     } else {
                         1.0
@@ -489,6 +518,7 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
     Registration {
         correction,
         inliers: e.inliers,
+        robot_inliers: e.robot_inliers,
         iterations,
         converged,
         residual_before_m: median_abs_residual(&problem, &Pose::IDENTITY),

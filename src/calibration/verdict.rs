@@ -25,7 +25,7 @@ use crate::rig::Rig;
 
 use super::correction::PoseCorrection;
 use super::error::CalibrationError;
-use super::icp::{Moves, Registration, View, register};
+use super::icp::{Moves, PlanesOf, Registration, View, register};
 use super::observability::{Observability, observability};
 use super::options::CalibrationOptions;
 use super::report::{CalibrationReport, CameraCheck, Verdict};
@@ -42,8 +42,13 @@ pub fn check_calibration(
     check_frame(rig, frame)?;
     let surfaces: Vec<CameraSurface> =
         (0..rig.cameras.len()).map(|k| CameraSurface::new(rig, frame, k, options)).collect();
+    let evidence = RobotViews::new(rig, frame, &surfaces, options);
+    let robot = match &evidence {
+        RobotEvidence::Used(views) => Some(views),
+        _ => None,
+    };
     let mut cameras: Vec<CameraCheck> =
-        (1..rig.cameras.len()).map(|k| check_secondary(rig, frame, k, &surfaces, &[], options)).collect();
+        (1..rig.cameras.len()).map(|k| check_secondary(rig, frame, k, &surfaces, robot, &[], options)).collect();
     // A second round for the cameras that did not pass: the secondaries that passed add their
     // views of the camera (the issue's secondary-to-secondary evidence), at the rig's poses. An
     // undecided camera may be decided by them, a failed one's estimate is made with more of the
@@ -54,9 +59,14 @@ pub fn check_calibration(
         if helpers.is_empty() {
             continue;
         }
-        let again = check_secondary(rig, frame, check.camera, &surfaces, &helpers, options);
+        let again = check_secondary(rig, frame, check.camera, &surfaces, robot, &helpers, options);
         if again.verdict != Verdict::Undecided {
             *check = again;
+        }
+    }
+    if let RobotEvidence::Contradicted(note) = &evidence {
+        for check in &mut cameras {
+            check.reason = format!("{} ({note}).", check.reason.trim_end_matches('.'));
         }
     }
     Ok(CalibrationReport { cameras, options: *options })
@@ -106,13 +116,158 @@ impl CameraSurface {
     }
 }
 
-/// Checks secondary camera `k` (rig index, not 0) against the principal surface, and against
-/// those of the secondaries `helpers` (rig indices) at the rig's poses.
+/// How far (pixels) around the rendered robot a camera's measurements are taken as its view of
+/// the robot: a silhouette moves by `f e / z` for a pose error `e` at depth `z`; 24 px holds the
+/// initial gate's 0.3 m at 6.5 m, or 5 cm at 1.1 m, for `f = 525`.
+const ROBOT_MARGIN_PX: usize = 24;
+
+/// The rendered body's planes: from `(2 · 2 + 1)²` windows, small enough that a link's curvature
+/// stays within the fit's test at [`RENDER_SIGMA_M`] (the rendering has no noise; its normals' noise
+/// matrix must not take away information that is real).
+const RENDER_WINDOW_PX: usize = 2;
+const RENDER_SIGMA_M: f64 = 1e-4;
+
+/// Every camera's view of the robot, when the frame's robot bodies come from the rig's URDF
+/// rendered at the rig's poses (`CameraFrame::robot_exit`), and the principal camera's own view
+/// of it determines where the robot stands in its frame.
+///
+/// **Why.** The robot's body at the frame's joint positions is known in the world, and every
+/// camera sees it: matching a camera's measurements near it against its rendering at the rig's
+/// pose measures that camera's pose error against the robot, whatever it shares with the others.
+/// Cameras that face each other share mostly the floor, which leaves a turn about the vertical
+/// and a horizontal shift free (README, Calibration check); the robot's links, at several
+/// orientations, pin those down. Robot images given as images (no URDF) are not used: they were
+/// made with each camera's true pose, not the rig's, and would agree with any rig.
+///
+/// **Relative to the principal camera.** The check reports each secondary against the principal
+/// camera, and a robot view measures it against the robot: the two agree when the rig places the
+/// robot right for the principal camera. That camera's own view of the robot is registered first;
+/// where it determines the pose and puts the robot more than a threshold from the rig's placement,
+/// no robot view is used and every camera's reason says so. Where it sees too little of the robot
+/// to say (people in front), the rig's placement is taken as it is.
+struct RobotViews {
+    /// Per camera (rig order): the rendered body's planes in that camera's frame, and its
+    /// measurements around the rendering as samples (principal frame, the rig's pose).
+    cameras: Vec<Option<RobotSurface>>,
+}
+
+struct RobotSurface {
+    planes: SurfacePlanes,
+    samples: Vec<Sample>,
+}
+
+impl RobotSurface {
+    fn new(rig: &Rig, frame: &Frame, k: usize, pose: &Pose, options: &CalibrationOptions) -> Option<RobotSurface> {
+        let camera = &rig.cameras[k];
+        let f = &frame.cameras[k];
+        f.robot_exit.as_ref()?;
+        let entry = &f.robot.as_ref()?.metres;
+        let rendered: Vec<bool> = entry.iter().map(|&r| r > 0.0).collect();
+        if !rendered.iter().any(|&r| r) {
+            return None;
+        }
+        let (width, height) = (camera.intrinsics.width as usize, camera.intrinsics.height as usize);
+        let near = dilate(&rendered, width, height, ROBOT_MARGIN_PX);
+        let measured: Vec<bool> = near.iter().zip(&f.depth.metres).map(|(&n, &m)| n && m > 0.0).collect();
+        let (window, k_noise, floor) = (options.normal_window_px, options.noise_per_m2, options.noise_floor_m);
+        let planes = SurfacePlanes::new(camera, entry, &rendered, RENDER_WINDOW_PX, 0.0, RENDER_SIGMA_M);
+        let own = SurfacePlanes::new(camera, &f.depth.metres, &measured, window, k_noise, floor);
+        let samples = samples(camera, &own, pose, options.sample_stride, k_noise, floor);
+        Some(RobotSurface { planes, samples })
+    }
+
+    fn view<'a>(&'a self, intrinsics: &'a crate::camera::Intrinsics, principal_from_surface: Pose) -> View<'a> {
+        View {
+            surface: &self.planes,
+            intrinsics,
+            samples: &self.samples,
+            moves: Moves::Samples { principal_from_surface },
+            planes_of: PlanesOf::Robot,
+        }
+    }
+}
+
+/// What [`RobotViews::new`] found.
+enum RobotEvidence {
+    /// No robot body from a URDF in the frame.
+    None,
+    /// The principal camera's own view of the robot contradicts the rig (the reason): not used.
+    Contradicted(String),
+    Used(RobotViews),
+}
+
+impl RobotViews {
+    fn new(rig: &Rig, frame: &Frame, surfaces: &[CameraSurface], options: &CalibrationOptions) -> RobotEvidence {
+        let cameras: Vec<Option<RobotSurface>> =
+            (0..rig.cameras.len()).map(|k| RobotSurface::new(rig, frame, k, &surfaces[k].pose, options)).collect();
+        let Some(principal) = cameras[0].as_ref() else { return RobotEvidence::None };
+        // The principal camera against the robot: where its view determines the pose, it must
+        // agree with the rig within the thresholds. A view that sees too little of the robot (a
+        // person in front) cannot contradict it, and the rig's placement is taken as it is.
+        let views = [principal.view(&rig.principal().intrinsics, Pose::IDENTITY)];
+        let reg = register(&views, options);
+        let (axis, angle) = glam::DQuat::from_mat3(&reg.correction.rotation).to_axis_angle();
+        let omega = axis * angle / options.max_rotation_deg.to_radians();
+        // The principal camera's centre is its frame's origin.
+        let moved = reg.correction.translation / options.max_translation_m;
+        let u = [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z];
+        let seen = observability(&reg, reg.correction.translation, u, options);
+        let sees = reg.converged && reg.robot_inliers >= options.min_overlap_points;
+        if sees && (seen.determined_rotation > 1.0 || seen.determined_translation > 1.0) {
+            return RobotEvidence::Contradicted(format!(
+                "the robot was not used: the principal camera's own view of it puts it {:.1} and {:.1} times the \
+                 rotation and translation thresholds from where the rig's `[robot]` and poses do ({:.2}°, {:.1} mm)",
+                seen.determined_rotation,
+                seen.determined_translation,
+                angle.to_degrees(),
+                reg.correction.translation.length() * 1e3
+            ));
+        }
+        RobotEvidence::Used(RobotViews { cameras })
+    }
+
+    /// Camera `k`'s view of the robot, its rendering placed by `principal_from_camera` (the rig's).
+    fn view<'a>(&'a self, rig: &'a Rig, k: usize, principal_from_camera: &Pose) -> Option<View<'a>> {
+        let surface = self.cameras[k].as_ref()?;
+        Some(surface.view(&rig.cameras[k].intrinsics, *principal_from_camera))
+    }
+}
+
+/// `mask` grown by `r` pixels in each direction (a square): a row pass, then a column pass.
+fn dilate(mask: &[bool], width: usize, height: usize, r: usize) -> Vec<bool> {
+    let pass = |src: &[bool], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
+        let mut out = vec![false; src.len()];
+        for line in 0..lines {
+            // The last set position seen, walking forward, then backward.
+            let mut last: Option<usize> = None;
+            for i in 0..len {
+                if src[at(line, i)] {
+                    last = Some(i);
+                }
+                out[at(line, i)] = last.is_some_and(|l| i - l <= r);
+            }
+            last = None;
+            for i in (0..len).rev() {
+                if src[at(line, i)] {
+                    last = Some(i);
+                }
+                out[at(line, i)] |= last.is_some_and(|l| l - i <= r);
+            }
+        }
+        out
+    };
+    let rows = pass(mask, width, height, &|y, x| y * width + x);
+    pass(&rows, height, width, &|x, y| y * width + x)
+}
+
+/// Checks secondary camera `k` (rig index, not 0) against the principal surface, against those
+/// of the secondaries `helpers` (rig indices) at the rig's poses, and against the robot.
 fn check_secondary(
     rig: &Rig,
     frame: &Frame,
     k: usize,
     surfaces: &[CameraSurface],
+    robot: Option<&RobotViews>,
     helpers: &[usize],
     options: &CalibrationOptions,
 ) -> CameraCheck {
@@ -129,16 +284,19 @@ fn check_secondary(
                 intrinsics: &rig.cameras[j].intrinsics,
                 samples: points,
                 moves: Moves::Samples { principal_from_surface: other.pose },
+                planes_of: PlanesOf::Camera,
             },
             View {
                 surface: &own.planes,
                 intrinsics: &camera.intrinsics,
                 samples: &other.samples,
                 moves: Moves::Planes { principal_from_secondary },
+                planes_of: PlanesOf::Camera,
             },
         ]
     };
-    let views: Vec<View> = std::iter::once(0).chain(helpers.iter().copied()).flat_map(views_with).collect();
+    let mut views: Vec<View> = std::iter::once(0).chain(helpers.iter().copied()).flat_map(views_with).collect();
+    views.extend(robot.and_then(|r| r.view(rig, k, &principal_from_secondary)));
     let principal_mask = &principal_surface.mask;
     let reg = register(&views, options);
     let correction =
@@ -202,19 +360,21 @@ fn judge(
     sampled: usize,
 ) -> (Verdict, String) {
     let o = options;
-    if reg.inliers < o.min_overlap_points {
+    if reg.inliers + reg.robot_inliers < o.min_overlap_points {
         return (
             Verdict::Undecided,
             format!(
-                "only {} of {sampled} sampled surface pixels match the principal camera's surface (at least {} needed): \
-                 the cameras share too little view to say.",
-                reg.inliers, o.min_overlap_points
+                "only {} of {sampled} sampled surface pixels match the principal camera's surface{} (at least {} \
+                 needed): the cameras share too little view to say.",
+                reg.inliers,
+                if reg.robot_inliers > 0 { format!(", and {} the robot's", reg.robot_inliers) } else { String::new() },
+                o.min_overlap_points
             ),
         );
     }
     let numbers = format!(
         "estimated error {:.2}° and {:.1} mm (σ {:.2}°, {:.1} mm) over {} matched pixels, median residual {:.1} mm \
-         before and {:.1} mm after correction (passes up to {}° and {} mm)",
+         before and {:.1} mm after correction{} (passes up to {}° and {} mm)",
         estimate.rotation_deg,
         estimate.translation_m * 1e3,
         seen.rotation_sigma.to_degrees(),
@@ -222,6 +382,11 @@ fn judge(
         reg.inliers,
         reg.residual_before_m * 1e3,
         reg.residual_after_m * 1e3,
+        if reg.robot_inliers > 0 {
+            format!(", and {} pixels matched on the robot", reg.robot_inliers)
+        } else {
+            String::new()
+        },
         o.max_rotation_deg,
         o.max_translation_m * 1e3
     );
