@@ -56,6 +56,11 @@
 //! surface: the slid pose put 3 600 samples there, the true one none. At the final gate a step
 //! that undoes the last is halved (the association flipping between two sets of samples).
 //!
+//! **The robot.** A [`View`] may match a camera's samples against the robot's body rendered at
+//! the rig's pose for that camera ([`PlanesOf::Robot`]): exact planes, so the normal test against
+//! the sample's (noisy) normal is skipped, and a sample in front of the rendering costs what a
+//! hidden one does (a person before the robot says nothing about the pose).
+//!
 //! **Observability.** A direction of `ξ` that the shared view does not constrain (a single plane
 //! leaves three) has no information in `A`; the solve is a pseudo-inverse that leaves it
 //! unchanged, and [`super::observability`] reports it to the verdict.

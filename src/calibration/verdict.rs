@@ -5,6 +5,9 @@
 //! mostly the floor with it, another secondary may see what pins the rest down. A result that
 //! stays undecided keeps the first.
 //!
+//! When the frame's robot bodies come from the rig's URDF, every camera's view of the robot joins
+//! its registration ([`RobotViews`]): the robot, seen by every camera, needs no overlap.
+//!
 //! The verdict, in order:
 //! 1. `undecided` when fewer than [`CalibrationOptions::min_overlap_points`] samples match the
 //!    principal surface: the cameras share too little view;
