@@ -53,6 +53,14 @@ enum Command {
         /// With --avoid: the distances under the capability rule (see `eval --capability-rule`).
         #[arg(long, requires = "avoid")]
         capability_rule: bool,
+        /// With --avoid: what lies behind the arm's pixels (see `eval --robot-shadow`). `free` is
+        /// the paper's practice: the arm does its task, and an obstacle hidden behind the arm from
+        /// both cameras is missed.
+        #[arg(long, value_enum, default_value_t = ShadowArg::Geometry, requires = "avoid")]
+        robot_shadow: ShadowArg,
+        /// With --avoid and `--robot-shadow thickness`: the thickness (metres).
+        #[arg(long, default_value_t = 0.15, requires = "avoid")]
+        thickness: f64,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -217,10 +225,14 @@ fn main() -> ExitCode {
         short: false,
         out: PathBuf::from("avoid"),
         capability_rule: false,
+        robot_shadow: ShadowArg::Geometry,
+        thickness: 0.15,
     };
     let result = match cli.command.unwrap_or(default) {
-        Command::Demo { avoid: true, short, out, backend, capability_rule, .. } => {
-            demo_avoid(&out, short, backend, capability_rule)
+        Command::Demo {
+            avoid: true, short, out, backend, capability_rule, robot_shadow: shadow, thickness, ..
+        } => {
+            robot_shadow(shadow, thickness).and_then(|shadow| demo_avoid(&out, short, backend, capability_rule, shadow))
         }
         Command::Demo { scene, backend, .. } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
@@ -471,22 +483,27 @@ impl<'a> PointJson<'a> {
     }
 }
 
-fn eval(args: &EvalArgs) -> Result<()> {
-    let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
-    let shadow = match args.robot_shadow {
+/// The policy `--robot-shadow` names, with `--thickness` (metres) for `thickness`.
+fn robot_shadow(arg: ShadowArg, thickness: f64) -> Result<RobotShadow> {
+    Ok(match arg {
         ShadowArg::Geometry => RobotShadow::Geometry,
         ShadowArg::Surface => RobotShadow::Surface,
         ShadowArg::Free => RobotShadow::Free,
         ShadowArg::Thickness => {
-            if !(args.thickness.is_finite() && args.thickness >= 0.0) {
+            if !(thickness.is_finite() && thickness >= 0.0) {
                 return Err(Error::Option {
                     option: "thickness".into(),
-                    message: format!("must be finite and >= 0 m, got {}", args.thickness),
+                    message: format!("must be finite and >= 0 m, got {thickness}"),
                 });
             }
-            RobotShadow::Thickness { metres: args.thickness }
+            RobotShadow::Thickness { metres: thickness }
         }
-    };
+    })
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    let l = load(&args.rig, &args.frames, &args.points, args.map.as_deref())?;
+    let shadow = robot_shadow(args.robot_shadow, args.thickness)?;
     let options = QueryOptions {
         mode: match args.mode {
             ModeArg::All => Mode::All,
@@ -692,7 +709,7 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
 
 /// `depthgrid demo --avoid`: the simulated experiment on the bundled scene, its summary printed,
 /// its plot and CSV written to `out`.
-fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool) -> Result<()> {
+fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool, shadow: RobotShadow) -> Result<()> {
     use depthgrid::scene::avoid::{MonitorSource, Scenario, Timeline, run};
     let rig = depthgrid::scene::bundled::rig();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
@@ -700,7 +717,7 @@ fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool) 
     let scenario = Scenario::bundled(if short { Timeline::SHORT } else { Timeline::FULL });
     println!(
         "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own clocks, \
-         the distances from the monitor on {}{}",
+         the distances from the monitor on {}{}, behind the arm's pixels: {shadow:?}",
         scenario.timeline.end,
         scenario.control_dt * 1e3,
         scenario.camera_dt * 1e3,
@@ -708,7 +725,7 @@ fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool) 
         if capability_rule { ", under the capability rule" } else { "" }
     );
     let options = QueryOptions { capability_rule, ..QueryOptions::default() };
-    let mut source = MonitorSource::new(&rig, map, choice.target, options)?;
+    let mut source = MonitorSource::new(&rig, map, choice.target, options, shadow)?;
     let started = Instant::now();
     let result = run(&scenario, &rig, &mut source)?;
     let deadline_ms = scenario.control_dt * 1e3;

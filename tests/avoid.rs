@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use depthgrid::bench::avoid_plot::{SIZE, avoid_png};
 use depthgrid::engine::Target;
+use depthgrid::frame::RobotShadow;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::QueryOptions;
 use depthgrid::scene::avoid::{MonitorSource, Run, Scenario, Tick, Timeline, run};
@@ -26,9 +27,14 @@ const RESUMED: f64 = 0.01;
 fn the_arm_avoids_the_person_and_resumes_its_task() {
     let rig = bundled::rig();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let mut source =
-        MonitorSource::new(&rig, map, Target::Cpu, QueryOptions { capability_rule: true, ..QueryOptions::default() })
-            .unwrap();
+    let mut source = MonitorSource::new(
+        &rig,
+        map,
+        Target::Cpu,
+        QueryOptions { capability_rule: true, ..QueryOptions::default() },
+        RobotShadow::Geometry,
+    )
+    .unwrap();
     let scenario = Scenario::bundled(Timeline::SHORT);
     let run = run(&scenario, &rig, &mut source).unwrap();
     let s = run.summary(2.0);

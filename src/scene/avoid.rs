@@ -110,8 +110,15 @@ pub struct MonitorSource {
 }
 
 impl MonitorSource {
-    /// A monitor on `target` for `rig`, whose robot (the rig's URDF) it renders itself.
-    pub fn new(rig: &Rig, map: Arc<DepthGridMap>, target: Target, options: QueryOptions) -> Result<MonitorSource> {
+    /// A monitor on `target` for `rig`, whose robot (the rig's URDF) it renders itself, with
+    /// `shadow` behind the robot's pixels.
+    pub fn new(
+        rig: &Rig,
+        map: Arc<DepthGridMap>,
+        target: Target,
+        options: QueryOptions,
+        shadow: RobotShadow,
+    ) -> Result<MonitorSource> {
         let clock = Arc::new(ManualClock::new(Duration::ZERO));
         let renderer = UrdfRenderer::new(rig).ok_or_else(|| Error::Option {
             option: "avoid".into(),
@@ -119,7 +126,7 @@ impl MonitorSource {
         })?;
         let monitor = Monitor::builder(map)
             .target(target)
-            .config(MonitorConfig::new(rig))
+            .config(MonitorConfig { shadow, ..MonitorConfig::new(rig) })
             .renderer(Arc::new(renderer))
             .clock(clock.clone())
             .start()?;
