@@ -45,7 +45,7 @@ pub fn check_calibration(
     check_frame(rig, frame)?;
     let surfaces: Vec<CameraSurface> =
         (0..rig.cameras.len()).map(|k| CameraSurface::new(rig, frame, k, options)).collect();
-    let evidence = RobotViews::new(rig, frame, &surfaces, options);
+    let evidence = RobotEvidence::gather(rig, frame, &surfaces, options);
     let robot = match &evidence {
         RobotEvidence::Used(views) => Some(views),
         _ => None,
@@ -190,7 +190,7 @@ impl RobotSurface {
     }
 }
 
-/// What [`RobotViews::new`] found.
+/// What [`RobotEvidence::gather`] found.
 enum RobotEvidence {
     /// No robot body from a URDF in the frame.
     None,
@@ -199,8 +199,8 @@ enum RobotEvidence {
     Used(RobotViews),
 }
 
-impl RobotViews {
-    fn new(rig: &Rig, frame: &Frame, surfaces: &[CameraSurface], options: &CalibrationOptions) -> RobotEvidence {
+impl RobotEvidence {
+    fn gather(rig: &Rig, frame: &Frame, surfaces: &[CameraSurface], options: &CalibrationOptions) -> RobotEvidence {
         let cameras: Vec<Option<RobotSurface>> =
             (0..rig.cameras.len()).map(|k| RobotSurface::new(rig, frame, k, &surfaces[k].pose, options)).collect();
         let Some(principal) = cameras[0].as_ref() else { return RobotEvidence::None };
@@ -228,7 +228,9 @@ impl RobotViews {
         }
         RobotEvidence::Used(RobotViews { cameras })
     }
+}
 
+impl RobotViews {
     /// Camera `k`'s view of the robot, its rendering placed by `principal_from_camera` (the rig's).
     fn view<'a>(&'a self, rig: &'a Rig, k: usize, principal_from_camera: &Pose) -> Option<View<'a>> {
         let surface = self.cameras[k].as_ref()?;
