@@ -383,6 +383,16 @@ fn perturbed_secondaries_fail_with_the_applied_error() {
     assert_eq!(determined, total, "only {determined} of {total} estimates fully determined");
 }
 
+/// The true rig's `report` on a facing cell: printed, no camera failed; how many passed.
+fn facing_true_passes(name: &str, report: &CalibrationReport) -> usize {
+    eprintln!("{name} (90-170°):\n{}", report.table());
+    let passes = report.cameras.iter().map(|c| {
+        assert_ne!(c.verdict, Verdict::Failed, "{name}: a true camera failed: {}", c.reason);
+        usize::from(c.verdict == Verdict::Passed)
+    });
+    passes.sum()
+}
+
 /// Cells whose secondaries stand 90°-170° from the principal, facing it more than beside it:
 /// the two share mostly the floor, which leaves the turn about the vertical and the horizontal
 /// shift nearly free, so some cameras stay undecided and some estimates miss the 30 % (README,
@@ -394,12 +404,8 @@ fn cameras_facing_each_other_never_get_the_wrong_verdict() {
         let seed = 0xCA11_0000 + i;
         let cell = random_cell_spread(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
         let report = check(&cell.rig, &cell.frame);
-        eprintln!("{} (90-170°):\n{}", cell.name, report.table());
-        for c in &report.cameras {
-            true_total += 1;
-            assert_ne!(c.verdict, Verdict::Failed, "{}: a true camera failed: {}", cell.name, c.reason);
-            passed += usize::from(c.verdict == Verdict::Passed);
-        }
+        true_total += report.cameras.len();
+        passed += facing_true_passes(&cell.name, &report);
         let mut rng = SplitMix64::new(0x9E27_1000 + i);
         let k = 1 + rng.below(cell.rig.cameras.len() - 1);
         for (what, change) in perturbations(&mut rng) {
@@ -430,12 +436,8 @@ fn cameras_facing_each_other_check_against_the_robot() {
         let seed = 0xCA11_0000 + i;
         let cell = random_arm_cell(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
         let report = check(&cell.rig, &cell.frame(&cell.rig));
-        eprintln!("{} (90-170°):\n{}", cell.name, report.table());
-        for c in &report.cameras {
-            true_total += 1;
-            assert_ne!(c.verdict, Verdict::Failed, "{}: a true camera failed: {}", cell.name, c.reason);
-            passed += usize::from(c.verdict == Verdict::Passed);
-        }
+        true_total += report.cameras.len();
+        passed += facing_true_passes(&cell.name, &report);
         let mut rng = SplitMix64::new(0x9E27_1000 + i);
         let k = 1 + rng.below(cell.rig.cameras.len() - 1);
         let truth = cell.rig.cameras[k].world_from_camera;
