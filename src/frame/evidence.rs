@@ -126,11 +126,12 @@ fn camera_evidence(
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-    let robot = camera.robot.as_ref().map(|r| r.metres.as_slice());
-    let robot = robot.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
-    let exit = camera.robot_exit.as_ref().map(|r| r.metres.as_slice());
-    let exit = exit.into_iter().flatten().copied().chain(std::iter::repeat(0.0));
-    for (((&m, f), r), e) in camera.depth.metres.iter().zip(fill).zip(robot).zip(exit) {
+    // Plain slices, zeros where there is no robot image: a chained iterator per pixel cost more
+    // than the classification.
+    let none = vec![0.0f32; if camera.robot.is_none() || camera.robot_exit.is_none() { n } else { 0 }];
+    let robot = camera.robot.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
+    let exit = camera.robot_exit.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
+    for (((&m, f), &r), &e) in camera.depth.metres.iter().zip(fill).zip(robot).zip(exit) {
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
         let (m, free) = match *f {
