@@ -593,6 +593,25 @@ fn bundled_rig_is_not_failed_and_fails_when_turned() {
     }
 }
 
+/// A robot base placed 5 cm off in the rig: the principal camera's own view of the arm says so,
+/// the robot views are left out (every reason says why), and the cameras, right relative to each
+/// other, are judged as without the robot.
+#[test]
+fn a_misplaced_robot_base_is_not_used_against_the_cameras() {
+    let (mut rig, _) = bundled();
+    let robot = rig.robot.as_mut().unwrap();
+    robot.world_from_base.translation += DVec3::new(0.05, 0.0, 0.0);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let frame = Frame::load_dir(&rig, &dir.join("frame")).unwrap();
+    let report = check(&rig, &frame);
+    eprintln!("bundled, robot base 5 cm off:\n{}", report.table());
+    for c in &report.cameras {
+        assert!(c.reason.contains("the robot was not used"), "{}", c.reason);
+        assert!(!c.reason.contains("matched on the robot"), "{}", c.reason);
+        assert_ne!(c.verdict, Verdict::Failed, "{}", c.reason);
+    }
+}
+
 #[test]
 fn principal_only_rig_has_nothing_to_check() {
     let (rig, frame) = bundled();

@@ -131,8 +131,8 @@ const RENDER_WINDOW_PX: usize = 2;
 const RENDER_SIGMA_M: f64 = 1e-4;
 
 /// Every camera's view of the robot, when the frame's robot bodies come from the rig's URDF
-/// rendered at the rig's poses (`CameraFrame::robot_exit`), and the principal camera's own view
-/// of it determines where the robot stands in its frame.
+/// rendered at the rig's poses (`CameraFrame::robot_exit`) and the principal camera's own view of
+/// the robot does not contradict where the rig puts it.
 ///
 /// **Why.** The robot's body at the frame's joint positions is known in the world, and every
 /// camera sees it: matching a camera's measurements near it against its rendering at the rig's
@@ -218,10 +218,8 @@ impl RobotEvidence {
         let sees = reg.converged && reg.robot_inliers >= options.min_overlap_points;
         if sees && (seen.determined_rotation > 1.0 || seen.determined_translation > 1.0) {
             return RobotEvidence::Contradicted(format!(
-                "the robot was not used: the principal camera's own view of it puts it {:.1} and {:.1} times the \
-                 rotation and translation thresholds from where the rig's `[robot]` and poses do ({:.2}°, {:.1} mm)",
-                seen.determined_rotation,
-                seen.determined_translation,
+                "the robot was not used: the principal camera's own view of it puts it {:.2}° and {:.1} mm from \
+                 where the rig's `[robot]` and poses do, beyond the thresholds in what that view determines",
                 angle.to_degrees(),
                 reg.correction.translation.length() * 1e3
             ));
