@@ -25,7 +25,7 @@ use depthgrid::frame::Frame;
 use depthgrid::rig::{Rig, RigRobot};
 use depthgrid::robot::{GeometrySource, JointPositions, LoadOptions};
 use depthgrid::scene::robot::robot_primitives;
-use depthgrid::scene::{Capsule, Cuboid, NoiseModel, Plane, Primitive, Scene, Sphere, bundled};
+use depthgrid::scene::{Capsule, Cuboid, DepthRender, NoiseModel, Plane, Primitive, Scene, Sphere, bundled};
 use glam::{DMat3, DVec3};
 
 /// A cell: the true rig, and the frame rendered with it.
@@ -160,17 +160,7 @@ fn random_arm_cell(seed: u64, cameras: usize, spread: (f64, f64)) -> ArmCell {
     let solids = robot_primitives(bundled::ARM_URDF, &urdf, GeometrySource::Visual, &posed).unwrap();
     let (mut rig, scene) = random_rig_and_scene(seed, cameras, spread, Some(solids));
     rig.robot = Some(robot);
-    let depth = rig
-        .cameras
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let mut d: Vec<f32> =
-                scene.render(c).depth.iter().map(|&z| if z <= MAX_RANGE_M { z } else { 0.0 }).collect();
-            NoiseModel::kinect().apply(&mut d, 640, 480, seed.wrapping_mul(31).wrapping_add(k as u64));
-            d
-        })
-        .collect();
+    let depth = measured(&rig, &scene, NoiseModel::kinect(), seed).into_iter().map(|r| r.depth).collect();
     ArmCell { name: format!("arm cell {seed:#x} ({cameras} cameras)"), rig, depth, joints }
 }
 
@@ -204,20 +194,24 @@ fn random_rig_and_scene(seed: u64, cameras: usize, spread: (f64, f64), arm: Opti
 
 const MAX_RANGE_M: f32 = 7.0;
 
+/// `scene` rendered by every camera of `rig`, its depth as measured with `noise` (seeded per
+/// camera), the robot's depth exact.
+fn measured(rig: &Rig, scene: &Scene, noise: NoiseModel, seed: u64) -> Vec<DepthRender> {
+    let renders = rig.cameras.iter().map(|c| scene.render(c)).enumerate();
+    renders
+        .map(|(k, mut r)| {
+            // A Kinect reads nothing beyond about 7 m (the floor would reach the horizon).
+            r.depth.iter_mut().filter(|z| !(**z <= MAX_RANGE_M)).for_each(|z| *z = 0.0);
+            noise.apply(&mut r.depth, r.width, r.height, seed.wrapping_mul(31).wrapping_add(k as u64));
+            r
+        })
+        .collect()
+}
+
 /// The frame of `scene` seen by `rig` with `noise` (seeded per camera) and the exact robot images.
 fn render(rig: &Rig, scene: &Scene, noise: NoiseModel, seed: u64) -> Frame {
-    let renders: Vec<_> = rig.cameras.iter().map(|c| scene.render(c)).collect();
-    let depth: Vec<Vec<f32>> = renders
-        .iter()
-        .enumerate()
-        .map(|(k, r)| {
-            // A Kinect reads nothing beyond about 7 m (the floor would reach the horizon).
-            let mut d: Vec<f32> = r.depth.iter().map(|&z| if z <= MAX_RANGE_M { z } else { 0.0 }).collect();
-            noise.apply(&mut d, r.width, r.height, seed.wrapping_mul(31).wrapping_add(k as u64));
-            d
-        })
-        .collect();
-    let depth: Vec<&[f32]> = depth.iter().map(Vec::as_slice).collect();
+    let renders = measured(rig, scene, noise, seed);
+    let depth: Vec<&[f32]> = renders.iter().map(|r| r.depth.as_slice()).collect();
     let robot: Vec<&[f32]> = renders.iter().map(|r| r.robot.as_slice()).collect();
     Frame::from_slices(rig, &depth, Some(&robot)).unwrap()
 }
@@ -335,7 +329,7 @@ fn assert_refined(label: &str, fixed: &Rig, k: usize, truth: &Pose, frame: &Fram
 /// refining brings it within the thresholds.
 #[test]
 fn perturbed_secondaries_fail_with_the_applied_error() {
-    let (mut failed, mut total, mut determined, mut within_30) = (0, 0, 0, 0);
+    let (mut failed, mut total, mut determined) = (0, 0, 0);
     let mut worst = (0.0f64, 0.0f64);
     for (n, cell) in cells().iter().enumerate() {
         let mut rng = SplitMix64::new(0x9E27_0000 + n as u64);
@@ -366,7 +360,6 @@ fn perturbed_secondaries_fail_with_the_applied_error() {
                 continue;
             }
             assert_estimate(&label, c, &applied, &mut worst);
-            within_30 += 1;
             determined += 1;
             // Refine against the rig the frames were rendered with.
             let fixed = refined_rig(&wrong, &report);
@@ -374,8 +367,8 @@ fn perturbed_secondaries_fail_with_the_applied_error() {
         }
     }
     eprintln!(
-        "perturbed: {failed} of {total} failed, the rest undecided; of {determined} fully determined estimates \
-         {within_30} within 30 % of the applied error, worst rotation {:.1} %, translation {:.1} %",
+        "perturbed: {failed} of {total} failed, the rest undecided; {determined} fully determined estimates, \
+         all within 30 % of the applied error (asserted), worst rotation {:.1} %, translation {:.1} %",
         worst.0 * 100.0,
         worst.1 * 100.0
     );

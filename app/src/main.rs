@@ -7,7 +7,6 @@ use std::time::Duration;
 use clap::Parser;
 use depthgrid_inspector::args::Args;
 use depthgrid_inspector::clock::ManualClock;
-use depthgrid_inspector::playback::Playback;
 use depthgrid_inspector::{Inspector, View, app, screenshot};
 
 fn main() -> ExitCode {
@@ -21,13 +20,12 @@ fn main() -> ExitCode {
     let mut inspector = Inspector::from_paths(&args.input_paths());
     inspector.view = view;
     if let Some(path) = &args.play {
-        match Playback::load(path) {
-            Ok(mut playback) => {
+        match inspector.open_run(path) {
+            Ok(playback) => {
                 if let Some(t) = args.play_at {
-                    playback.t = t.clamp(playback.span().0, playback.span().1);
+                    let (start, end) = playback.span();
+                    playback.t = t.clamp(start, end);
                 }
-                inspector.fields.run = path.display().to_string();
-                inspector.playback = Some(playback);
             }
             Err(e) => {
                 eprintln!("depthgrid-inspector: --play: {e}");

@@ -486,9 +486,10 @@ fn robust_cost(problem: &Problem, correction: &Pose, gate_m: f64) -> f64 {
     cost
 }
 
-/// Registers the secondary camera of `views` onto the principal one, starting from the rig's
-/// pose: `views[0]` its samples onto the principal planes, the rest (the principal camera's
-/// samples onto its planes) adding their evidence.
+/// Registers the checked camera of `views` from the rig's pose: `views[0]` is its samples onto
+/// the principal planes (the report's overlap and residuals), the rest add their evidence (the
+/// principal's samples onto its planes, the views of the secondaries that passed, its view of the
+/// robot).
 pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
     let problem = Problem { views, options };
     let all = || views.iter().flat_map(|v| v.samples);

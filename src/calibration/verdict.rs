@@ -157,6 +157,8 @@ struct RobotViews {
 struct RobotSurface {
     planes: SurfacePlanes,
     samples: Vec<Sample>,
+    /// `principal_from_camera`, the rig's: where the rendering lies in the principal frame.
+    pose: Pose,
 }
 
 impl RobotSurface {
@@ -176,15 +178,15 @@ impl RobotSurface {
         let planes = SurfacePlanes::new(camera, entry, &rendered, RENDER_WINDOW_PX, 0.0, RENDER_SIGMA_M);
         let own = SurfacePlanes::new(camera, &f.depth.metres, &measured, window, k_noise, floor);
         let samples = samples(camera, &own, pose, options.sample_stride, k_noise, floor);
-        Some(RobotSurface { planes, samples })
+        Some(RobotSurface { planes, samples, pose: *pose })
     }
 
-    fn view<'a>(&'a self, intrinsics: &'a crate::camera::Intrinsics, principal_from_surface: Pose) -> View<'a> {
+    fn view<'a>(&'a self, intrinsics: &'a crate::camera::Intrinsics) -> View<'a> {
         View {
             surface: &self.planes,
             intrinsics,
             samples: &self.samples,
-            moves: Moves::Samples { principal_from_surface },
+            moves: Moves::Samples { principal_from_surface: self.pose },
             planes_of: PlanesOf::Robot,
         }
     }
@@ -201,39 +203,45 @@ enum RobotEvidence {
 
 impl RobotEvidence {
     fn gather(rig: &Rig, frame: &Frame, surfaces: &[CameraSurface], options: &CalibrationOptions) -> RobotEvidence {
-        let cameras: Vec<Option<RobotSurface>> =
-            (0..rig.cameras.len()).map(|k| RobotSurface::new(rig, frame, k, &surfaces[k].pose, options)).collect();
-        let Some(principal) = cameras[0].as_ref() else { return RobotEvidence::None };
+        let surface = |k: usize| RobotSurface::new(rig, frame, k, &surfaces[k].pose, options);
+        let Some(principal) = surface(0) else { return RobotEvidence::None };
         // The principal camera against the robot: where its view determines the pose, it must
         // agree with the rig within the thresholds. A view that sees too little of the robot (a
         // person in front) cannot contradict it, and the rig's placement is taken as it is.
-        let views = [principal.view(&rig.principal().intrinsics, Pose::IDENTITY)];
-        let reg = register(&views, options);
-        let (axis, angle) = glam::DQuat::from_mat3(&reg.correction.rotation).to_axis_angle();
-        let omega = axis * angle / options.max_rotation_deg.to_radians();
+        let reg = register(&[principal.view(&rig.principal().intrinsics)], options);
         // The principal camera's centre is its frame's origin.
-        let moved = reg.correction.translation / options.max_translation_m;
-        let u = [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z];
-        let seen = observability(&reg, reg.correction.translation, u, options);
+        let (centre, u) = in_thresholds(&reg.correction, DVec3::ZERO, options);
+        let seen = observability(&reg, centre, u, options);
         let sees = reg.converged && reg.robot_inliers >= options.min_overlap_points;
         if sees && (seen.determined_rotation > 1.0 || seen.determined_translation > 1.0) {
             return RobotEvidence::Contradicted(format!(
                 "the robot was not used: the principal camera's own view of it puts it {:.2}° and {:.1} mm from \
                  where the rig's `[robot]` and poses do, beyond the thresholds in what that view determines",
-                angle.to_degrees(),
+                glam::DQuat::from_mat3(&reg.correction.rotation).to_axis_angle().1.to_degrees(),
                 reg.correction.translation.length() * 1e3
             ));
         }
+        let cameras = std::iter::once(Some(principal)).chain((1..rig.cameras.len()).map(surface)).collect();
         RobotEvidence::Used(RobotViews { cameras })
     }
 }
 
 impl RobotViews {
-    /// Camera `k`'s view of the robot, its rendering placed by `principal_from_camera` (the rig's).
-    fn view<'a>(&'a self, rig: &'a Rig, k: usize, principal_from_camera: &Pose) -> Option<View<'a>> {
-        let surface = self.cameras[k].as_ref()?;
-        Some(surface.view(&rig.cameras[k].intrinsics, *principal_from_camera))
+    /// Camera `k`'s view of the robot.
+    fn view<'a>(&'a self, rig: &'a Rig, k: usize) -> Option<View<'a>> {
+        Some(self.cameras[k].as_ref()?.view(&rig.cameras[k].intrinsics))
     }
+}
+
+/// A correction `C` (principal frame) in the verdict's units for the camera centred at
+/// `rig_centre` (principal frame, the rig's): the corrected centre, and `u` (the rotation vector
+/// and the centre's displacement over their thresholds).
+fn in_thresholds(correction: &Pose, rig_centre: DVec3, options: &CalibrationOptions) -> (DVec3, [f64; 6]) {
+    let centre = correction.transform_point(rig_centre);
+    let (axis, angle) = glam::DQuat::from_mat3(&correction.rotation).to_axis_angle();
+    let omega = axis * angle / options.max_rotation_deg.to_radians();
+    let moved = (centre - rig_centre) / options.max_translation_m;
+    (centre, [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z])
 }
 
 /// `mask` grown by `r` pixels in each direction (a square): a row pass, then a column pass.
@@ -299,7 +307,7 @@ fn check_secondary(
         ]
     };
     let mut views: Vec<View> = std::iter::once(0).chain(helpers.iter().copied()).flat_map(views_with).collect();
-    views.extend(robot.and_then(|r| r.view(rig, k, &principal_from_secondary)));
+    views.extend(robot.and_then(|r| r.view(rig, k)));
     let principal_mask = &principal_surface.mask;
     let reg = register(&views, options);
     let correction =
@@ -310,11 +318,8 @@ fn check_secondary(
 
     let (axis, angle) = correction.axis_angle();
     // The secondary camera centre in the principal frame, at the corrected pose.
-    let centre = reg.correction.transform_point(principal_from_secondary.translation);
-    let (axis_p, angle_p) = glam::DQuat::from_mat3(&reg.correction.rotation).to_axis_angle();
-    let omega = axis_p * angle_p / options.max_rotation_deg.to_radians();
-    let moved = (centre - principal_from_secondary.translation) / options.max_translation_m;
-    let seen = observability(&reg, centre, [omega.x, omega.y, omega.z, moved.x, moved.y, moved.z], options);
+    let (centre, u) = in_thresholds(&reg.correction, principal_from_secondary.translation, options);
+    let seen = observability(&reg, centre, u, options);
     let estimate = Estimate { rotation_deg: angle.to_degrees(), translation_m: correction.translation.length() };
     let (verdict, reason) = judge(&reg, &seen, &estimate, principal.world_from_camera.rotation, options, points.len());
     let name = &camera.name;

@@ -106,10 +106,13 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 /// Per camera of `frame`, what the hole rule makes of each pixel ([`hole_fill`]).
 pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
     let (rule, mut scratch) = (HoleRule::new(rig), HoleScratch::default());
-    let images = frame.cameras.iter().enumerate();
-    images
-        .map(|(k, f)| rule.fill(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), &mut scratch))
-        .collect()
+    (0..frame.cameras.len()).map(|k| camera_fill(&rule, frame, k, &mut scratch)).collect()
+}
+
+/// Camera `k`'s fill under `rule`.
+fn camera_fill(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScratch) -> Vec<Fill> {
+    let f = &frame.cameras[k];
+    rule.fill(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), scratch)
 }
 
 /// Camera `k`'s pixels after the hole rule's `fill`: their kinds, their depth (the principal's
@@ -173,13 +176,11 @@ impl Evidence {
     pub fn new(rig: &Rig, frame: &Frame, shadow: RobotShadow) -> Self {
         let rule = HoleRule::new(rig);
         let camera = |k: usize| {
-            let f = &frame.cameras[k];
-            let robot = f.robot.as_ref().map(|r| r.metres.as_slice());
-            let fill = rule.fill(k, &f.depth.metres, robot, &mut HoleScratch::default());
+            let fill = camera_fill(&rule, frame, k, &mut HoleScratch::default());
             camera_evidence(rig, frame, k, &fill, shadow)
         };
-        // The cameras' pixels are independent: each camera on its own thread (3.66 ms for the
-        // bundled pair on one, criterion `new_frame_evidence_only`).
+        // The cameras' pixels are independent: each camera on its own thread (BENCHMARKS.md,
+        // sixth session).
         let per_camera: Vec<(Vec<PixelKind>, Vec<f32>, Vec<bool>)> = std::thread::scope(|s| {
             let others: Vec<_> = (1..frame.cameras.len()).map(|k| s.spawn(move || camera(k))).collect();
             let principal = camera(0);

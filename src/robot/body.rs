@@ -94,6 +94,7 @@ pub struct Hit {
 }
 
 /// The stretch a pixel's hits give, `(entry, exit)`, hits sorted by [`hit_order`].
+#[inline]
 pub fn resolve_stretch(hits: &[Hit]) -> (f64, f64) {
     let Some(first) = hits.first() else { return (0.0, 0.0) };
     let entry = first.z;
@@ -613,23 +614,12 @@ fn resolve_band(
         for (i, slot) in slots[first..=r * width + row_hi[r]].iter_mut().enumerate() {
             let stop = *slot as usize;
             *slot = 0;
-            let (z_in, z_out) = match stop - start {
-                0 => continue,
-                // The common cases of resolve_stretch, without sorting a list.
-                1 => (sorted[start].z, sorted[start].z),
-                2 => {
-                    let (mut a, mut b) = (sorted[start], sorted[start + 1]);
-                    if after(&a, &b) {
-                        (a, b) = (b, a);
-                    }
-                    (a.z, if a.facing == 1 && b.facing == -1 { b.z } else { a.z })
-                }
-                _ => {
-                    let pixel_hits = &mut sorted[start..stop];
-                    insertion_sort(pixel_hits);
-                    resolve_stretch(pixel_hits)
-                }
-            };
+            if stop == start {
+                continue;
+            }
+            let pixel_hits = &mut sorted[start..stop];
+            insertion_sort(pixel_hits);
+            let (z_in, z_out) = resolve_stretch(pixel_hits);
             start = stop;
             entry[first + i] = z_in as f32;
             exit[first + i] = z_out as f32;

@@ -7,7 +7,6 @@ use depthgrid::monitor::{CameraState, Unknown, Warning};
 use depthgrid::query::{PrincipalView, SecondaryVerdict};
 
 use crate::inputs::Inputs;
-use crate::playback::Playback;
 use crate::state::{HoveredCell, Inspector, View};
 
 pub fn show(ui: &mut egui::Ui, inspector: &mut Inspector) {
@@ -85,14 +84,10 @@ fn recorded_run(ui: &mut egui::Ui, inspector: &mut Inspector) {
     ui.horizontal(|ui| {
         ui.add(egui::TextEdit::singleline(&mut inspector.fields.run).desired_width(150.0).hint_text("avoid.csv"));
         if ui.button("Play").clicked() {
-            match Playback::load(std::path::Path::new(inspector.fields.run.trim())) {
-                Ok(mut playback) => {
-                    playback.play();
-                    inspector.playback = Some(playback);
-                    inspector.view = View::Run;
-                    inspector.run_error = None;
-                }
-                Err(e) => inspector.run_error = Some(e),
+            let path = std::path::PathBuf::from(inspector.fields.run.trim());
+            if let Ok(playback) = inspector.open_run(&path) {
+                playback.play();
+                inspector.view = View::Run;
             }
         }
     });
