@@ -201,7 +201,7 @@ fn measured(rig: &Rig, scene: &Scene, noise: NoiseModel, seed: u64) -> Vec<Depth
     renders
         .map(|(k, mut r)| {
             // A Kinect reads nothing beyond about 7 m (the floor would reach the horizon).
-            r.depth.iter_mut().filter(|z| !(**z <= MAX_RANGE_M)).for_each(|z| *z = 0.0);
+            r.depth.iter_mut().for_each(|z| *z = if *z <= MAX_RANGE_M { *z } else { 0.0 });
             noise.apply(&mut r.depth, r.width, r.height, seed.wrapping_mul(31).wrapping_add(k as u64));
             r
         })
