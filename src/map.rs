@@ -325,8 +325,10 @@ impl SecondaryMap {
             if !(z > MIN_DEPTH_K) {
                 return None;
             }
-            let u = (t * a[0] + b[0]) / z;
-            let v = (t * a[1] + b[1]) / z;
+            // One division per corner: this runs twice per cell or run a query confirms.
+            let inv = 1.0 / z;
+            let u = (t * a[0] + b[0]) * inv;
+            let v = (t * a[1] + b[1]) * inv;
             s.umin = s.umin.min(u);
             s.umax = s.umax.max(u);
             s.vmin = s.vmin.min(v);

@@ -115,48 +115,61 @@ fn camera_fill(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScrat
     rule.fill(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), scratch)
 }
 
-/// Camera `k`'s pixels after the hole rule's `fill`: their kinds, their depth (the principal's
-/// `occupied_from`, a secondary's `free_until`) and, for the principal, whether it is observed.
-/// `shadow` says where the robot ends behind a robot pixel.
-fn camera_evidence(
-    rig: &Rig,
-    frame: &Frame,
-    k: usize,
-    fill: &[Fill],
-    shadow: RobotShadow,
-) -> (Vec<PixelKind>, Vec<f32>, Vec<bool>) {
+/// Camera `k`'s pixels after the hole rule's `fill`.
+struct CameraEvidence {
+    kinds: Vec<PixelKind>,
+    /// The principal's `occupied_from`, a secondary's `free_until` (metres).
+    depth: Vec<f32>,
+    /// Principal only (empty for a secondary): whether `depth` is an observed surface, and the
+    /// robot's depth at robot pixels (metres, `0` elsewhere).
+    seen: Vec<bool>,
+    robot_depth: Vec<f32>,
+}
+
+/// Camera `k`'s [`CameraEvidence`]. `shadow` says where the robot ends behind a robot pixel.
+fn camera_evidence(rig: &Rig, frame: &Frame, k: usize, fill: &[Fill], shadow: RobotShadow) -> CameraEvidence {
     let camera = &frame.cameras[k];
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
-    let (mut kinds, mut depth, mut seen) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-    // Plain slices, zeros where there is no robot image: a chained iterator per pixel cost more
-    // than the classification.
+    let principal = k == 0;
+    // Written in place into slices made at full size, zeros where there is no robot image: a
+    // chained iterator or a push per pixel cost more than the classification.
+    let mut out = CameraEvidence {
+        kinds: vec![PixelKind::Invalid; n],
+        depth: vec![0.0; n],
+        seen: vec![false; if principal { n } else { 0 }],
+        robot_depth: vec![0.0; if principal { n } else { 0 }],
+    };
     let none = vec![0.0f32; if camera.robot.is_none() || camera.robot_exit.is_none() { n } else { 0 }];
     let robot = camera.robot.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
     let exit = camera.robot_exit.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
-    for (((&m, f), &r), &e) in camera.depth.metres.iter().zip(fill).zip(robot).zip(exit) {
+    let tolerance = &rig.robot_tolerance;
+    // Every slice `n` long, so that the loop's indexing needs no checks.
+    let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
+    for i in 0..n {
+        let (m, r, e) = (metres[i], robot[i], exit[i]);
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
-        let (m, free) = match *f {
+        let (m, free) = match fill[i] {
             Fill::None => (m, 0.0),
             Fill::Free(free) => (m, free),
             Fill::Robot => (r, 0.0),
         };
-        let kind = pixel_kind(m, r, &rig.robot_tolerance);
-        let (d, observed) = match kind {
-            PixelKind::Invalid => (free, false),
-            PixelKind::Surface => (noise.free_depth(m), true),
+        let kind = pixel_kind(m, r, tolerance);
+        out.kinds[i] = kind;
+        out.depth[i] = match kind {
+            PixelKind::Invalid => free,
+            PixelKind::Surface => noise.free_depth(m),
             // Principal, case iv: free up to the robot, the robot's own extent, then gray; a
             // secondary shows no obstacle up to where the robot ends.
-            PixelKind::Robot => (shadow.robot_end(r, e, k == 0), false),
+            PixelKind::Robot => shadow.robot_end(r, e, principal),
         };
-        kinds.push(kind);
-        depth.push(d);
-        if k == 0 {
-            seen.push(observed);
+        if principal {
+            out.seen[i] = kind == PixelKind::Surface;
+            out.robot_depth[i] = if kind == PixelKind::Robot { r } else { 0.0 };
         }
     }
-    (kinds, depth, seen)
+    out
 }
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
@@ -181,7 +194,7 @@ impl Evidence {
         };
         // The cameras' pixels are independent: each camera on its own thread (BENCHMARKS.md,
         // sixth session).
-        let per_camera: Vec<(Vec<PixelKind>, Vec<f32>, Vec<bool>)> = std::thread::scope(|s| {
+        let per_camera: Vec<CameraEvidence> = std::thread::scope(|s| {
             let others: Vec<_> = (1..frame.cameras.len()).map(|k| s.spawn(move || camera(k))).collect();
             let principal = camera(0);
             std::iter::once(principal)
@@ -190,23 +203,17 @@ impl Evidence {
         });
         let mut kinds = Vec::with_capacity(frame.cameras.len());
         let mut depths = Vec::with_capacity(frame.cameras.len());
-        let mut observed = Vec::new();
-        for (k, (kind, depth, seen)) in per_camera.into_iter().enumerate() {
-            kinds.push(kind);
-            depths.push(depth);
+        let (mut observed, mut principal_robot_depth) = (Vec::new(), Vec::new());
+        for (k, camera) in per_camera.into_iter().enumerate() {
+            kinds.push(camera.kinds);
+            depths.push(camera.depth);
             if k == 0 {
-                observed = seen;
+                (observed, principal_robot_depth) = (camera.seen, camera.robot_depth);
             }
         }
         let mut depths = depths.into_iter();
         let occupied_from = depths.next().unwrap_or_default();
         let free_until: Vec<Vec<f32>> = depths.collect();
-        let robot = frame.cameras[0].robot.as_ref().map(|r| r.metres.as_slice());
-        let principal_robot_depth = kinds[0]
-            .iter()
-            .enumerate()
-            .map(|(i, k)| if *k == PixelKind::Robot { robot.map_or(0.0, |r| r[i]) } else { 0.0 })
-            .collect();
         let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
         Evidence { id, occupied_from, observed, free_until, kinds, principal_robot_depth }
     }

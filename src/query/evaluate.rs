@@ -129,13 +129,14 @@ pub struct CellState {
 }
 
 /// A control point made ready for the scan: its principal-frame position (metres), projection
-/// (pixels), window and `rho` (metres).
+/// (pixels), window and `rho` (metres), and whether the workspace may cut its cells.
 struct Prepared {
     p: DVec3,
     px: f64,
     py: f64,
     window: PixelWindow,
     rho: f64,
+    bounded: bool,
 }
 
 impl Prepared {
@@ -408,8 +409,15 @@ impl<'m> Query<'m> {
         }
         let q = i.depth_point_from_camera(p);
         // Under the capability rule a gray cell up to `rho + c/2` away reports less than `rho`.
-        let window = point_window(&i, p, point.rho + options.capability_margin(&self.probes), options.mode);
-        Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho })
+        let reach = point.rho + options.capability_margin(&self.probes);
+        let window = point_window(&i, p, reach, options.mode);
+        // Every cell a scan offers lies within `reach` of the point: when that ball is inside the
+        // workspace (padded for rounding) no cell is cut, and no cell needs the test.
+        let bounded = self.volume.workspace_grown.is_some_and(|(min, max)| {
+            let r = DVec3::splat(reach * (1.0 + 1e-9) + 1e-6);
+            !((point.position - r).cmpge(min).all() && (point.position + r).cmple(max).all())
+        });
+        Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho, bounded })
     }
 
     fn finish(&self, prep: &Prepared, scan: &Scan, options: &QueryOptions) -> PointResult {
@@ -508,17 +516,34 @@ impl<'m> Query<'m> {
                                 (lo, hi),
                                 options,
                                 &mut judge,
+                                prep.bounded,
                             ),
                             Some((tile, cells)) => {
                                 let (x, y) = (gx as usize % TILE, gy as usize % TILE);
                                 let known = (tile.column(x, y), cells[y * TILE + x]);
-                                let nearest =
-                                    self.nearest_obstacle_memoized(known, (gx, gy, start), &ray, lo, hi, &mut judge);
+                                let nearest = self.nearest_obstacle_memoized(
+                                    known,
+                                    (gx, gy, start),
+                                    &ray,
+                                    lo,
+                                    hi,
+                                    &mut judge,
+                                    prep.bounded,
+                                );
                                 nearest.map(|t| (t, ray.distance_at(t)))
                             }
                             None => {
-                                let nearest = self
-                                    .nearest_obstacle_depth(evidence, cache, column, &ray, lo, hi, options, &mut judge);
+                                let nearest = self.nearest_obstacle_depth(
+                                    evidence,
+                                    cache,
+                                    column,
+                                    &ray,
+                                    lo,
+                                    hi,
+                                    options,
+                                    &mut judge,
+                                    prep.bounded,
+                                );
                                 nearest.map(|t| (t, ray.distance_at(t)))
                             }
                         };
@@ -546,6 +571,7 @@ impl<'m> Query<'m> {
     /// [`Query::nearest_obstacle_depth`] through the frame's verdict memo (the options it serves,
     /// [`memoized`]): the same walk, cells read from the memo's bits, those not judged yet judged
     /// in runs first.
+    #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
     fn nearest_obstacle_memoized(
         &self,
         (m, cells): (ColumnVerdicts, ColumnCells),
@@ -554,6 +580,7 @@ impl<'m> Query<'m> {
         lo: f64,
         hi: f64,
         judge: &mut Judge,
+        bounded: bool,
     ) -> Option<f64> {
         let grid = self.map.grid();
         let a = lo.max(start).max(grid.d_min());
@@ -595,7 +622,7 @@ impl<'m> Query<'m> {
                 }
             }
             let t = depth(g);
-            if self.in_workspace(ray.u * t, 0.0) {
+            if self.in_workspace(bounded, ray.u * t, 0.0) {
                 up = Some(t);
                 break;
             }
@@ -636,7 +663,7 @@ impl<'m> Query<'m> {
                 break;
             }
             let t = depth(g);
-            if self.in_workspace(ray.u * t, 0.0) {
+            if self.in_workspace(bounded, ray.u * t, 0.0) {
                 down = Some(t);
                 break;
             }
@@ -681,6 +708,7 @@ impl<'m> Query<'m> {
         (lo, hi): (f64, f64),
         options: &QueryOptions,
         judge: &mut Judge,
+        bounded: bool,
     ) -> Option<(f64, f64)> {
         let grid = self.map.grid();
         let half = self.probes.half;
@@ -697,10 +725,10 @@ impl<'m> Query<'m> {
                 return false;
             }
             let reported = if surface == Some(g) {
-                self.in_workspace(ray.u * t, 0.0).then_some(d)
+                self.in_workspace(bounded, ray.u * t, 0.0).then_some(d)
             } else {
                 let cell = Cell { gx, gy, gd: g };
-                let kept = self.in_workspace(ray.u * t, half)
+                let kept = self.in_workspace(bounded, ray.u * t, half)
                     && Self::is_confirmed_cached(cache, cell, options, judge)
                     && !self.is_discounted_cached(evidence, cache, cell, options);
                 kept.then_some((d - half).max(0.0))
@@ -790,6 +818,7 @@ impl<'m> Query<'m> {
         hi: f64,
         options: &QueryOptions,
         judge: &mut Judge,
+        bounded: bool,
     ) -> Option<f64> {
         let grid = self.map.grid();
         let ColumnSpan { a, b, surface, g_lo, g_hi, g_c } = self.column_span(evidence, pixel, ray, lo, hi)?;
@@ -797,7 +826,7 @@ impl<'m> Query<'m> {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
             let obstacle = (surface == Some(g)
                 || Self::is_confirmed_cached(cache, Cell { gx, gy, gd: g }, options, judge))
-                && self.in_workspace(ray.u * t, 0.0);
+                && self.in_workspace(bounded, ray.u * t, 0.0);
             obstacle.then_some(t)
         };
         let up = (g_c..=g_hi).find_map(&mut candidate);
@@ -874,9 +903,11 @@ impl<'m> Query<'m> {
     }
 
     /// Whether a point of a cell (principal frame) may be part of a cell in the workspace grown
-    /// by `margin` (metres).
-    fn in_workspace(&self, o_principal: DVec3, margin: f64) -> bool {
+    /// by `margin` (metres); true without a test when the scan is not `bounded` ([`Prepared`]).
+    #[inline]
+    fn in_workspace(&self, bounded: bool, o_principal: DVec3, margin: f64) -> bool {
         match self.volume.workspace_grown {
+            _ if !bounded => true,
             None => true,
             Some((min, max)) => {
                 let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
