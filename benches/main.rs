@@ -73,6 +73,14 @@ fn bundled(c: &mut Criterion) {
         })
     });
     group.bench_function("new_frame_evidence_only", |b| b.iter(|| black_box(Evidence::new(&rig, &frame, shadow))));
+    // The same through the engine, as a controller runs it: the last frame's buffers reused.
+    group.bench_function("new_frame_engine", |b| {
+        let mut engine = Target::Cpu.engine(Arc::new(map.clone())).expect("a CPU engine");
+        b.iter(|| {
+            engine.new_frame(&frame, shadow).expect("the bundled frame");
+            black_box(engine.evaluate(&points, &QueryOptions::default()).expect("valid points"))
+        })
+    });
     group.finish();
 
     let mut group = c.benchmark_group("offline");

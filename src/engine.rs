@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use crate::error::{Error, Result};
-use crate::frame::{Evidence, Frame, RobotShadow};
+use crate::frame::{Evidence, EvidenceBuffers, Frame, RobotShadow};
 use crate::gpu::{AdapterPreference, CpuTwin, GpuContext, GpuQuery, describe_adapter};
 use crate::map::DepthGridMap;
 use crate::query::{ControlPoint, PointResult, Query, QueryOptions};
@@ -124,7 +124,9 @@ impl Target {
     /// An engine for `map` on this device (the GPU path builds the map's tables there).
     pub fn engine(&self, map: Arc<DepthGridMap>) -> Result<Engine> {
         let path = match self {
-            Target::Cpu => Path::Cpu { query: Query::shared(map.clone()), evidence: None },
+            Target::Cpu => {
+                Path::Cpu { query: Query::shared(map.clone()), evidence: None, buffers: EvidenceBuffers::default() }
+            }
             Target::Twin => Path::Twin(Box::new(CpuTwin::new(&map)?)),
             Target::Gpu(d) => Path::Gpu(Box::new(GpuQuery::new(&d.device, &d.queue, &map)?)),
         };
@@ -134,7 +136,13 @@ impl Target {
 
 #[expect(clippy::large_enum_variant, reason = "one engine per map, never moved in a loop")]
 enum Path {
-    Cpu { query: Query<'static>, evidence: Option<Arc<Evidence>> },
+    /// The CPU path: the query, the last frame's evidence and the buffers the next one is made
+    /// in.
+    Cpu {
+        query: Query<'static>,
+        evidence: Option<Arc<Evidence>>,
+        buffers: EvidenceBuffers,
+    },
     Gpu(Box<GpuQuery>),
     Twin(Box<CpuTwin>),
 }
@@ -161,7 +169,7 @@ impl Engine {
     pub fn cpu(map: Arc<DepthGridMap>) -> Self {
         Engine {
             target: Target::Cpu,
-            path: Path::Cpu { query: Query::shared(map.clone()), evidence: None },
+            path: Path::Cpu { query: Query::shared(map.clone()), evidence: None, buffers: EvidenceBuffers::default() },
             map,
             frames: 0,
             ready: false,
@@ -198,9 +206,13 @@ impl Engine {
         self.ready = false;
         frame.check(self.map.rig(), std::path::Path::new("<frame>"))?;
         match &mut self.path {
-            Path::Cpu { query, evidence } => {
+            Path::Cpu { query, evidence, buffers } => {
+                // The last frame's images are reused when nothing else holds them.
+                if let Some(last) = evidence.take().and_then(|e| Arc::try_unwrap(e).ok()) {
+                    last.recycle(buffers);
+                }
                 // The query's per-frame state is made here, once, not in the first cycle.
-                let made = Arc::new(Evidence::new(self.map.rig(), frame, shadow));
+                let made = Arc::new(Evidence::new_in(self.map.rig(), frame, shadow, buffers));
                 query.prepare_frame(&made)?;
                 *evidence = Some(made);
             }
@@ -225,7 +237,9 @@ impl Engine {
             });
         }
         match &mut self.path {
-            Path::Cpu { query, evidence } => query.evaluate(evidence.as_ref().ok_or(Error::NoFrame)?, points, options),
+            Path::Cpu { query, evidence, .. } => {
+                query.evaluate(evidence.as_ref().ok_or(Error::NoFrame)?, points, options)
+            }
             Path::Gpu(gpu) => Ok(gpu.evaluate(points, options)?),
             Path::Twin(twin) => Ok(twin.evaluate(points, options)?),
         }

@@ -8,7 +8,7 @@ mod gpu_common;
 use std::sync::Arc;
 
 use depthgrid::engine::{Backend, GpuDevice, Target};
-use depthgrid::frame::RobotShadow;
+use depthgrid::frame::{Evidence, EvidenceBuffers, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::{ControlPoint, QueryOptions};
 use depthgrid::{Engine, Error};
@@ -64,6 +64,46 @@ fn every_target_answers_the_same_on_random_scenes() {
                 assert!(same, "seed {seed} point {n}: {name} {} against {cpu_name} {}", g.distance, c.distance);
             }
         }
+    }
+}
+
+#[test]
+fn frames_made_in_the_last_frames_buffers_answer_as_fresh_ones() {
+    // One rig, frames of different scenes, dropouts and robot images in turn: the engine reuses
+    // the last frame's evidence and per-frame state; a fresh engine and fresh evidence do not.
+    let (rig, _, _, mut rng) = random_case(0xb0f, 0.02, true);
+    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+    let points = random_points(&rig, &mut rng, 40);
+    let options = QueryOptions::default();
+    let mut reused = Target::Cpu.engine(map.clone()).expect("a CPU engine");
+    let mut buffers = EvidenceBuffers::default();
+    for n in 0..12 {
+        let scene = random_scene(&mut rng);
+        let frame = render_frame(&rig, &scene, &mut rng, [0.0, 0.05, 0.02][n % 3], n % 2 == 0);
+        let shadow = RobotShadow::default();
+        let made = Evidence::new_in(&rig, &frame, shadow, &mut buffers);
+        assert!(made == Evidence::new(&rig, &frame, shadow), "frame {n}: evidence in reused buffers differs");
+        made.recycle(&mut buffers);
+        reused.new_frame(&frame, shadow).expect("the rig's own frame");
+        let mut fresh = Target::Cpu.engine(map.clone()).expect("a CPU engine");
+        fresh.new_frame(&frame, shadow).expect("the rig's own frame");
+        let want = fresh.evaluate(&points, &options).expect("valid points");
+        assert_eq!(reused.evaluate(&points, &options).expect("valid points"), want, "frame {n}");
+        // Twice: the second cycle reads the per-frame state the first one filled.
+        assert_eq!(reused.evaluate(&points, &options).expect("valid points"), want, "frame {n}, warm");
+    }
+    // The animated bundled scene at full size: a person walks in, the arm moves.
+    let rig = depthgrid::scene::bundled::rig();
+    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+    let mut reused = Target::Cpu.engine(map.clone()).expect("a CPU engine");
+    for t in [0.0, 3.0, 1.5, 4.5] {
+        let (scene, points) = depthgrid::scene::bundled::scene_at(t);
+        let frame = depthgrid::scene::bundled::frame(&rig, &scene);
+        reused.new_frame(&frame, RobotShadow::default()).expect("the rig's own frame");
+        let mut fresh = Target::Cpu.engine(map.clone()).expect("a CPU engine");
+        fresh.new_frame(&frame, RobotShadow::default()).expect("the rig's own frame");
+        let want = fresh.evaluate(&points, &options).expect("valid points");
+        assert_eq!(reused.evaluate(&points, &options).expect("valid points"), want, "bundled scene at {t} s");
     }
 }
 

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use crate::baseline::{PointCloud, PointCloudTree, VoxelGrid};
 use crate::engine::{Backend, Engine, Target};
 use crate::error::Error;
-use crate::frame::{Evidence, Frame, RobotShadow};
+use crate::frame::{Evidence, EvidenceBuffers, Frame, RobotShadow};
 use crate::map::DepthGridMap;
 use crate::query::{ControlPoint, PointResult, Query, QueryOptions, Status};
 use crate::rig::Rig;
@@ -286,8 +286,12 @@ fn cpu_stages(
 ) -> Result<Vec<StageTiming>, Error> {
     let shadow = RobotShadow::default();
     let query = Query::shared(map.clone());
+    // In reused buffers, as the engine makes it.
+    let mut buffers = EvidenceBuffers::default();
     let evidence = measure(config.cycle, || {
-        black_box(Evidence::new(rig, frame, shadow));
+        let made = Evidence::new_in(rig, frame, shadow, &mut buffers);
+        black_box(&made).id();
+        made.recycle(&mut buffers);
     });
     // (the evidence of the run, the first error met)
     let mut state: (Evidence, Option<Error>) = (Evidence::new(rig, frame, shadow), None);

@@ -111,11 +111,38 @@ pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
 
 /// Camera `k`'s fill under `rule`.
 fn camera_fill(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScratch) -> Vec<Fill> {
+    let mut fill = Vec::new();
+    camera_fill_into(rule, frame, k, scratch, &mut fill);
+    fill
+}
+
+/// [`camera_fill`] into `fill`, whose allocation is reused.
+fn camera_fill_into(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScratch, fill: &mut Vec<Fill>) {
     let f = &frame.cameras[k];
-    rule.fill(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), scratch)
+    rule.fill_into(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), scratch, fill);
+}
+
+/// Buffers that make evidence: kept between frames ([`Evidence::new_in`], [`Evidence::recycle`])
+/// so that a new frame allocates nothing once the sizes settle. Freshly allocated, the few MB
+/// per camera a frame needs cost page faults that doubled the evidence stage when other work ran
+/// between frames (BENCHMARKS.md, seventh session).
+#[derive(Debug, Default)]
+pub struct EvidenceBuffers {
+    cameras: Vec<CameraBuffers>,
+}
+
+/// One camera's share of [`EvidenceBuffers`]: the hole rule's scratch and output, zeros for a
+/// missing robot image, and the [`CameraEvidence`] an evidence gave back.
+#[derive(Debug, Default)]
+struct CameraBuffers {
+    scratch: HoleScratch,
+    fill: Vec<Fill>,
+    zeros: Vec<f32>,
+    out: CameraEvidence,
 }
 
 /// Camera `k`'s pixels after the hole rule's `fill`.
+#[derive(Debug, Default)]
 struct CameraEvidence {
     kinds: Vec<PixelKind>,
     /// The principal's `occupied_from`, a secondary's `free_until` (metres).
@@ -126,26 +153,35 @@ struct CameraEvidence {
     robot_depth: Vec<f32>,
 }
 
-/// Camera `k`'s [`CameraEvidence`]. `shadow` says where the robot ends behind a robot pixel.
-fn camera_evidence(rig: &Rig, frame: &Frame, k: usize, fill: &[Fill], shadow: RobotShadow) -> CameraEvidence {
+/// Camera `k`'s [`CameraEvidence`], in the buffers' allocations. `shadow` says where the robot
+/// ends behind a robot pixel.
+fn camera_evidence(
+    rig: &Rig,
+    frame: &Frame,
+    k: usize,
+    shadow: RobotShadow,
+    buffers: &mut CameraBuffers,
+) -> CameraEvidence {
     let camera = &frame.cameras[k];
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let principal = k == 0;
-    // Written in place into slices made at full size, zeros where there is no robot image: a
-    // chained iterator or a push per pixel cost more than the classification.
-    let mut out = CameraEvidence {
-        kinds: vec![PixelKind::Invalid; n],
-        depth: vec![0.0; n],
-        seen: vec![false; if principal { n } else { 0 }],
-        robot_depth: vec![0.0; if principal { n } else { 0 }],
-    };
-    let none = vec![0.0f32; if camera.robot.is_none() || camera.robot_exit.is_none() { n } else { 0 }];
-    let robot = camera.robot.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
-    let exit = camera.robot_exit.as_ref().map_or(none.as_slice(), |r| r.metres.as_slice());
+    let CameraBuffers { fill, zeros, out, .. } = buffers;
+    // Every element is written below: the resizes only set the lengths (and zero what is new).
+    let mut out = std::mem::take(out);
+    out.kinds.resize(n, PixelKind::Invalid);
+    out.depth.resize(n, 0.0);
+    out.seen.resize(if principal { n } else { 0 }, false);
+    out.robot_depth.resize(if principal { n } else { 0 }, 0.0);
+    // Plain slices, zeros where there is no robot image: a chained iterator or a push per pixel
+    // cost more than the classification.
+    zeros.resize(if camera.robot.is_none() || camera.robot_exit.is_none() { n } else { 0 }, 0.0);
+    let robot = camera.robot.as_ref().map_or(zeros.as_slice(), |r| r.metres.as_slice());
+    let exit = camera.robot_exit.as_ref().map_or(zeros.as_slice(), |r| r.metres.as_slice());
     let tolerance = &rig.robot_tolerance;
     // Every slice `n` long, so that the loop's indexing needs no checks.
     let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
+    let (kinds, depth) = (&mut out.kinds[..n], &mut out.depth[..n]);
     for i in 0..n {
         let (m, r, e) = (metres[i], robot[i], exit[i]);
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
@@ -156,8 +192,8 @@ fn camera_evidence(rig: &Rig, frame: &Frame, k: usize, fill: &[Fill], shadow: Ro
             Fill::Robot => (r, 0.0),
         };
         let kind = pixel_kind(m, r, tolerance);
-        out.kinds[i] = kind;
-        out.depth[i] = match kind {
+        kinds[i] = kind;
+        depth[i] = match kind {
             PixelKind::Invalid => free,
             PixelKind::Surface => noise.free_depth(m),
             // Principal, case iv: free up to the robot, the robot's own extent, then gray; a
@@ -187,16 +223,25 @@ pub fn pixel_kind(m: f32, r: f32, tolerance: &RobotTolerance) -> PixelKind {
 
 impl Evidence {
     pub fn new(rig: &Rig, frame: &Frame, shadow: RobotShadow) -> Self {
+        Evidence::new_in(rig, frame, shadow, &mut EvidenceBuffers::default())
+    }
+
+    /// [`Evidence::new`] in `buffers`' allocations: what an earlier evidence gave back
+    /// ([`Evidence::recycle`]) and the hole rule's scratch, kept there for the next frame.
+    pub fn new_in(rig: &Rig, frame: &Frame, shadow: RobotShadow, buffers: &mut EvidenceBuffers) -> Self {
         let rule = HoleRule::new(rig);
-        let camera = |k: usize| {
-            let fill = camera_fill(&rule, frame, k, &mut HoleScratch::default());
-            camera_evidence(rig, frame, k, &fill, shadow)
+        buffers.cameras.resize_with(frame.cameras.len(), CameraBuffers::default);
+        let rule = &rule;
+        let camera = move |k: usize, b: &mut CameraBuffers| {
+            camera_fill_into(rule, frame, k, &mut b.scratch, &mut b.fill);
+            camera_evidence(rig, frame, k, shadow, b)
         };
         // The cameras' pixels are independent: each camera on its own thread (BENCHMARKS.md,
         // sixth session).
         let per_camera: Vec<CameraEvidence> = std::thread::scope(|s| {
-            let others: Vec<_> = (1..frame.cameras.len()).map(|k| s.spawn(move || camera(k))).collect();
-            let principal = camera(0);
+            let (first, rest) = buffers.cameras.split_at_mut(1);
+            let others: Vec<_> = rest.iter_mut().enumerate().map(|(k, b)| s.spawn(move || camera(k + 1, b))).collect();
+            let principal = camera(0, &mut first[0]);
             std::iter::once(principal)
                 .chain(others.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))))
                 .collect()
@@ -216,6 +261,19 @@ impl Evidence {
         let free_until: Vec<Vec<f32>> = depths.collect();
         let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
         Evidence { id, occupied_from, observed, free_until, kinds, principal_robot_depth }
+    }
+
+    /// Gives this evidence's images back to `buffers`, for the next [`Evidence::new_in`].
+    pub fn recycle(self, buffers: &mut EvidenceBuffers) {
+        let Evidence { occupied_from, observed, free_until, kinds, principal_robot_depth, .. } = self;
+        buffers.cameras.resize_with(kinds.len(), CameraBuffers::default);
+        let depths = std::iter::once(occupied_from).chain(free_until);
+        for ((b, kinds), depth) in buffers.cameras.iter_mut().zip(kinds).zip(depths) {
+            b.out = CameraEvidence { kinds, depth, seen: Vec::new(), robot_depth: Vec::new() };
+        }
+        if let Some(b) = buffers.cameras.first_mut() {
+            (b.out.seen, b.out.robot_depth) = (observed, principal_robot_depth);
+        }
     }
 
     /// Which evidence this is: ids are unique in the process, and a clone keeps its original's.

@@ -99,6 +99,20 @@ impl HoleRule {
 
     /// [`hole_fill`] of camera `k`'s `depth` and `robot` images (metres).
     pub fn fill(&self, k: usize, depth: &[f32], robot: Option<&[f32]>, scratch: &mut HoleScratch) -> Vec<Fill> {
+        let mut fill = Vec::new();
+        self.fill_into(k, depth, robot, scratch, &mut fill);
+        fill
+    }
+
+    /// [`HoleRule::fill`] into `fill`, whose allocation is reused.
+    pub fn fill_into(
+        &self,
+        k: usize,
+        depth: &[f32],
+        robot: Option<&[f32]>,
+        scratch: &mut HoleScratch,
+        fill: &mut Vec<Fill>,
+    ) {
         let (intrinsics, noise) = &self.cameras[k];
         let input = HoleInput {
             depth,
@@ -109,17 +123,25 @@ impl HoleRule {
             detection_capability: self.detection_capability,
             d_max: self.d_max,
         };
-        hole_fill(&input, scratch)
+        hole_fill_into(&input, scratch, fill);
     }
 }
 
 /// Per pixel of one camera's image, what the hole rule makes of it. `scratch` is reused.
 pub fn hole_fill(input: &HoleInput, scratch: &mut HoleScratch) -> Vec<Fill> {
+    let mut fill = Vec::new();
+    hole_fill_into(input, scratch, &mut fill);
+    fill
+}
+
+/// [`hole_fill`] into `fill`, whose allocation is reused.
+pub fn hole_fill_into(input: &HoleInput, scratch: &mut HoleScratch, fill: &mut Vec<Fill>) {
     let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;
     let (width, height) = (intrinsics.width as usize, intrinsics.height as usize);
     debug_assert_eq!(depth.len(), width * height);
     let robot_at = |i: usize| robot.map_or(0.0, |r| r[i]);
-    let mut fill = vec![Fill::None; depth.len()];
+    fill.clear();
+    fill.resize(depth.len(), Fill::None);
     let seen = &mut scratch.seen;
     seen.clear();
     seen.resize(depth.len(), false);
@@ -175,7 +197,6 @@ pub fn hole_fill(input: &HoleInput, scratch: &mut HoleScratch) -> Vec<Fill> {
             fill[i as usize] = value;
         }
     }
-    fill
 }
 
 /// Buffers [`hole_fill`] reuses.

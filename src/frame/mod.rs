@@ -7,6 +7,6 @@ pub mod holes;
 pub mod image;
 pub mod robot_body;
 
-pub use evidence::{Evidence, PixelKind, RobotShadow};
+pub use evidence::{Evidence, EvidenceBuffers, PixelKind, RobotShadow};
 pub use image::{CameraFrame, DepthFormat, DepthImage, Frame, decode_depth, load_depth};
 pub use robot_body::{JOINTS_FILE, load_robot_pose};

@@ -272,14 +272,19 @@ impl<'m> Query<'m> {
     /// else a new one (the lock is held only to swap the handle, never during a scan).
     fn frame_cache(&self, evidence: &Evidence) -> Arc<FrameCache> {
         let mut slot = self.frame.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        match &*slot {
-            Some(cache) if cache.evidence == evidence.id() => cache.clone(),
-            _ => {
-                let cache = Arc::new(FrameCache::new(evidence, &self.map));
-                *slot = Some(cache.clone());
-                cache
+        if let Some(cache) = &mut *slot {
+            if cache.evidence == evidence.id() {
+                return cache.clone();
+            }
+            // No cycle holds the last one: made again in its allocations.
+            if let Some(last) = Arc::get_mut(cache) {
+                last.renew(evidence);
+                return cache.clone();
             }
         }
+        let cache = Arc::new(FrameCache::new(evidence, &self.map));
+        *slot = Some(cache.clone());
+        cache
     }
 
     /// Makes the per-frame state for `evidence` now (the secondary cameras' block minima, what

@@ -5,8 +5,8 @@
 //! All are the query's own state, made on the first cycle that sees an evidence (by id) and never
 //! written back into the evidence.
 
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock, PoisonError};
 
 use crate::frame::Evidence;
 use crate::map::DepthGridMap;
@@ -60,6 +60,19 @@ impl FrameCache {
 }
 
 impl FrameCache {
+    /// Makes this the state for `evidence` (a frame of the same rig), in the allocations of the
+    /// last one's: a new frame then allocates almost nothing (BENCHMARKS.md, seventh session).
+    pub fn renew(&mut self, evidence: &Evidence) {
+        self.evidence = evidence.id();
+        self.tiles.reset();
+        for (minima, free) in self.free_minima.iter_mut().zip(evidence.free_until()) {
+            minima.rebuild(free);
+        }
+        self.principal_free.take();
+        self.verdicts.reset();
+        self.kept.reset();
+    }
+
     /// The block minima of the principal's `occupied_from`, made on first use; `evidence` must be
     /// the one the state was made from.
     pub fn principal_free_minima(&self, evidence: &Evidence) -> &MinPyramid {
@@ -82,6 +95,29 @@ pub struct CellVerdicts {
     tiles_x: usize,
     words: usize,
     tiles: Vec<OnceLock<Box<[AtomicU64]>>>,
+    /// Tiles' bits from before the last [`CellVerdicts::reset`], to be zeroed and used again.
+    spare: Spare<Box<[AtomicU64]>>,
+}
+
+/// Allocations given back by a reset, taken by whichever tile is made next (a lock held only
+/// to move one).
+#[derive(Debug)]
+pub struct Spare<T>(Mutex<Vec<T>>);
+
+impl<T> Default for Spare<T> {
+    fn default() -> Self {
+        Spare(Mutex::new(Vec::new()))
+    }
+}
+
+impl<T> Spare<T> {
+    pub fn take(&self) -> Option<T> {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner).pop()
+    }
+
+    pub fn give(&mut self, items: impl Iterator<Item = T>) {
+        self.0.get_mut().unwrap_or_else(PoisonError::into_inner).extend(items);
+    }
 }
 
 impl CellVerdicts {
@@ -91,7 +127,14 @@ impl CellVerdicts {
             tiles_x,
             words: (cells as usize).div_ceil(64),
             tiles: (0..tiles_x * height.div_ceil(TILE)).map(|_| OnceLock::new()).collect(),
+            spare: Spare::default(),
         }
+    }
+
+    /// Forgets every verdict, keeping the tiles' allocations.
+    pub fn reset(&mut self) {
+        let Self { tiles, spare, .. } = self;
+        spare.give(tiles.iter_mut().filter_map(OnceLock::take));
     }
 
     fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
@@ -102,7 +145,13 @@ impl CellVerdicts {
     /// The verdicts of the columns of tile `tile` (row-major over the tiles).
     pub fn tile(&self, tile: usize) -> TileVerdicts<'_> {
         let n = 2 * self.words;
-        let bits = self.tiles[tile].get_or_init(|| (0..n * TILE * TILE).map(|_| AtomicU64::new(0)).collect());
+        let bits = self.tiles[tile].get_or_init(|| match self.spare.take() {
+            Some(mut bits) => {
+                bits.iter_mut().for_each(|w| *w.get_mut() = 0);
+                bits
+            }
+            None => (0..n * TILE * TILE).map(|_| AtomicU64::new(0)).collect(),
+        });
         TileVerdicts { words: self.words, bits }
     }
 

@@ -40,7 +40,16 @@ pub struct MinPyramid {
 impl MinPyramid {
     /// The pyramid of `base` (`width × height`, row-major). A NaN counts as the nearest value.
     pub fn new(base: &[f32], width: usize, height: usize) -> Self {
+        let mut pyramid = MinPyramid { width, height, levels: Vec::new() };
+        pyramid.rebuild(base);
+        pyramid
+    }
+
+    /// Makes this the pyramid of `base`, an image of the same size, in the levels' allocations.
+    pub fn rebuild(&mut self, base: &[f32]) {
+        let (width, height) = (self.width, self.height);
         assert_eq!(base.len(), width * height, "the pyramid's base is a whole image");
+        let mut spare = std::mem::take(&mut self.levels).into_iter();
         let mut levels: Vec<(usize, Vec<f32>)> = Vec::new();
         let (mut w, mut h) = (width, height);
         while w > 1 || h > 1 {
@@ -52,7 +61,9 @@ impl MinPyramid {
                 let m = a.min(b).min(c.min(d));
                 if nan_low && (a + b + c + d).is_nan() { f32::NEG_INFINITY } else { m }
             };
-            let mut min = Vec::with_capacity(nw * nh);
+            let mut min = spare.next().map(|(_, v)| v).unwrap_or_default();
+            min.clear();
+            min.reserve(nw * nh);
             for by in 0..nh {
                 let r0 = &below[2 * by * w..][..w];
                 let r1 = if 2 * by + 1 < h { &below[(2 * by + 1) * w..][..w] } else { r0 };
@@ -66,7 +77,7 @@ impl MinPyramid {
             levels.push((nw, min));
             (w, h) = (nw, nh);
         }
-        MinPyramid { width, height, levels }
+        self.levels = levels;
     }
 
     #[inline]

@@ -17,6 +17,7 @@ use glam::DVec3;
 use crate::frame::Evidence;
 use crate::grid::DepthGrid;
 use crate::map::DepthGridMap;
+use crate::query::frame_cache::Spare;
 
 /// Side of the scan's tiles of principal pixels: a tile whose pixels are all free nearer than a
 /// point's reach is skipped with one comparison, and tiles set the order ties are broken in.
@@ -98,6 +99,8 @@ pub struct TileState {
     cleared: Vec<AtomicU64>,
     /// Per tile, its columns' cells, made when a scan first reads them.
     columns: Vec<OnceLock<Box<[ColumnCells; TILE * TILE]>>>,
+    /// Columns' allocations from before the last [`TileState::reset`].
+    spare: Spare<Box<[ColumnCells; TILE * TILE]>>,
 }
 
 /// One tile's pixels as a whole.
@@ -133,7 +136,18 @@ impl TileState {
             known: (0..n).map(|_| AtomicU64::new(0)).collect(),
             cleared: (0..n).map(|_| AtomicU64::new(0)).collect(),
             columns: (0..n).map(|_| OnceLock::new()).collect(),
+            spare: Spare::default(),
         }
+    }
+
+    /// Forgets what was made of the last frame, keeping the allocations.
+    pub fn reset(&mut self) {
+        self.summaries.iter_mut().for_each(|s| {
+            s.take();
+        });
+        self.known.iter_mut().chain(&mut self.cleared).for_each(|w| *w.get_mut() = 0);
+        let Self { columns, spare, .. } = self;
+        spare.give(columns.iter_mut().filter_map(OnceLock::take));
     }
 
     /// Tile `tile`'s summary (`evidence` is the frame's).
@@ -230,7 +244,9 @@ impl TileState {
         self.columns[ty * tiles.tiles_x + tx]
             .get_or_init(|| {
                 let (x0, y0, x1, y1) = tiles.region(tx, ty);
-                let mut cells = Box::new([ColumnCells::default(); TILE * TILE]);
+                let mut cells = self.spare.take().unwrap_or_else(|| Box::new([ColumnCells::default(); TILE * TILE]));
+                // Every column is written below, those past the image's edge left default.
+                cells.fill(ColumnCells::default());
                 for y in y0..=y1 {
                     for x in x0..=x1 {
                         let pixel = y as usize * tiles.width + x as usize;
