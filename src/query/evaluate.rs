@@ -329,23 +329,21 @@ impl<'m> Query<'m> {
         } else {
             let next = std::sync::atomic::AtomicUsize::new(0);
             let mut scans = vec![Scan::EMPTY; tasks.len()];
+            let work = || {
+                let mut done = Vec::new();
+                loop {
+                    let t = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(task) = tasks.get(t) else { break done };
+                    done.push((t, scan(task)));
+                }
+            };
             std::thread::scope(|scope| {
-                let workers: Vec<_> = (0..threads)
-                    .map(|_| {
-                        scope.spawn(|| {
-                            let mut done = Vec::new();
-                            loop {
-                                let t = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                                let Some(task) = tasks.get(t) else { break done };
-                                done.push((t, scan(task)));
-                            }
-                        })
-                    })
-                    .collect();
-                for worker in workers {
-                    for (t, s) in worker.join().expect("a query worker panicked") {
-                        scans[t] = s;
-                    }
+                // This thread is one of the workers: one spawn fewer per cycle.
+                let workers: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+                let own = work();
+                let others = workers.into_iter().flat_map(|w| w.join().expect("a query worker panicked"));
+                for (t, s) in own.into_iter().chain(others) {
+                    scans[t] = s;
                 }
             });
             scans
