@@ -190,9 +190,9 @@ impl<'a> Judge<'a> {
             self.cache.verdicts.set_cleared(gx as usize, gy as usize, g0, g1);
             return false;
         }
-        // A run that fails is most often cut short by its first cell, next to where the walk
-        // stands (measured on the bundled frame: 3 in 4 runs found confirmed): judge it alone,
-        // then the rest in halves.
+        // A run that holds a confirmed cell most often has it first, next to where the walk
+        // stands (3 in 4 on the bundled frame, BENCHMARKS.md): judge that one alone, then the
+        // rest in halves.
         let (first, rest) = if upward { (g0, (g0 + 1, g1)) } else { (g1, (g0, g1 - 1)) };
         self.judge_run(gx, gy, (first, first), upward) || self.judge_halves(gx, gy, rest, upward)
     }
