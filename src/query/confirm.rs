@@ -216,7 +216,7 @@ impl<'a> Judge<'a> {
         self.judge_halves(gx, gy, (g0, g1), upward)
     }
 
-    /// Judges each half of `g0..=g1` as a run, the half `upward` points away from last.
+    /// Judges each half of `g0..=g1` as a run, the one nearer where the walk stands first.
     fn judge_halves(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32), upward: bool) -> bool {
         if g0 == g1 {
             return self.judge_run(gx, gy, (g0, g1), upward);
