@@ -325,10 +325,8 @@ impl SecondaryMap {
             if !(z > MIN_DEPTH_K) {
                 return None;
             }
-            // One division per corner: this runs twice per cell or run a query confirms.
-            let inv = 1.0 / z;
-            let u = (t * a[0] + b[0]) * inv;
-            let v = (t * a[1] + b[1]) * inv;
+            let u = (t * a[0] + b[0]) / z;
+            let v = (t * a[1] + b[1]) / z;
             s.umin = s.umin.min(u);
             s.umax = s.umax.max(u);
             s.vmin = s.vmin.min(v);

@@ -234,8 +234,6 @@ impl Inspector {
         }
     }
 
-    /// Runs the query on `device` from now on (the CPU path stays for slices and hovering, which
-    /// ask about single cells).
     /// Reads the recorded run at `path` into the playback (its field shows the path); on an error,
     /// naming the file and line, the playback stays as it was and the error is kept for the panel.
     pub fn open_run(&mut self, path: &std::path::Path) -> Result<&mut crate::playback::Playback, String> {
@@ -252,6 +250,8 @@ impl Inspector {
         }
     }
 
+    /// Runs the query on `device` from now on (the CPU path stays for slices and hovering, which
+    /// ask about single cells).
     pub fn use_gpu(&mut self, device: GpuDevice) {
         self.gpu_device = Some(device);
         self.attach_gpu();

@@ -290,7 +290,7 @@ fn cpu_stages(
     let mut buffers = EvidenceBuffers::default();
     let evidence = measure(config.cycle, || {
         let made = Evidence::new_in(rig, frame, shadow, &mut buffers);
-        black_box(&made).id();
+        black_box(&made);
         made.recycle(&mut buffers);
     });
     // (the evidence of the run, the first error met)

@@ -106,17 +106,15 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 /// Per camera of `frame`, what the hole rule makes of each pixel ([`hole_fill`]).
 pub fn hole_fills(rig: &Rig, frame: &Frame) -> Vec<Vec<Fill>> {
     let (rule, mut scratch) = (HoleRule::new(rig), HoleScratch::default());
-    (0..frame.cameras.len()).map(|k| camera_fill(&rule, frame, k, &mut scratch)).collect()
+    let fill = |k: usize| {
+        let mut fill = Vec::new();
+        camera_fill_into(&rule, frame, k, &mut scratch, &mut fill);
+        fill
+    };
+    (0..frame.cameras.len()).map(fill).collect()
 }
 
-/// Camera `k`'s fill under `rule`.
-fn camera_fill(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScratch) -> Vec<Fill> {
-    let mut fill = Vec::new();
-    camera_fill_into(rule, frame, k, scratch, &mut fill);
-    fill
-}
-
-/// [`camera_fill`] into `fill`, whose allocation is reused.
+/// Camera `k`'s fill under `rule` into `fill`, whose allocation is reused.
 fn camera_fill_into(rule: &HoleRule, frame: &Frame, k: usize, scratch: &mut HoleScratch, fill: &mut Vec<Fill>) {
     let f = &frame.cameras[k];
     rule.fill_into(k, &f.depth.metres, f.robot.as_ref().map(|r| r.metres.as_slice()), scratch, fill);

@@ -184,45 +184,51 @@ impl<'a> Judge<'a> {
     /// was found.
     pub fn judge_toward(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32), upward: bool) -> bool {
         if g0 == g1 {
-            return self.judge_run(gx, gy, (g0, g1), upward);
+            return self.judge_cell(gx, gy, g0);
         }
-        if self.clears_run_any(gx, gy, (g0, g1)) {
-            self.cache.verdicts.set_cleared(gx as usize, gy as usize, g0, g1);
+        if self.cleared_whole(gx, gy, (g0, g1)) {
             return false;
         }
         // A run that holds a confirmed cell most often has it first, next to where the walk
         // stands (3 in 4 on the bundled frame, BENCHMARKS.md): judge that one alone, then the
         // rest in halves.
         let (first, rest) = if upward { (g0, (g0 + 1, g1)) } else { (g1, (g0, g1 - 1)) };
-        self.judge_run(gx, gy, (first, first), upward) || self.judge_halves(gx, gy, rest, upward)
+        self.judge_cell(gx, gy, first) || self.judge_halves(gx, gy, rest, upward)
     }
 
-    /// Whether some enabled secondary camera clears every cell of `g0..=g1` at once.
-    fn clears_run_any(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32)) -> bool {
-        (0..self.map.secondaries().len()).any(|s| !self.options.is_disabled(s) && self.clears_run(s, gx, gy, g0, g1))
+    /// Judges cell `g` of column `(gx, gy)` into the memo: whether it is confirmed.
+    fn judge_cell(&mut self, gx: u32, gy: u32, g: u32) -> bool {
+        let confirmed = self.confirmed(Cell { gx, gy, gd: g });
+        self.cache.verdicts.set(gx as usize, gy as usize, g, confirmed);
+        confirmed
     }
 
-    /// [`Judge::judge_toward`] by halves: the run as a whole, else each half in turn.
-    fn judge_run(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32), upward: bool) -> bool {
-        if g0 == g1 {
-            let confirmed = self.confirmed(Cell { gx, gy, gd: g0 });
-            self.cache.verdicts.set(gx as usize, gy as usize, g0, confirmed);
-            return confirmed;
-        }
-        if self.clears_run_any(gx, gy, (g0, g1)) {
+    /// Whether some enabled secondary camera clears every cell of `g0..=g1` at once; if so, they
+    /// are recorded cleared.
+    fn cleared_whole(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32)) -> bool {
+        let cleared = (0..self.map.secondaries().len())
+            .any(|s| !self.options.is_disabled(s) && self.clears_run(s, gx, gy, g0, g1));
+        if cleared {
             self.cache.verdicts.set_cleared(gx as usize, gy as usize, g0, g1);
-            return false;
         }
-        self.judge_halves(gx, gy, (g0, g1), upward)
+        cleared
     }
 
     /// Judges each half of `g0..=g1` as a run, the one nearer where the walk stands first.
     fn judge_halves(&mut self, gx: u32, gy: u32, (g0, g1): (u32, u32), upward: bool) -> bool {
         if g0 == g1 {
-            return self.judge_run(gx, gy, (g0, g1), upward);
+            return self.judge_cell(gx, gy, g0);
         }
         let mid = g0 + (g1 - g0) / 2;
         let (first, second) = if upward { ((g0, mid), (mid + 1, g1)) } else { ((mid + 1, g1), (g0, mid)) };
         self.judge_run(gx, gy, first, upward) || self.judge_run(gx, gy, second, upward)
+    }
+
+    /// A run of [`Judge::judge_halves`]: a single cell, cleared as a whole, or halved.
+    fn judge_run(&mut self, gx: u32, gy: u32, run: (u32, u32), upward: bool) -> bool {
+        if run.0 == run.1 {
+            return self.judge_cell(gx, gy, run.0);
+        }
+        !self.cleared_whole(gx, gy, run) && self.judge_halves(gx, gy, run, upward)
     }
 }

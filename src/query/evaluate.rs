@@ -414,12 +414,8 @@ impl<'m> Query<'m> {
         // Under the capability rule a gray cell up to `rho + c/2` away reports less than `rho`.
         let reach = point.rho + options.capability_margin(&self.probes);
         let window = point_window(&i, p, reach, options.mode);
-        // Every cell a scan offers lies within `reach` of the point: when that ball is inside the
-        // workspace (padded for rounding) no cell is cut, and no cell needs the test.
-        let bounded = self.volume.workspace_grown.is_some_and(|(min, max)| {
-            let r = DVec3::splat(reach * (1.0 + 1e-9) + 1e-6);
-            !((point.position - r).cmpge(min).all() && (point.position + r).cmple(max).all())
-        });
+        // Every cell a scan offers lies within `reach` of the point.
+        let bounded = self.volume.may_cut(point.position, reach);
         Ok(Prepared { p, px: q.px, py: q.py, window, rho: point.rho, bounded })
     }
 
@@ -909,13 +905,8 @@ impl<'m> Query<'m> {
     /// by `margin` (metres); true without a test when the scan is not `bounded` ([`Prepared`]).
     #[inline]
     fn in_workspace(&self, bounded: bool, o_principal: DVec3, margin: f64) -> bool {
-        match self.volume.workspace_grown {
-            _ if !bounded => true,
-            None => true,
-            Some((min, max)) => {
-                let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
-                o.cmpge(min - DVec3::splat(margin)).all() && o.cmple(max + DVec3::splat(margin)).all()
-            }
-        }
+        let Some((min, max)) = self.volume.workspace_grown.filter(|_| bounded) else { return true };
+        let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
+        o.cmpge(min - DVec3::splat(margin)).all() && o.cmple(max + DVec3::splat(margin)).all()
     }
 }

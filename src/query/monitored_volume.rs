@@ -95,6 +95,15 @@ impl MonitoredVolume {
         MonitoredVolume { boundary, workspace_grown }
     }
 
+    /// Whether the workspace may cut a point within `reach` (metres) of `world` (world frame):
+    /// false when that ball, padded for rounding, lies inside the grown workspace.
+    pub fn may_cut(&self, world: DVec3, reach: f64) -> bool {
+        self.workspace_grown.is_some_and(|(min, max)| {
+            let r = DVec3::splat(reach * (1.0 + 1e-9) + 1e-6);
+            !((world - r).cmpge(min).all() && (world + r).cmple(max).all())
+        })
+    }
+
     /// Eq. (11)'s answer from the scan's accumulators (principal frame: the point `p`, the nearest
     /// obstacle distance `best` and point `nearest`, the sum of unit vectors `sum` over `count`
     /// pixels), with the unmonitored space and the statuses, in the world frame. The unmonitored
