@@ -45,6 +45,25 @@ fn pixel_kind(m: f32, r: f32) -> u32 {
     return KIND_SURFACE;
 }
 
+// Whether camera pixel `i` (global index g = pixel_offset + i), with measured depth m and no robot
+// depth of its own, has an 8-neighbour whose robot depth r_n is within tolerance of m: the
+// robot's silhouette ring (in_silhouette_ring).
+fn in_silhouette_ring(camera: EvidenceCamera, i: u32, m: f32) -> bool {
+    let width = camera.width;
+    let height = camera.pixel_count / width;
+    let x = i % width;
+    let y = i / width;
+    for (var ny = max(y, 1u) - 1u; ny <= min(y + 1u, height - 1u); ny++) {
+        for (var nx = max(x, 1u) - 1u; nx <= min(x + 1u, width - 1u); nx++) {
+            let r = to_metres(robot_in[2u * (camera.pixel_offset + ny * width + nx)]);
+            if r > 0.0 && abs(m - r) <= params.tolerance_abs + params.tolerance_per_m2 * r * r {
+                return true;
+            }
+        }
+    }
+    return false;
+}
+
 @compute @workgroup_size(WG_LINEAR)
 fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let g = flat_workgroup(wid, nwg) * WG_LINEAR + li;
@@ -71,9 +90,15 @@ fn frame_evidence(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     if camera.has_robot == ROBOT_ENTRY_EXIT {
         exit = to_metres(robot_in[2u * g + 1u]);
     }
+    var kind = pixel_kind(m, r);
+    if kind == KIND_SURFACE && r == 0.0 && camera.has_robot != ROBOT_NONE && in_silhouette_ring(camera, g - camera.pixel_offset, m) {
+        // The robot's edge just outside its model's outline: nothing assumed behind it.
+        kind = KIND_ROBOT;
+        r = m;
+        exit = m;
+    }
     // Where the robot ends along the ray (RobotShadow::robot_end).
     let robot_end = max(exit, r + params.thickness);
-    let kind = pixel_kind(m, r);
     if k == 0u {
         var occupied = 0.0;
         var seen = 0u;

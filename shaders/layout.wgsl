@@ -56,7 +56,7 @@ struct EvidenceCamera {
     noise_a: f32,
     noise_b: f32,
     noise_k: f32,
-    pad0: u32,
+    width: u32,
 }
 
 struct EvidenceParams {

@@ -17,7 +17,7 @@ use std::mem::{offset_of, size_of};
 use std::time::Instant;
 
 use depthgrid::camera::{Camera, Intrinsics};
-use depthgrid::frame::{DepthImage, Evidence, RobotShadow};
+use depthgrid::frame::{DepthImage, Evidence, PixelKind, RobotShadow};
 use depthgrid::gpu::layout::*;
 use depthgrid::gpu::pass::BodyInput;
 use depthgrid::gpu::{CpuTwin, GpuError, GpuQuery, GpuRobotBody, bindings, layout};
@@ -159,7 +159,7 @@ fn struct_layouts_match_naga() {
     );
     check_layout!(
         module,
-        EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot, noise_a, noise_b, noise_k, pad0 }
+        EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot, noise_a, noise_b, noise_k, width }
     );
     check_layout!(
         module,
@@ -349,6 +349,8 @@ fn gpu_map_equals_cpu_map() {
 fn gpu_evidence_equals_core_and_twin() {
     // Pixels the hole rule filled with free depth, and with the robot, over all seeds.
     let (mut free_fills, mut robot_fills) = (0, 0);
+    // Robot pixels outside the robot image's outline (the silhouette ring), over all seeds.
+    let mut ring = 0;
     for seed in 0..6u64 {
         let mut rng = Rng::new(0x6576_6964 + seed);
         let mut rig = random_rig(&mut rng);
@@ -365,6 +367,27 @@ fn gpu_evidence_equals_core_and_twin() {
                 let entry = f.robot.as_ref().expect("robot images");
                 let metres = entry.metres.iter().map(|&e| if e > 0.0 { e + rng.range(0.0, 0.2) as f32 } else { 0.0 });
                 f.robot_exit = DepthImage::from_metres(entry.width, entry.height, metres.collect());
+            }
+        }
+        if seed % 4 == 2 {
+            // A robot model inscribed in the robot: its images one pixel short of the outline, which
+            // the measurements show (the silhouette ring).
+            for f in &mut frame.cameras {
+                let entry = f.robot.as_mut().expect("robot images");
+                let (w, h) = (entry.width as usize, entry.height as usize);
+                let before = entry.metres.clone();
+                for y in 0..h {
+                    for x in 0..w {
+                        let off = |dx: isize, dy: isize| {
+                            let (nx, ny) = (x as isize + dx, y as isize + dy);
+                            nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize
+                                || before[ny as usize * w + nx as usize] == 0.0
+                        };
+                        if off(-1, 0) || off(1, 0) || off(0, -1) || off(0, 1) {
+                            entry.metres[y * w + x] = 0.0;
+                        }
+                    }
+                }
             }
         }
         let fills = depthgrid::frame::evidence::hole_fills(&rig, &frame);
@@ -385,6 +408,12 @@ fn gpu_evidence_equals_core_and_twin() {
             twin.upload_frame(&frame, shadow).expect("twin upload");
             let got = gpu_query.read_evidence().expect("evidence readback");
             let core = Evidence::new(&rig, &frame, shadow);
+            for (kinds, f) in core.kinds().iter().zip(&frame.cameras) {
+                if let Some(robot) = &f.robot {
+                    let outside = kinds.iter().zip(&robot.metres).filter(|&(&k, &r)| k == PixelKind::Robot && r == 0.0);
+                    ring += outside.count();
+                }
+            }
             let plan = gpu_query.plan();
             let n = plan.pixels() as usize;
             assert_eq!(got.depth[..n], core.occupied_from()[..], "seed {seed}: occupied_from");
@@ -409,6 +438,8 @@ fn gpu_evidence_equals_core_and_twin() {
     }
     eprintln!("hole rule: {free_fills} pixels filled with free depth, {robot_fills} with the robot");
     assert!(free_fills > 0 && robot_fills > 0, "the seeds must exercise both fills");
+    eprintln!("silhouette ring: {ring} pixels");
+    assert!(ring > 0, "the seeds must exercise the silhouette ring");
 }
 
 #[test]

@@ -180,8 +180,10 @@ fn camera_evidence(
     // Every slice `n` long, so that the loop's indexing needs no checks.
     let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
     let (kinds, depth) = (&mut out.kinds[..n], &mut out.depth[..n]);
+    let width = camera.depth.width as usize;
+    let rows_with_robot = RobotRows::new(robot, width);
     for i in 0..n {
-        let (m, r, e) = (metres[i], robot[i], exit[i]);
+        let (m, mut r, mut e) = (metres[i], robot[i], exit[i]);
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
         let (m, free) = match fill[i] {
@@ -189,7 +191,16 @@ fn camera_evidence(
             Fill::Free(free) => (m, free),
             Fill::Robot => (r, 0.0),
         };
-        let kind = pixel_kind(m, r, tolerance);
+        let mut kind = pixel_kind(m, r, tolerance);
+        if kind == PixelKind::Surface
+            && r == 0.0
+            && rows_with_robot.near(i / width)
+            && in_silhouette_ring(robot, width, i, m, tolerance)
+        {
+            // The robot's edge, just outside its model's outline: the robot, with nothing
+            // assumed behind its measured surface.
+            (kind, r, e) = (PixelKind::Robot, m, m);
+        }
         kinds[i] = kind;
         depth[i] = match kind {
             PixelKind::Invalid => free,
@@ -204,6 +215,44 @@ fn camera_evidence(
         }
     }
     out
+}
+
+/// Whether pixel `i` (no robot depth of its own, measured depth `m`, metres) lies in the robot's
+/// silhouette ring: some 8-neighbour has a robot depth `r_n` with `|m - r_n|` within the
+/// tolerance at `r_n`. A robot model is never exact (an inscribed tessellation, calibration and
+/// joint errors): about one pixel in ten along the outline measures the robot's own edge where
+/// the model shows none (116-121 pixels a camera on the bundled frame, BENCHMARKS.md), and read as
+/// obstacles they put one next to every link. The price is the same blind band as the tolerance's,
+/// one pixel wider: an object within the tolerance of the robot's depth and within one pixel of
+/// its outline reads as the robot (README, "What the distance guarantees").
+pub fn in_silhouette_ring(robot: &[f32], width: usize, i: usize, m: f32, tolerance: &RobotTolerance) -> bool {
+    let height = robot.len() / width;
+    let (x, y) = (i % width, i / width);
+    for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
+        for nx in x.saturating_sub(1)..=(x + 1).min(width - 1) {
+            let r = robot[ny * width + nx];
+            if r > 0.0 && ((m - r).abs() as f64) <= tolerance.at(r as f64) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Which rows of a robot depth image hold a robot pixel, so that the silhouette ring's test
+/// ([`in_silhouette_ring`]) runs only next to the robot.
+struct RobotRows(Vec<bool>);
+
+impl RobotRows {
+    fn new(robot: &[f32], width: usize) -> RobotRows {
+        RobotRows(robot.chunks(width).map(|row| row.iter().any(|&r| r > 0.0)).collect())
+    }
+
+    /// Whether row `y` or one next to it holds a robot pixel.
+    fn near(&self, y: usize) -> bool {
+        let rows = &self.0;
+        rows[y] || (y > 0 && rows[y - 1]) || rows.get(y + 1).copied().unwrap_or(false)
+    }
 }
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
@@ -306,5 +355,25 @@ impl Evidence {
     /// Principal camera: the robot's depth at robot pixels (metres), `0` elsewhere.
     pub fn principal_robot_depth(&self) -> &[f32] {
         &self.principal_robot_depth
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_silhouette_ring_is_one_pixel_wide_and_within_the_tolerance() {
+        // A 4 x 3 image, the robot at 2 m in pixel (1, 1) only; the tolerance there 1 cm + 1.8 cm.
+        let mut robot = vec![0.0f32; 12];
+        robot[4 + 1] = 2.0;
+        let tolerance = RobotTolerance::default();
+        let ring = |i: usize, m: f32| in_silhouette_ring(&robot, 4, i, m, &tolerance);
+        for i in [0, 1, 2, 4, 6, 8, 9, 10] {
+            assert!(ring(i, 2.02), "pixel {i} touches the robot's pixel");
+            assert!(!ring(i, 2.03), "pixel {i}: 3 cm off the robot's depth is not the robot");
+        }
+        assert!(!ring(3, 2.0) && !ring(7, 2.0) && !ring(11, 2.0), "two pixels away");
+        assert!(ring(5, 2.0), "the robot's own pixel has it as a neighbour too");
     }
 }

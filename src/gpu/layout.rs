@@ -202,7 +202,8 @@ pub struct EvidenceCamera {
     pub noise_a: f32,
     pub noise_b: f32,
     pub noise_k: f32,
-    pub pad0: u32,
+    /// Image width (pixels): the silhouette ring reads a pixel's neighbours.
+    pub width: u32,
 }
 
 /// WGSL `EvidenceParams`.

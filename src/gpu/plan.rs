@@ -427,7 +427,7 @@ fn evidence_cameras(rig: &crate::rig::Rig) -> (Vec<EvidenceCamera>, u32) {
             noise_a: noise.a as f32,
             noise_b: noise.b as f32,
             noise_k: noise.k as f32,
-            pad0: 0,
+            width: c.intrinsics.width,
         });
         offset += count;
     }

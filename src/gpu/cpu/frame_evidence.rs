@@ -36,6 +36,22 @@ pub fn pixel_kind(params: &EvidenceParams, m: f32, r: f32) -> u32 {
     KIND_SURFACE
 }
 
+/// Twin of `in_silhouette_ring` (the core's is [`crate::frame::evidence::in_silhouette_ring`]).
+fn in_silhouette_ring(params: &EvidenceParams, robot_in: &[u32], camera: &EvidenceCamera, i: u32, m: f32) -> bool {
+    let width = camera.width;
+    let height = camera.pixel_count / width;
+    let (x, y) = (i % width, i / width);
+    for ny in y.max(1) - 1..=(y + 1).min(height - 1) {
+        for nx in x.max(1) - 1..=(x + 1).min(width - 1) {
+            let r = to_metres(robot_in[2 * (camera.pixel_offset + ny * width + nx) as usize]);
+            if r > 0.0 && (m - r).abs() <= params.tolerance_abs + params.tolerance_per_m2 * r * r {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 /// Twin of the `frame_evidence` entry point.
 pub fn frame_evidence(
     params: &EvidenceParams,
@@ -65,8 +81,17 @@ pub fn frame_evidence(
         if camera.has_robot == ROBOT_ENTRY_EXIT {
             exit = to_metres(robot_in[2 * g as usize + 1]);
         }
+        let mut kind = pixel_kind(params, m, r);
+        if kind == KIND_SURFACE
+            && r == 0.0
+            && camera.has_robot != ROBOT_NONE
+            && in_silhouette_ring(params, robot_in, &camera, g - camera.pixel_offset, m)
+        {
+            kind = KIND_ROBOT;
+            r = m;
+            exit = m;
+        }
         let robot_end = exit.max(r + params.thickness);
-        let kind = pixel_kind(params, m, r);
         if k == 0 {
             let mut occupied = 0.0;
             let mut seen = 0;
