@@ -380,7 +380,10 @@ fn gpu_evidence_equals_core_and_twin() {
                     for x in 0..w {
                         let off = |dx: isize, dy: isize| {
                             let (nx, ny) = (x as isize + dx, y as isize + dy);
-                            nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize
+                            nx < 0
+                                || ny < 0
+                                || nx >= w as isize
+                                || ny >= h as isize
                                 || before[ny as usize * w + nx as usize] == 0.0
                         };
                         if off(-1, 0) || off(1, 0) || off(0, -1) || off(0, 1) {
