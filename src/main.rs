@@ -54,13 +54,17 @@ enum Command {
         #[arg(long, requires = "avoid")]
         capability_rule: bool,
         /// With --avoid: what lies behind the arm's pixels (see `eval --robot-shadow`). `free` is
-        /// the paper's practice: the arm does its task, and an obstacle hidden behind the arm from
-        /// both cameras is missed.
+        /// the paper's practice: an obstacle hidden behind the arm from both cameras is missed.
+        /// (Measured: the arm does not do its task under any policy; README.)
         #[arg(long, value_enum, default_value_t = ShadowArg::Geometry, requires = "avoid")]
         robot_shadow: ShadowArg,
         /// With --avoid and `--robot-shadow thickness`: the thickness (metres).
         #[arg(long, default_value_t = 0.15, requires = "avoid")]
         thickness: f64,
+        /// With --avoid: exact distances from the scene's solids instead of the monitor's (no
+        /// camera, no unseen space): the reference run the monitor's is judged against.
+        #[arg(long, requires = "avoid")]
+        exact: bool,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -227,13 +231,24 @@ fn main() -> ExitCode {
         capability_rule: false,
         robot_shadow: ShadowArg::Geometry,
         thickness: 0.15,
+        exact: false,
     };
     let result = match cli.command.unwrap_or(default) {
         Command::Demo {
-            avoid: true, short, out, backend, capability_rule, robot_shadow: shadow, thickness, ..
-        } => {
-            robot_shadow(shadow, thickness).and_then(|shadow| demo_avoid(&out, short, backend, capability_rule, shadow))
-        }
+            avoid: true,
+            short,
+            out,
+            backend,
+            capability_rule,
+            robot_shadow: shadow,
+            thickness,
+            exact,
+            ..
+        } => robot_shadow(shadow, thickness).and_then(|shadow| {
+            let source =
+                if exact { AvoidSource::Exact } else { AvoidSource::Monitor { backend, capability_rule, shadow } };
+            demo_avoid(&out, short, source)
+        }),
         Command::Demo { scene, backend, .. } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
         Command::Map { command: MapCommand::Build { rig, output } } => map_build(&rig, &output),
@@ -707,30 +722,49 @@ fn demo(scene: &Path, backend: Backend) -> Result<()> {
     Ok(())
 }
 
+/// Where `demo --avoid` takes its distances from.
+enum AvoidSource {
+    Monitor { backend: Backend, capability_rule: bool, shadow: RobotShadow },
+    Exact,
+}
+
 /// `depthgrid demo --avoid`: the simulated experiment on the bundled scene, its summary printed,
 /// its plot and CSV written to `out`.
-fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool, shadow: RobotShadow) -> Result<()> {
-    use depthgrid::scene::avoid::{MonitorSource, Scenario, Timeline, run};
+fn demo_avoid(out: &Path, short: bool, source: AvoidSource) -> Result<()> {
+    use depthgrid::scene::avoid::{ExactSource, MonitorSource, Scenario, Timeline, run};
     let rig = depthgrid::scene::bundled::rig();
-    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let choice = Target::choose(backend_for(backend, capability_rule))?;
     let scenario = Scenario::bundled(if short { Timeline::SHORT } else { Timeline::FULL });
-    println!(
-        "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own clocks, \
-         the distances from the monitor on {}{}, behind the arm's pixels: {shadow:?}",
-        scenario.timeline.end,
-        scenario.control_dt * 1e3,
-        scenario.camera_dt * 1e3,
-        choice.target.describe(),
-        if capability_rule { ", under the capability rule" } else { "" }
-    );
-    let options = QueryOptions { capability_rule, ..QueryOptions::default() };
-    let mut source = MonitorSource::new(&rig, map, choice.target, options, shadow)?;
+    let header = |what: &str| {
+        println!(
+            "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own \
+             clocks, {what}",
+            scenario.timeline.end,
+            scenario.control_dt * 1e3,
+            scenario.camera_dt * 1e3,
+        )
+    };
     let started = Instant::now();
-    let result = run(&scenario, &rig, &mut source)?;
+    let (result, mut frame_ms, unknown_answers) = match source {
+        AvoidSource::Monitor { backend, capability_rule, shadow } => {
+            let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+            let choice = Target::choose(backend_for(backend, capability_rule))?;
+            header(&format!(
+                "the distances from the monitor on {}{}, behind the arm's pixels: {shadow:?}",
+                choice.target.describe(),
+                if capability_rule { ", under the capability rule" } else { "" }
+            ));
+            let options = QueryOptions { capability_rule, ..QueryOptions::default() };
+            let mut source = MonitorSource::new(&rig, map, choice.target, options, shadow)?;
+            let result = run(&scenario, &rig, &mut source)?;
+            (result, source.frame_ms, source.unknown_answers)
+        }
+        AvoidSource::Exact => {
+            header("exact distances from the scene's solids (the reference run)");
+            (run(&scenario, &rig, &mut ExactSource::new(&scenario))?, Vec::new(), 0)
+        }
+    };
     let deadline_ms = scenario.control_dt * 1e3;
     let s = result.summary(deadline_ms);
-    let mut frame_ms = source.frame_ms.clone();
     frame_ms.sort_by(f64::total_cmp);
     let frame_median = frame_ms.get(frame_ms.len() / 2).copied().unwrap_or(f64::NAN);
     println!(
@@ -750,7 +784,7 @@ fn demo_avoid(out: &Path, short: bool, backend: Backend, capability_rule: bool, 
         s.query_p99_ms,
         s.query_max_ms,
         s.met_deadline * 100.0,
-        source.unknown_answers,
+        unknown_answers,
         s.min_surface_distance,
         s.min_surface_t,
         s.max_repulsion,

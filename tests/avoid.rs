@@ -9,7 +9,7 @@ use depthgrid::engine::Target;
 use depthgrid::frame::RobotShadow;
 use depthgrid::map::DepthGridMap;
 use depthgrid::query::QueryOptions;
-use depthgrid::scene::avoid::{MonitorSource, Run, Scenario, Tick, Timeline, run};
+use depthgrid::scene::avoid::{ExactSource, MonitorSource, Run, Scenario, Tick, Timeline, run};
 use depthgrid::scene::bundled;
 use glam::DVec3;
 
@@ -19,30 +19,15 @@ const MARGIN: f64 = 0.05;
 /// Tracking error (metres) the task must be back under once the hand is gone.
 const RESUMED: f64 = 0.01;
 
-#[test]
-#[ignore = "fails under the capability rule too (measured): closest approach 0.254 m, margin held, but the link \
-            points still read 4-20 cm and the end effector 1.4-6.5 cm (its own radius 4 cm) from real unseen space \
-            around the arm, under the sigmoid's midpoint rho/2 = 0.2 m: repulsion 0.56-1.0 m/s from the start, the \
-            arm reacts before the person reaches and its tracking error is still 0.9 m after the withdrawal"]
-fn the_arm_avoids_the_person_and_resumes_its_task() {
-    let rig = bundled::rig();
-    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
-    let mut source = MonitorSource::new(
-        &rig,
-        map,
-        Target::Cpu,
-        QueryOptions { capability_rule: true, ..QueryOptions::default() },
-        RobotShadow::Geometry,
-    )
-    .unwrap();
-    let scenario = Scenario::bundled(Timeline::SHORT);
-    let run = run(&scenario, &rig, &mut source).unwrap();
+/// What a run must show, on any distance source: no reaction before the person reaches (nothing
+/// near the arm but its own body), a reaction that takes the arm off its path, the margin held,
+/// and the task resumed 1.5 s after the withdrawal.
+fn check_avoided_and_resumed(scenario: &Scenario, run: &Run) {
     let s = run.summary(2.0);
     eprintln!("{s:?}");
-    assert_eq!(source.unknown_answers, 0, "the monitor answered every tick from a fresh frame");
-    // Before the person reaches, the arm is on its task: nothing near it but its own body.
     let before = run.ticks.iter().filter(|t| t.t > 0.1 && t.t < scenario.timeline.reach.0);
-    assert!(before.clone().all(|t| t.repulsion < 0.1), "the arm reacts before the person reaches");
+    let early = before.map(|t| t.repulsion).fold(0.0, f64::max);
+    assert!(early < 0.1, "the arm reacts before the person reaches: {early:.3} m/s");
     // The person did come near: without a reaction the hand would be on the path.
     assert!(s.max_repulsion > 0.1, "the end effector never reacted: {s:?}");
     let worst_error = run.ticks.iter().map(|t| t.tracking_error).fold(0.0, f64::max);
@@ -56,6 +41,39 @@ fn the_arm_avoids_the_person_and_resumes_its_task() {
     let after = run.ticks.iter().filter(|t| t.t > scenario.timeline.withdraw.1 + 1.5);
     let late_error = after.map(|t| t.tracking_error).fold(0.0, f64::max);
     assert!(late_error < RESUMED, "the task did not resume: error {late_error:.3} m");
+}
+
+/// The scenario itself, on exact distances: what any distance source is judged against. (With the
+/// hexagon where the first scenes put it, 5 cm above the table, this failed: the repulsion acted
+/// before the person came and the task never resumed.)
+#[test]
+fn on_exact_distances_the_arm_avoids_the_person_and_resumes_its_task() {
+    let rig = bundled::rig();
+    let scenario = Scenario::bundled(Timeline::SHORT);
+    let run = run(&scenario, &rig, &mut ExactSource::new(&scenario)).unwrap();
+    check_avoided_and_resumed(&scenario, &run);
+}
+
+#[test]
+#[ignore = "fails (measured, eighth session): on exact distances this scenario passes (the test above), but from \
+            the monitor the end effector reads 1.3-3.6 cm before the person reaches (its own radius 4 cm), under the \
+            default, the capability rule and the paper's free policy alike: unseen space next to the arm that neither \
+            camera shows, so the repulsion is saturated from the first tick and the task never resumes (README)"]
+fn the_arm_avoids_the_person_and_resumes_its_task() {
+    let rig = bundled::rig();
+    let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
+    let mut source = MonitorSource::new(
+        &rig,
+        map,
+        Target::Cpu,
+        QueryOptions { capability_rule: true, ..QueryOptions::default() },
+        RobotShadow::Geometry,
+    )
+    .unwrap();
+    let scenario = Scenario::bundled(Timeline::SHORT);
+    let run = run(&scenario, &rig, &mut source).unwrap();
+    assert_eq!(source.unknown_answers, 0, "the monitor answered every tick from a fresh frame");
+    check_avoided_and_resumed(&scenario, &run);
 }
 
 /// A run made up tick by tick: two points, one clear throughout.

@@ -48,6 +48,10 @@ pub trait DistanceSource {
         Ok(())
     }
     fn distances(&mut self, t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>>;
+    /// Whether the source reads the cameras' images (else the run renders none).
+    fn needs_images(&self) -> bool {
+        true
+    }
 }
 
 /// A [`DistanceSource`] on an [`Engine`] in the same thread: each principal image makes a frame
@@ -176,6 +180,65 @@ impl DistanceSource for MonitorSource {
     }
 }
 
+/// The reference [`DistanceSource`]: each point's exact distance to the scene's obstacles (the
+/// room and the person at tick time, the arm left out), with no camera, no latency and no unseen
+/// space. What a run on it does is what the scenario and the controller allow with perfect
+/// distances; a run on the monitor is judged against it. The direction is the unit vector toward
+/// the nearest obstacle point (`-grad` of the distance, by central differences of 0.1 mm: the
+/// primitives give distances only), which is `V_mean` of a single obstacle point.
+pub struct ExactSource {
+    scenario: Scenario,
+}
+
+impl ExactSource {
+    pub fn new(scenario: &Scenario) -> ExactSource {
+        ExactSource { scenario: scenario.clone() }
+    }
+
+    /// The answer for `p` among the obstacles of `scene`.
+    fn answer(scene: &Scene, p: &ControlPoint) -> PointResult {
+        let d = scene.distance_to_obstacles(p.position);
+        if !(d <= p.rho) {
+            return PointResult {
+                distance: f64::INFINITY,
+                direction: DVec3::ZERO,
+                count: 0,
+                nearest: None,
+                status: crate::query::Status::Clear,
+            };
+        }
+        const H: f64 = 1e-4;
+        let along = |e: DVec3| {
+            scene.distance_to_obstacles(p.position + e * H) - scene.distance_to_obstacles(p.position - e * H)
+        };
+        let toward = -DVec3::new(along(DVec3::X), along(DVec3::Y), along(DVec3::Z)).normalize_or_zero();
+        PointResult {
+            distance: d,
+            direction: toward,
+            count: 1,
+            nearest: Some(p.position + toward * d),
+            status: crate::query::Status::Obstacle,
+        }
+    }
+}
+
+impl DistanceSource for ExactSource {
+    fn submit_image(&mut self, _t: f64, _camera: usize, _depth: DepthImage, _arm: &PosedRobot) -> Result<()> {
+        Ok(())
+    }
+
+    fn needs_images(&self) -> bool {
+        false
+    }
+
+    fn distances(&mut self, t: f64, points: &[ControlPoint]) -> Result<Vec<PointResult>> {
+        let mut primitives = bundled::room();
+        primitives.extend(self.scenario.person(t));
+        let scene = Scene::new(primitives);
+        Ok(points.iter().map(|p| Self::answer(&scene, p)).collect())
+    }
+}
+
 /// One joint of the serial chain from the URDF's root to the tool tip.
 #[derive(Clone, Debug)]
 struct ChainJoint {
@@ -261,6 +324,24 @@ impl Chain {
             upstream.push(k);
         }
         ChainPose { links, axes, upstream }
+    }
+
+    /// Joint positions near `q` that put the tool tip at `target` (metres, world): damped least
+    /// squares from `q`, 0.1 mm or `None` after 2,000 steps (out of reach).
+    pub fn reach(&self, q: &[f64; DOF], target: DVec3) -> Option<[f64; DOF]> {
+        let mut q = *q;
+        for _ in 0..2000 {
+            let pose = self.pose(&q);
+            let error = target - pose.tip();
+            if error.length() < 1e-4 {
+                return Some(q);
+            }
+            let (step, _) = dls(&pose.jacobian("link7", pose.tip()), error.clamp_length_max(0.05), 0.05);
+            for (qi, s) in q.iter_mut().zip(step) {
+                *qi += s;
+            }
+        }
+        None
     }
 
     /// The arm's capsules in the world at `pose` (the moving links; the pedestal is static).
@@ -430,6 +511,15 @@ impl Default for Controller {
     }
 }
 
+/// The bundled hexagon's centre (metres, world). Where the bundled rig's first scenes put it,
+/// the hexagon ran 5 cm above the table beside the robot (the room's cuboid): with exact
+/// distances ([`ExactSource`]) the end effector's repulsion then acted on the whole run, person
+/// or not, and no distance source could let the task resume. Here every tool tip position of the
+/// run on exact distances stays at least 0.46 m from the room, the whole hexagon is in the
+/// principal camera's view and grid, and the person's hand reaches its top edge (BENCHMARKS.md
+/// has the reference run's figures).
+pub const HEXAGON_CENTRE: DVec3 = DVec3::new(-0.3, -0.6, 0.7);
+
 /// Everything a run needs besides its distance source.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -451,15 +541,15 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The bundled arm from [`bundled::STATIC_JOINTS`], its tool tip as the hexagon's vertex 0
-    /// (side 0.2 m, in the world `x`-`z` plane), the person coming from the principal camera's
-    /// side (`-y`) and reaching 0.06 m past the hexagon's top edge toward the robot.
+    /// The bundled arm's tool tip on the hexagon's vertex 0 (side 0.2 m, in the world `x`-`z`
+    /// plane, centre [`HEXAGON_CENTRE`]; the start pose reached from [`bundled::STATIC_JOINTS`]),
+    /// the person coming from the principal camera's side (`-y`) and reaching 0.06 m past the
+    /// hexagon's top edge toward the robot.
     pub fn bundled(timeline: Timeline) -> Scenario {
         let chain = Chain::bundled();
-        let q0 = bundled::STATIC_JOINTS;
-        let tip = chain.pose(&q0).tip();
         let radius = 0.2;
-        let hexagon = Hexagon { centre: tip - DVec3::X * radius, radius, horizontal: DVec3::X, speed: 0.4 };
+        let hexagon = Hexagon { centre: HEXAGON_CENTRE, radius, horizontal: DVec3::X, speed: 0.4 };
+        let q0 = chain.reach(&bundled::STATIC_JOINTS, hexagon.vertex(0)).expect("the bundled hexagon is in reach");
         let top = (hexagon.vertex(1) + hexagon.vertex(2)) / 2.0;
         let hand_target = top + DVec3::new(0.0, 0.06, -0.02);
         let feet_stop = DVec3::new(hand_target.x - 0.2, hand_target.y - 0.55, FLOOR_Z);
@@ -580,7 +670,7 @@ pub fn run(scenario: &Scenario, rig: &Rig, source: &mut dyn DistanceSource) -> R
         let joints = arm_joints(q);
         source.submit_joints(t, &joints)?;
         for (k, camera) in rig.cameras.iter().enumerate() {
-            if (captured[k] as f64 * scenario.camera_dt + offset(k)) > t + 1e-9 {
+            if !source.needs_images() || (captured[k] as f64 * scenario.camera_dt + offset(k)) > t + 1e-9 {
                 continue;
             }
             let started = Instant::now();
