@@ -65,6 +65,10 @@ enum Command {
         /// camera, no unseen space): the reference run the monitor's is judged against.
         #[arg(long, requires = "avoid")]
         exact: bool,
+        /// With --avoid: a third camera behind the arm (`bundled::BACK_EYE`), which the paper's
+        /// two-camera experiment does not have (README: what it changes).
+        #[arg(long, requires = "avoid")]
+        third_camera: bool,
     },
     /// Evaluate control points against one frame.
     Eval(EvalArgs),
@@ -232,6 +236,7 @@ fn main() -> ExitCode {
         robot_shadow: ShadowArg::Geometry,
         thickness: 0.15,
         exact: false,
+        third_camera: false,
     };
     let result = match cli.command.unwrap_or(default) {
         Command::Demo {
@@ -243,11 +248,12 @@ fn main() -> ExitCode {
             robot_shadow: shadow,
             thickness,
             exact,
+            third_camera,
             ..
         } => robot_shadow(shadow, thickness).and_then(|shadow| {
             let source =
                 if exact { AvoidSource::Exact } else { AvoidSource::Monitor { backend, capability_rule, shadow } };
-            demo_avoid(&out, short, source)
+            demo_avoid(&out, short, third_camera, source)
         }),
         Command::Demo { scene, backend, .. } => demo(&scene, backend),
         Command::Eval(args) => eval(&args),
@@ -730,19 +736,22 @@ enum AvoidSource {
 
 /// `depthgrid demo --avoid`: the simulated experiment on the bundled scene, its summary printed,
 /// its plot and CSV written to `out`.
-fn demo_avoid(out: &Path, short: bool, source: AvoidSource) -> Result<()> {
+fn demo_avoid(out: &Path, short: bool, third_camera: bool, source: AvoidSource) -> Result<()> {
     use depthgrid::scene::avoid::{ExactSource, MonitorSource, Scenario, Timeline, run};
-    let rig = depthgrid::scene::bundled::rig();
+    use depthgrid::scene::bundled;
+    let rig = if third_camera { bundled::three_camera_rig() } else { bundled::rig() };
     let scenario = Scenario::bundled(if short { Timeline::SHORT } else { Timeline::FULL });
     let header = |what: &str| {
         println!(
-            "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, cameras every {:.1} ms on their own \
-             clocks, {what}",
+            "depthgrid demo --avoid: {:.1} s simulated, control every {} ms, {} cameras every {:.1} ms on their \
+             own clocks, {what}",
             scenario.timeline.end,
             scenario.control_dt * 1e3,
+            rig.cameras.len(),
             scenario.camera_dt * 1e3,
         )
     };
+
     let started = Instant::now();
     let (result, mut frame_ms, unknown_answers) = match source {
         AvoidSource::Monitor { backend, capability_rule, shadow } => {

@@ -127,6 +127,29 @@ pub fn rig() -> Rig {
     rig
 }
 
+/// Where [`three_camera_rig`]'s third camera stands (metres, world): behind the arm as the bundled
+/// cameras see it, looking at [`LOOK_AT`].
+pub const BACK_EYE: DVec3 = DVec3::new(-1.6, 0.3, 1.6);
+
+/// The bundled rig with a third camera, "back", at [`BACK_EYE`] (the same optics). Not the
+/// bundled scene's rig: the avoidance run's option (`demo --avoid --third-camera`) for the
+/// question of what a rig that sees the back of the links gives (README).
+pub fn three_camera_rig() -> Rig {
+    let two = rig();
+    let mut cameras = two.cameras.clone();
+    cameras.push(Camera {
+        name: "back".into(),
+        intrinsics: INTRINSICS,
+        depth_scale: 0.001,
+        world_from_camera: look_at(BACK_EYE, LOOK_AT),
+    });
+    let mut three =
+        Rig::new(cameras, two.grid, two.workspace, two.robot_tolerance, Path::new("<bundled rig, three cameras>"))
+            .expect("the bundled rig with a third camera is valid");
+    three.robot = two.robot;
+    three
+}
+
 /// Denavit-Hartenberg parameters `(d, alpha)` of a 7R arm with the LWR-IV's link lengths (all
 /// `a = 0`): shoulder 0.31 m above the base, upper arm 0.4 m, forearm 0.39 m, flange 0.078 m.
 const DH: [(f64, f64); 7] = [
