@@ -136,6 +136,10 @@ struct CameraBuffers {
     scratch: HoleScratch,
     fill: Vec<Fill>,
     zeros: Vec<f32>,
+    /// Pixels with a robot pixel among their 8-neighbours (the silhouette ring's candidates),
+    /// and the row pass that makes it.
+    near_robot: Vec<bool>,
+    near_in_row: Vec<bool>,
     out: CameraEvidence,
 }
 
@@ -164,7 +168,7 @@ fn camera_evidence(
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let principal = k == 0;
-    let CameraBuffers { fill, zeros, out, .. } = buffers;
+    let CameraBuffers { fill, zeros, out, near_robot, near_in_row, .. } = buffers;
     // Every element is written below: the resizes only set the lengths (and zero what is new).
     let mut out = std::mem::take(out);
     out.kinds.resize(n, PixelKind::Invalid);
@@ -181,7 +185,8 @@ fn camera_evidence(
     let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
     let (kinds, depth) = (&mut out.kinds[..n], &mut out.depth[..n]);
     let width = camera.depth.width as usize;
-    let rows_with_robot = RobotRows::new(robot, width);
+    near_robot_mask(robot, width, near_in_row, near_robot);
+    let near_robot = &near_robot[..n];
     for i in 0..n {
         let (m, mut r, mut e) = (metres[i], robot[i], exit[i]);
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
@@ -192,10 +197,7 @@ fn camera_evidence(
             Fill::Robot => (r, 0.0),
         };
         let mut kind = pixel_kind(m, r, tolerance);
-        if kind == PixelKind::Surface
-            && r == 0.0
-            && rows_with_robot.near(i / width)
-            && in_silhouette_ring(robot, width, i, m, tolerance)
+        if kind == PixelKind::Surface && r == 0.0 && near_robot[i] && in_silhouette_ring(robot, width, i, m, tolerance)
         {
             // The robot's edge, just outside its model's outline: the robot, with nothing
             // assumed behind its measured surface.
@@ -239,19 +241,28 @@ pub fn in_silhouette_ring(robot: &[f32], width: usize, i: usize, m: f32, toleran
     false
 }
 
-/// Which rows of a robot depth image hold a robot pixel, so that the silhouette ring's test
-/// ([`in_silhouette_ring`]) runs only next to the robot.
-struct RobotRows(Vec<bool>);
-
-impl RobotRows {
-    fn new(robot: &[f32], width: usize) -> RobotRows {
-        RobotRows(robot.chunks(width).map(|row| row.iter().any(|&r| r > 0.0)).collect())
+/// Into `near`: per pixel, whether it or an 8-neighbour is a robot pixel (`robot > 0`), so that
+/// the silhouette ring's test ([`in_silhouette_ring`]) runs only there. Two separable passes
+/// (`row`: the row's 3-wide OR, then the column's): testing every pixel's neighbours cost more
+/// than the rest of the evidence stage.
+fn near_robot_mask(robot: &[f32], width: usize, row: &mut Vec<bool>, near: &mut Vec<bool>) {
+    let n = robot.len();
+    row.clear();
+    row.resize(n, false);
+    for (r, out) in robot.chunks(width).zip(row.chunks_mut(width)) {
+        for x in 0..width {
+            out[x] = r[x.saturating_sub(1)] > 0.0 || r[x] > 0.0 || r[(x + 1).min(width - 1)] > 0.0;
+        }
     }
-
-    /// Whether row `y` or one next to it holds a robot pixel.
-    fn near(&self, y: usize) -> bool {
-        let rows = &self.0;
-        rows[y] || (y > 0 && rows[y - 1]) || rows.get(y + 1).copied().unwrap_or(false)
+    near.clear();
+    near.resize(n, false);
+    let height = n / width;
+    for (y, out) in near.chunks_mut(width).enumerate() {
+        let at = |y: usize| &row[y * width..(y + 1) * width];
+        let (above, here, below) = (at(y.saturating_sub(1)), at(y), at((y + 1).min(height - 1)));
+        for x in 0..width {
+            out[x] = above[x] | here[x] | below[x];
+        }
     }
 }
 

@@ -261,33 +261,52 @@ impl ColumnVerdicts<'_> {
 
     /// The first cell in `from..=to` not known to be cleared.
     pub fn next_open_up(&self, from: u32, to: u32) -> Option<u32> {
-        let (w0, w1) = (from as usize / 64, to as usize / 64);
-        let words = self.known[w0..=w1].iter().zip(&self.confirmed[w0..=w1]);
-        let mut mask = u64::MAX << (from % 64);
-        for (w, (known, confirmed)) in (w0..).zip(words) {
-            let bits = (!known.load(Ordering::Acquire) | confirmed.load(Ordering::Relaxed)) & mask;
-            if bits != 0 {
-                let g = (w * 64) as u32 + bits.trailing_zeros();
-                return (g <= to).then_some(g);
-            }
-            mask = u64::MAX;
-        }
-        None
+        first_up(from, to, |w| self.open(w))
     }
 
     /// The last cell in `to..=from` not known to be cleared.
     pub fn next_open_down(&self, from: u32, to: u32) -> Option<u32> {
-        let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
-        loop {
-            let bits = self.open(w) & mask;
-            if bits != 0 {
-                let g = (w * 64) as u32 + 63 - bits.leading_zeros();
-                return (g >= to).then_some(g);
-            }
-            if w == 0 || w - 1 < to as usize / 64 {
-                return None;
-            }
-            (w, mask) = (w - 1, u64::MAX);
+        last_down(from, to, |w| self.open(w))
+    }
+
+    /// The first cell in `from..=to` that may hold an obstacle by both memos: not known to be
+    /// cleared here, nor known to be discounted in `kept` (the capability rule's memo).
+    pub fn next_open_up_with(&self, kept: &ColumnVerdicts, from: u32, to: u32) -> Option<u32> {
+        first_up(from, to, |w| self.open(w) & kept.open(w))
+    }
+
+    /// The last cell in `to..=from` that may hold an obstacle by both memos.
+    pub fn next_open_down_with(&self, kept: &ColumnVerdicts, from: u32, to: u32) -> Option<u32> {
+        last_down(from, to, |w| self.open(w) & kept.open(w))
+    }
+}
+
+/// The first cell in `from..=to` whose bit is set in `bits(word)`.
+fn first_up(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
+    let mut mask = u64::MAX << (from % 64);
+    for w in from as usize / 64..=to as usize / 64 {
+        let set = bits(w) & mask;
+        if set != 0 {
+            let g = (w * 64) as u32 + set.trailing_zeros();
+            return (g <= to).then_some(g);
         }
+        mask = u64::MAX;
+    }
+    None
+}
+
+/// The last cell in `to..=from` whose bit is set in `bits(word)`.
+fn last_down(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
+    let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
+    loop {
+        let set = bits(w) & mask;
+        if set != 0 {
+            let g = (w * 64) as u32 + 63 - set.leading_zeros();
+            return (g >= to).then_some(g);
+        }
+        if w == 0 || w - 1 < to as usize / 64 {
+            return None;
+        }
+        (w, mask) = (w - 1, u64::MAX);
     }
 }
