@@ -136,10 +136,6 @@ struct CameraBuffers {
     scratch: HoleScratch,
     fill: Vec<Fill>,
     zeros: Vec<f32>,
-    /// Pixels with a robot pixel among their 8-neighbours (the silhouette ring's candidates),
-    /// and the row pass that makes it.
-    near_robot: Vec<bool>,
-    near_in_row: Vec<bool>,
     out: CameraEvidence,
 }
 
@@ -168,7 +164,7 @@ fn camera_evidence(
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let principal = k == 0;
-    let CameraBuffers { fill, zeros, out, near_robot, near_in_row, .. } = buffers;
+    let CameraBuffers { fill, zeros, out, .. } = buffers;
     // Every element is written below: the resizes only set the lengths (and zero what is new).
     let mut out = std::mem::take(out);
     out.kinds.resize(n, PixelKind::Invalid);
@@ -184,11 +180,8 @@ fn camera_evidence(
     // Every slice `n` long, so that the loop's indexing needs no checks.
     let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
     let (kinds, depth) = (&mut out.kinds[..n], &mut out.depth[..n]);
-    let width = camera.depth.width as usize;
-    near_robot_mask(robot, width, near_in_row, near_robot);
-    let near_robot = &near_robot[..n];
     for i in 0..n {
-        let (m, mut r, mut e) = (metres[i], robot[i], exit[i]);
+        let (m, r, e) = (metres[i], robot[i], exit[i]);
         // A hole filled with the robot reads as the robot's depth; one filled with free depth
         // stays invalid, free up to that depth.
         let (m, free) = match fill[i] {
@@ -196,13 +189,7 @@ fn camera_evidence(
             Fill::Free(free) => (m, free),
             Fill::Robot => (r, 0.0),
         };
-        let mut kind = pixel_kind(m, r, tolerance);
-        if kind == PixelKind::Surface && r == 0.0 && near_robot[i] && in_silhouette_ring(robot, width, i, m, tolerance)
-        {
-            // The robot's edge, just outside its model's outline: the robot, with nothing
-            // assumed behind its measured surface.
-            (kind, r, e) = (PixelKind::Robot, m, m);
-        }
+        let kind = pixel_kind(m, r, tolerance);
         kinds[i] = kind;
         depth[i] = match kind {
             PixelKind::Invalid => free,
@@ -214,6 +201,42 @@ fn camera_evidence(
         if principal {
             out.seen[i] = kind == PixelKind::Surface;
             out.robot_depth[i] = if kind == PixelKind::Robot { r } else { 0.0 };
+        }
+    }
+    // The silhouette ring: the robot's edge just outside its model's outline is the robot, with
+    // nothing assumed behind its measured surface. Its candidates lie next to the robot image's
+    // runs of pixels; testing every pixel's neighbours cost more than the rest of this stage.
+    let width = camera.depth.width as usize;
+    let height = n / width.max(1);
+    for y in 0..height {
+        let row = &robot[y * width..(y + 1) * width];
+        let mut x = 0;
+        while x < width {
+            if !(row[x] > 0.0) {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < width && row[x] > 0.0 {
+                x += 1;
+            }
+            for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
+                for nx in start.saturating_sub(1)..=x.min(width - 1) {
+                    let i = ny * width + nx;
+                    let m = metres[i];
+                    if kinds[i] == PixelKind::Surface
+                        && robot[i] == 0.0
+                        && in_silhouette_ring(robot, width, i, m, tolerance)
+                    {
+                        kinds[i] = PixelKind::Robot;
+                        depth[i] = shadow.robot_end(m, m, principal);
+                        if principal {
+                            out.seen[i] = false;
+                            out.robot_depth[i] = m;
+                        }
+                    }
+                }
+            }
         }
     }
     out
@@ -239,31 +262,6 @@ pub fn in_silhouette_ring(robot: &[f32], width: usize, i: usize, m: f32, toleran
         }
     }
     false
-}
-
-/// Into `near`: per pixel, whether it or an 8-neighbour is a robot pixel (`robot > 0`), so that
-/// the silhouette ring's test ([`in_silhouette_ring`]) runs only there. Two separable passes
-/// (`row`: the row's 3-wide OR, then the column's): testing every pixel's neighbours cost more
-/// than the rest of the evidence stage.
-fn near_robot_mask(robot: &[f32], width: usize, row: &mut Vec<bool>, near: &mut Vec<bool>) {
-    let n = robot.len();
-    row.clear();
-    row.resize(n, false);
-    for (r, out) in robot.chunks(width).zip(row.chunks_mut(width)) {
-        for x in 0..width {
-            out[x] = r[x.saturating_sub(1)] > 0.0 || r[x] > 0.0 || r[(x + 1).min(width - 1)] > 0.0;
-        }
-    }
-    near.clear();
-    near.resize(n, false);
-    let height = n / width;
-    for (y, out) in near.chunks_mut(width).enumerate() {
-        let at = |y: usize| &row[y * width..(y + 1) * width];
-        let (above, here, below) = (at(y.saturating_sub(1)), at(y), at((y + 1).min(height - 1)));
-        for x in 0..width {
-            out[x] = above[x] | here[x] | below[x];
-        }
-    }
 }
 
 /// Classifies one pixel: measured depth `m` and robot depth `r` (metres, `0` = none).
