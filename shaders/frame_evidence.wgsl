@@ -1,5 +1,6 @@
 // What each pixel says about space along its ray, for one frame. CPU twin:
-// src/gpu/cpu/frame_evidence.rs; core: Evidence::new and pixel_kind in src/frame/evidence.rs.
+// src/gpu/cpu/frame_evidence.rs; core: Evidence::new, pixel_kind and in_silhouette_ring in
+// src/frame/evidence.rs.
 // Output `evidence_depth`: the principal's occupied_from, then each secondary's free_until, in the
 // global pixel index space of EvidenceParams.cameras. The host has applied the hole rule
 // (src/frame/holes.rs): an invalid pixel of a filled region arrives as the metres word -f, its

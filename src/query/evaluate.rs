@@ -696,7 +696,7 @@ impl<'m> Query<'m> {
     /// hi]` that reports the least distance, and that distance: the observed surface's cell at
     /// its distance, a confirmed gray cell that no probe discounts at `max(0, d - c/2)`. Walks
     /// out from `t*` each way as far as a cell could still report less, past the cells the
-    /// frame's memo knows cleared.
+    /// frame's memos know cleared or discounted.
     #[expect(clippy::too_many_arguments, reason = "the per-pixel state of the scan, kept flat for speed")]
     fn nearest_obstacle_capability(
         &self,

@@ -310,3 +310,40 @@ fn last_down(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
         (w, mask) = (w - 1, u64::MAX);
     }
 }
+
+#[cfg(all(test, feature = "scene"))]
+mod tests {
+    use super::*;
+    use crate::scene::rng::SplitMix64;
+
+    /// The memo's searches against a scan of the cells one by one, on random verdicts of a
+    /// column of 343 cells (the bundled grid: six words, the last partial).
+    #[test]
+    fn open_cell_searches_match_a_cell_by_cell_scan() {
+        let cells = 343u32;
+        let mut rng = SplitMix64::new(0x0be7_ce11);
+        for _ in 0..200 {
+            let (verdicts, kept) = (CellVerdicts::new(1, 1, cells), CellVerdicts::new(1, 1, cells));
+            // Sparse or dense known cells, so that runs of every length occur.
+            let p_known = rng.uniform();
+            for g in 0..cells {
+                for memo in [&verdicts, &kept] {
+                    if rng.uniform() < p_known {
+                        memo.set(0, 0, g, rng.uniform() < 0.3);
+                    }
+                }
+            }
+            let (v, k) = (verdicts.column(0, 0), kept.column(0, 0));
+            let open = |c: &ColumnVerdicts, g: u32| c.get(g) != Some(false);
+            for _ in 0..20 {
+                let (a, b) = ((rng.uniform() * cells as f64) as u32, (rng.uniform() * cells as f64) as u32);
+                let (lo, hi) = (a.min(b), a.max(b));
+                assert_eq!(v.next_open_up(lo, hi), (lo..=hi).find(|&g| open(&v, g)));
+                assert_eq!(v.next_open_down(hi, lo), (lo..=hi).rev().find(|&g| open(&v, g)));
+                let both = |g: u32| open(&v, g) && open(&k, g);
+                assert_eq!(v.next_open_up_with(&k, lo, hi), (lo..=hi).find(|&g| both(g)));
+                assert_eq!(v.next_open_down_with(&k, hi, lo), (lo..=hi).rev().find(|&g| both(g)));
+            }
+        }
+    }
+}
