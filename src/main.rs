@@ -775,12 +775,15 @@ fn demo_avoid(out: &Path, short: bool, third_camera: bool, source: AvoidSource) 
     let deadline_ms = scenario.control_dt * 1e3;
     let s = result.summary(deadline_ms);
     frame_ms.sort_by(f64::total_cmp);
-    let frame_median = frame_ms.get(frame_ms.len() / 2).copied().unwrap_or(f64::NAN);
+    let frame_median = match frame_ms.get(frame_ms.len() / 2) {
+        Some(ms) => format!("median {ms:.1} ms"),
+        None => "none (no camera)".into(),
+    };
     println!(
         "{} ticks, {} principal frames, in {:.1} s of wall clock (rendering the scene: {:.1} s)\n\
          loop rate of the queries: {:.0} Hz (median {:.3} ms, p99 {:.3} ms, max {:.3} ms)\n\
          ticks within their {deadline_ms} ms deadline: {:.1} %\n\
-         a frame, submitted to ready in the monitor: median {frame_median:.1} ms\n\
+         a frame, submitted to ready in the monitor: {frame_median}\n\
          answers unknown (stale or no frame): {}\n\
          closest approach of the arm's surface to the person's: {:.3} m at {:.2} s\n\
          largest repulsive speed {:.2} m/s; ticks stopped {}",

@@ -25,7 +25,7 @@ use crate::frame::{CameraFrame, DepthImage, Frame, RobotShadow};
 use crate::map::DepthGridMap;
 use crate::monitor::{ManualClock, Monitor, MonitorConfig, UrdfRenderer};
 use crate::points::Anchor;
-use crate::query::{ControlPoint, PointResult, QueryOptions};
+use crate::query::{ControlPoint, PointResult, QueryOptions, Status};
 use crate::rig::Rig;
 use crate::robot::kinematics::{Motion, child_pose, pose_from_origin};
 use crate::robot::{GeometrySource, JointPositions, LoadOptions, PosedRobot, RobotModel};
@@ -204,7 +204,7 @@ impl ExactSource {
                 direction: DVec3::ZERO,
                 count: 0,
                 nearest: None,
-                status: crate::query::Status::Clear,
+                status: Status::Clear,
             };
         }
         const H: f64 = 1e-4;
@@ -217,7 +217,7 @@ impl ExactSource {
             direction: toward,
             count: 1,
             nearest: Some(p.position + toward * d),
-            status: crate::query::Status::Obstacle,
+            status: Status::Obstacle,
         }
     }
 }
