@@ -245,8 +245,8 @@ fn camera_evidence(
 /// Whether pixel `i` (no robot depth of its own, measured depth `m`, metres) lies in the robot's
 /// silhouette ring: some 8-neighbour has a robot depth `r_n` with `|m - r_n|` within the
 /// tolerance at `r_n`. A robot model is never exact (an inscribed tessellation, calibration and
-/// joint errors): about one pixel in ten along the outline measures the robot's own edge where
-/// the model shows none (116-121 pixels a camera on the bundled frame, BENCHMARKS.md), and read as
+/// joint errors): pixels along the outline measure the robot's own edge where the model shows
+/// none (116-121 a camera on the bundled frame, README's avoidance section), and read as
 /// obstacles they put one next to every link. The price is the same blind band as the tolerance's,
 /// one pixel wider: an object within the tolerance of the robot's depth and within one pixel of
 /// its outline reads as the robot (README, "What the distance guarantees").
