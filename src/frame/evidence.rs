@@ -207,7 +207,7 @@ fn camera_evidence(
     // nothing assumed behind its measured surface. Its candidates lie next to the robot image's
     // runs of pixels; testing every pixel's neighbours cost more than the rest of this stage.
     let width = camera.depth.width as usize;
-    let height = n / width.max(1);
+    let height = n / width;
     for y in 0..height {
         let row = &robot[y * width..(y + 1) * width];
         let mut x = 0;

@@ -714,9 +714,10 @@ impl<'m> Query<'m> {
         let ColumnSpan { a, b, surface, g_lo, g_hi, g_c } = self.column_span(evidence, pixel, ray, lo, hi)?;
         // The surface's cell is the first not free: `g_lo` when in range.
         let surface = surface.filter(|&s| s == g_lo);
-        let memo = memoized(options).then(|| cache.verdicts.column(gx as usize, gy as usize));
-        // The probes' memo of this column: the walks skip the cells it knows discounted.
-        let kept = memoized(options).then(|| cache.kept.column(gx as usize, gy as usize));
+        // The column's verdicts and the probes' memo of it: the walks skip the cells either knows
+        // hold nothing.
+        let memos = memoized(options)
+            .then(|| (cache.verdicts.column(gx as usize, gy as usize), cache.kept.column(gx as usize, gy as usize)));
         // Offers cell `g`; false once it, and every cell farther from `t*`, reports no less than `best`.
         let visit = |g: u32, best: &mut Option<(f64, f64)>, judge: &mut Judge| -> bool {
             let t = ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
@@ -729,19 +730,10 @@ impl<'m> Query<'m> {
                 self.in_workspace(bounded, ray.u * t, 0.0).then_some(d)
             } else {
                 let cell = Cell { gx, gy, gd: g };
-                // The column's memos first: the cache's own lookups find the column each time.
-                let mut confirmed = || {
-                    memo.as_ref()
-                        .and_then(|m| m.get(g))
-                        .unwrap_or_else(|| Self::is_confirmed_cached(cache, cell, options, judge))
-                };
-                let discounted = || {
-                    kept.as_ref()
-                        .and_then(|k| k.get(g))
-                        .map_or_else(|| self.is_discounted_cached(evidence, cache, cell, options), |kept| !kept)
-                };
-                let counts = self.in_workspace(bounded, ray.u * t, half) && confirmed() && !discounted();
-                counts.then_some((d - half).max(0.0))
+                let kept = self.in_workspace(bounded, ray.u * t, half)
+                    && Self::is_confirmed_cached(cache, cell, options, judge)
+                    && !self.is_discounted_cached(evidence, cache, cell, options);
+                kept.then_some((d - half).max(0.0))
             };
             if let Some(e) = reported.filter(|&e| e < bound) {
                 *best = Some((t, e));
@@ -752,7 +744,7 @@ impl<'m> Query<'m> {
         let mut g = g_c;
         while g <= g_hi {
             if surface != Some(g)
-                && let (Some(m), Some(k)) = (&memo, &kept)
+                && let Some((m, k)) = &memos
             {
                 match m.next_open_up_with(k, g, g_hi) {
                     Some(open) => g = open,
@@ -772,7 +764,7 @@ impl<'m> Query<'m> {
         while g > g_lo {
             g -= 1;
             if surface != Some(g)
-                && let (Some(m), Some(k)) = (&memo, &kept)
+                && let Some((m, k)) = &memos
             {
                 let floor = surface.map_or(g_lo, |s| s + 1);
                 match (m.next_open_down_with(k, g, floor), surface) {

@@ -102,29 +102,7 @@ pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
 /// The bundled rig: "right" (principal) and "left", Kinect v1 intrinsics at 640x480, the paper's
 /// grid (`d_min = 0.2882` m, `delta_d = 0.01` m, 343 uniform cells) and workspace.
 pub fn rig() -> Rig {
-    let camera = |name: &str, eye: DVec3| Camera {
-        name: name.into(),
-        intrinsics: INTRINSICS,
-        depth_scale: 0.001,
-        world_from_camera: look_at(eye, LOOK_AT),
-    };
-    let grid = GridParams { d_min: 0.2882, delta_d: 0.01, cells: 343, quantization: Quantization::Uniform };
-    let workspace = Aabb { min: DVec3::new(-1.5, -1.5, -0.5), max: DVec3::new(1.5, 1.5, 1.5) };
-    let mut rig = Rig::new(
-        vec![camera("right", RIGHT_EYE), camera("left", LEFT_EYE)],
-        grid,
-        Some(workspace),
-        RobotTolerance::default(),
-        Path::new("<bundled rig>"),
-    )
-    .expect("the bundled rig is valid");
-    rig.robot = Some(RigRobot {
-        model: arm_model(),
-        world_from_base: Pose::IDENTITY,
-        urdf: arm_urdf_path(),
-        options: LoadOptions::default(),
-    });
-    rig
+    rig_of(&[("right", RIGHT_EYE), ("left", LEFT_EYE)], "<bundled rig>")
 }
 
 /// Where [`three_camera_rig`]'s third camera stands (metres, world): behind the arm as the bundled
@@ -135,19 +113,32 @@ pub const BACK_EYE: DVec3 = DVec3::new(-1.6, 0.3, 1.6);
 /// bundled scene's rig: the avoidance run's option (`demo --avoid --third-camera`) for the
 /// question of what a rig that sees the back of the links gives (README).
 pub fn three_camera_rig() -> Rig {
-    let two = rig();
-    let mut cameras = two.cameras.clone();
-    cameras.push(Camera {
-        name: "back".into(),
-        intrinsics: INTRINSICS,
-        depth_scale: 0.001,
-        world_from_camera: look_at(BACK_EYE, LOOK_AT),
+    rig_of(&[("right", RIGHT_EYE), ("left", LEFT_EYE), ("back", BACK_EYE)], "<bundled rig, three cameras>")
+}
+
+/// The bundled rig's grid, workspace and robot with one camera per `(name, eye)` (the first the
+/// principal), each looking at [`LOOK_AT`] with Kinect v1 optics.
+fn rig_of(eyes: &[(&str, DVec3)], source: &str) -> Rig {
+    let cameras = eyes
+        .iter()
+        .map(|&(name, eye)| Camera {
+            name: name.into(),
+            intrinsics: INTRINSICS,
+            depth_scale: 0.001,
+            world_from_camera: look_at(eye, LOOK_AT),
+        })
+        .collect();
+    let grid = GridParams { d_min: 0.2882, delta_d: 0.01, cells: 343, quantization: Quantization::Uniform };
+    let workspace = Aabb { min: DVec3::new(-1.5, -1.5, -0.5), max: DVec3::new(1.5, 1.5, 1.5) };
+    let mut rig = Rig::new(cameras, grid, Some(workspace), RobotTolerance::default(), Path::new(source))
+        .expect("the bundled cameras make a valid rig");
+    rig.robot = Some(RigRobot {
+        model: arm_model(),
+        world_from_base: Pose::IDENTITY,
+        urdf: arm_urdf_path(),
+        options: LoadOptions::default(),
     });
-    let mut three =
-        Rig::new(cameras, two.grid, two.workspace, two.robot_tolerance, Path::new("<bundled rig, three cameras>"))
-            .expect("the bundled rig with a third camera is valid");
-    three.robot = two.robot;
-    three
+    rig
 }
 
 /// Denavit-Hartenberg parameters `(d, alpha)` of a 7R arm with the LWR-IV's link lengths (all
