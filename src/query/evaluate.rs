@@ -165,6 +165,55 @@ struct Column {
     pixel: usize,
 }
 
+/// The eq. (5) rays of up to [`TILE`] pixels of one row and where each comes within `reach`
+/// (metres) of the point: the operations of the scan's per-pixel tests and of
+/// [`ColumnRay::along`], in the same order (so the same bits), but for the whole row at once,
+/// in lanes the compiler pairs (the divisions and square roots were a fifth of a warm cycle,
+/// BENCHMARKS.md, ninth session). Lanes past the row's pixels repeat its last one.
+struct RowRays {
+    reach: f64,
+    uu: [f64; TILE],
+    pu: [f64; TILE],
+    t_star: [f64; TILE],
+    h2: [f64; TILE],
+    lo: [f64; TILE],
+    hi: [f64; TILE],
+}
+
+impl RowRays {
+    #[inline(always)]
+    fn new(p: DVec3, uxs: &[f64], uy: f64, reach: f64) -> Self {
+        let last = uxs.len() - 1;
+        let ux: [f64; TILE] = std::array::from_fn(|k| uxs[k.min(last)]);
+        let mut r = RowRays {
+            reach,
+            uu: [0.0; TILE],
+            pu: [0.0; TILE],
+            t_star: [0.0; TILE],
+            h2: [0.0; TILE],
+            lo: [0.0; TILE],
+            hi: [0.0; TILE],
+        };
+        for k in 0..TILE {
+            let u = DVec3::new(ux[k], uy, 1.0);
+            let uu = u.length_squared();
+            let t_star = p.dot(u) / uu;
+            let h2 = (p - u * t_star).length_squared();
+            // NaN where the ray misses the ball: such a lane is never read (the `h2` test first).
+            let along = ((reach * reach - h2) / uu).sqrt();
+            (r.uu[k], r.pu[k], r.t_star[k], r.h2[k]) = (uu, p.dot(u), t_star, h2);
+            (r.lo[k], r.hi[k]) = (t_star - along, t_star + along);
+        }
+        r
+    }
+
+    /// Lane `k`'s ray, `ux` its pixel's.
+    #[inline(always)]
+    fn ray(&self, k: usize, ux: f64, uy: f64) -> ColumnRay {
+        ColumnRay { u: DVec3::new(ux, uy, 1.0), uu: self.uu[k], t_star: self.t_star[k], h2: self.h2[k] }
+    }
+}
+
 /// Tile rows per band of work.
 const BAND_TILES: usize = 4;
 
@@ -484,23 +533,26 @@ impl<'m> Query<'m> {
                     let row = gy as usize * width;
                     let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
                     let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
-                    for (gx, (&start, &ux)) in (x0..=x1).zip(starts.iter().zip(uxs)) {
+                    let mut rays = RowRays::new(p, uxs, uy, limit + half);
+                    for (k, (gx, &start)) in (x0..=x1).zip(starts).enumerate() {
                         let start = start as f64;
                         let reach = limit + half;
                         if start >= p.z + reach {
                             continue;
                         }
+                        // `Mode::Min` narrows the reach as it finds nearer cells.
+                        if reach != rays.reach {
+                            rays = RowRays::new(p, uxs, uy, reach);
+                        }
                         // The lateral test of `ColumnRay` without its divisions: h² < reach².
-                        let (uu, pu) = (ux * ux + uy * uy + 1.0, p.x * ux + p.y * uy + p.z);
-                        if p2 * uu - pu * pu >= reach * reach * uu {
+                        if p2 * rays.uu[k] - rays.pu[k] * rays.pu[k] >= reach * reach * rays.uu[k] {
                             continue;
                         }
-                        let ray = ColumnRay::along(p, DVec3::new(ux, uy, 1.0));
+                        let ray = rays.ray(k, uxs[k], uy);
                         if ray.h2 >= reach * reach {
                             continue;
                         }
-                        let along = ((reach * reach - ray.h2) / ray.uu).sqrt();
-                        let (lo, hi) = (ray.t_star - along, ray.t_star + along);
+                        let (lo, hi) = (rays.lo[k], rays.hi[k]);
                         // Case i: free as far as the range goes.
                         if start >= hi {
                             continue;

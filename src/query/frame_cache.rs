@@ -89,7 +89,9 @@ pub fn memoized(options: &QueryOptions) -> bool {
 /// A memo of whether each gray cell is confirmed (conservative test, all secondary cameras),
 /// computed at most once per frame however many control points and cycles ask. Lock-free: two
 /// bits per cell (known, confirmed) in atomics, allocated on first use per tile of
-/// [`TILE`] × [`TILE`] columns (a frame's queries touch a few hundred of the tiles).
+/// [`TILE`] × [`TILE`] columns (a frame's queries touch a few hundred of the tiles). A column's
+/// words interleave, known then confirmed per 64 cells, so that the cells a scan reads lie in
+/// one cache line or two.
 #[derive(Debug)]
 pub struct CellVerdicts {
     tiles_x: usize,
@@ -137,9 +139,9 @@ impl CellVerdicts {
         spare.give(tiles.iter_mut().filter_map(OnceLock::take));
     }
 
-    fn slot(&self, x: usize, y: usize, gd: u32) -> (&[AtomicU64], usize, u64) {
+    fn slot(&self, x: usize, y: usize, gd: u32) -> (ColumnVerdicts<'_>, usize, u64) {
         let tile = self.tile((y / TILE) * self.tiles_x + x / TILE);
-        (tile.words(x % TILE, y % TILE), gd as usize / 64, 1u64 << (gd % 64))
+        (tile.column(x % TILE, y % TILE), gd as usize / 64, 1u64 << (gd % 64))
     }
 
     /// The verdicts of the columns of tile `tile` (row-major over the tiles).
@@ -157,35 +159,31 @@ impl CellVerdicts {
 
     /// The verdicts of column `(x, y)`.
     pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'_> {
-        let (words, _, _) = self.slot(x, y, 0);
-        let (known, confirmed) = words.split_at(self.words);
-        ColumnVerdicts { known, confirmed }
+        self.slot(x, y, 0).0
     }
 
     /// The stored verdict of cell `(x, y, gd)`, if computed.
     pub fn get(&self, x: usize, y: usize, gd: u32) -> Option<bool> {
-        let (words, w, bit) = self.slot(x, y, gd);
-        // `known` is published after `confirmed` (Release), so an Acquire that sees it sees both.
-        (words[w].load(Ordering::Acquire) & bit != 0).then(|| words[self.words + w].load(Ordering::Relaxed) & bit != 0)
+        self.column(x, y).get(gd)
     }
 
     /// Marks cells `g0..=g1` of column `(x, y)` judged and cleared.
     pub fn set_cleared(&self, x: usize, y: usize, g0: u32, g1: u32) {
-        let (words, _, _) = self.slot(x, y, 0);
+        let column = self.column(x, y);
         let (w0, w1) = (g0 as usize / 64, g1 as usize / 64);
-        for (w, word) in words.iter().enumerate().take(w1 + 1).skip(w0) {
+        for w in w0..=w1 {
             let lo = if w == w0 { u64::MAX << (g0 % 64) } else { u64::MAX };
             let hi = if w == w1 { u64::MAX >> (63 - g1 % 64) } else { u64::MAX };
-            word.fetch_or(lo & hi, Ordering::Release);
+            column.known(w).fetch_or(lo & hi, Ordering::Release);
         }
     }
 
     pub fn set(&self, x: usize, y: usize, gd: u32, confirmed: bool) {
-        let (words, w, bit) = self.slot(x, y, gd);
+        let (column, w, bit) = self.slot(x, y, gd);
         if confirmed {
-            words[self.words + w].fetch_or(bit, Ordering::Relaxed);
+            column.confirmed(w).fetch_or(bit, Ordering::Relaxed);
         }
-        words[w].fetch_or(bit, Ordering::Release);
+        column.known(w).fetch_or(bit, Ordering::Release);
     }
 }
 
@@ -196,43 +194,48 @@ pub struct TileVerdicts<'a> {
 }
 
 impl<'a> TileVerdicts<'a> {
-    fn words(&self, x: usize, y: usize) -> &'a [AtomicU64] {
-        let n = 2 * self.words;
-        let at = n * (y * TILE + x);
-        &self.bits[at..at + n]
-    }
-
     /// Column `(x, y)` of the tile (`x, y < TILE`).
     pub fn column(&self, x: usize, y: usize) -> ColumnVerdicts<'a> {
-        let at = 2 * self.words * (y * TILE + x);
-        let (known, confirmed) = self.bits[at..at + 2 * self.words].split_at(self.words);
-        ColumnVerdicts { known, confirmed }
+        let n = 2 * self.words;
+        let at = n * (y * TILE + x);
+        ColumnVerdicts { pairs: &self.bits[at..at + n] }
     }
 }
 
-/// One column's verdict bits: cell `gd` is bit `gd % 64` of word `gd / 64`.
+/// One column's verdict bits: cell `gd` is bit `gd % 64` of word `gd / 64` of each kind, the
+/// kinds interleaved (`known`, `confirmed`).
 pub struct ColumnVerdicts<'a> {
-    known: &'a [AtomicU64],
-    confirmed: &'a [AtomicU64],
+    pairs: &'a [AtomicU64],
 }
 
 impl ColumnVerdicts<'_> {
+    /// Word `w` of the cells judged.
+    fn known(&self, w: usize) -> &AtomicU64 {
+        &self.pairs[2 * w]
+    }
+
+    /// Word `w` of the cells judged confirmed.
+    fn confirmed(&self, w: usize) -> &AtomicU64 {
+        &self.pairs[2 * w + 1]
+    }
+
     /// Bits of word `w` whose cells may hold an obstacle: not yet judged, or confirmed.
     fn open(&self, w: usize) -> u64 {
-        !self.known[w].load(Ordering::Acquire) | self.confirmed[w].load(Ordering::Relaxed)
+        !self.known(w).load(Ordering::Acquire) | self.confirmed(w).load(Ordering::Relaxed)
     }
 
     /// Cell `g`'s verdict (confirmed or not), if judged.
     pub fn get(&self, g: u32) -> Option<bool> {
         let (w, bit) = (g as usize / 64, 1u64 << (g % 64));
-        (self.known[w].load(Ordering::Acquire) & bit != 0).then(|| self.confirmed[w].load(Ordering::Relaxed) & bit != 0)
+        // `known` is published after `confirmed` (Release), so an Acquire that sees it sees both.
+        (self.known(w).load(Ordering::Acquire) & bit != 0).then(|| self.confirmed(w).load(Ordering::Relaxed) & bit != 0)
     }
 
     /// The last cell of `from..=to` such that none of `from..=it` was judged, if `from` was not.
     pub fn unknown_up(&self, from: u32, to: u32) -> Option<u32> {
         let (mut w, mut mask) = (from as usize / 64, u64::MAX << (from % 64));
         while w <= to as usize / 64 {
-            let bits = self.known[w].load(Ordering::Acquire) & mask;
+            let bits = self.known(w).load(Ordering::Acquire) & mask;
             if bits != 0 {
                 let g = (w * 64) as u32 + bits.trailing_zeros();
                 return (g > from).then(|| (g - 1).min(to));
@@ -247,7 +250,7 @@ impl ColumnVerdicts<'_> {
     pub fn unknown_down(&self, from: u32, to: u32) -> Option<u32> {
         let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
         loop {
-            let bits = self.known[w].load(Ordering::Acquire) & mask;
+            let bits = self.known(w).load(Ordering::Acquire) & mask;
             if bits != 0 {
                 let g = (w * 64) as u32 + 63 - bits.leading_zeros();
                 return (g < from).then(|| (g + 1).max(to));
