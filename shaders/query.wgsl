@@ -7,7 +7,12 @@
 // Per block the hits are reduced into one Accum; query_reduce.wgsl reduces the blocks of each
 // point.
 
-@group(0) @binding(0) var<uniform> params: QueryParams;
+@group(0) @binding(0) var<storage, read> params: QueryParams;
+// `params`, read once per invocation: a storage buffer, not a uniform, because lavapipe
+// recompiled the pass on every dispatch of a uniform whose values it inlines (about 8 ms a
+// cycle, BENCHMARKS.md, ninth session), and a private copy so that the hot loops do not load
+// it again after every atomic.
+var<private> cfg: QueryParams;
 @group(0) @binding(1) var<storage, read> boundaries: array<f32>;
 @group(0) @binding(2) var<uniform> secondaries: QuerySecondaries;
 @group(0) @binding(3) var<storage, read> rays: array<vec4<f32>>;
@@ -49,15 +54,15 @@ fn far(g: u32) -> f32 {
 
 // Eq. (4), checked against the stored boundaries; NO_CELL outside [d_min, d_max).
 fn cell_of_depth(d: f32) -> u32 {
-    let cells = params.cells;
+    let cells = cfg.cells;
     if !(d >= boundaries[0] && d < boundaries[cells]) {
         return NO_CELL;
     }
     var guess: f32;
-    if params.quantization == QUANTIZATION_UNIFORM {
-        guess = floor((d - params.d_min) / params.delta_d);
+    if cfg.quantization == QUANTIZATION_UNIFORM {
+        guess = floor((d - cfg.d_min) / cfg.delta_d);
     } else {
-        guess = floor(log(d / params.d_min) / params.log_q);
+        guess = floor(log(d / cfg.d_min) / cfg.log_q);
     }
     var k = min(u32(max(guess, 0.0)), cells - 1u);
     while k > 0u && d < near(k) {
@@ -75,7 +80,7 @@ fn cell_of_depth_clamped(d: f32) -> u32 {
     }
     let k = cell_of_depth(d);
     if k == NO_CELL {
-        return params.cells - 1u;
+        return cfg.cells - 1u;
     }
     return k;
 }
@@ -83,7 +88,7 @@ fn cell_of_depth_clamped(d: f32) -> u32 {
 fn column_ray(p: vec3<f32>, px: f32, py: f32, gx: u32, gy: u32) -> ColumnRay {
     let hx = clamp(px, f32(gx) - 0.5, f32(gx) + 0.5);
     let hy = clamp(py, f32(gy) - 0.5, f32(gy) + 0.5);
-    let u = vec3<f32>((hx - params.principal.cx) / params.principal.fx, (hy - params.principal.cy) / params.principal.fy, 1.0);
+    let u = vec3<f32>((hx - cfg.principal.cx) / cfg.principal.fx, (hy - cfg.principal.cy) / cfg.principal.fy, 1.0);
     let uu = dot(u, u);
     let t_star = dot(p, u) / uu;
     let e = p - u * t_star;
@@ -97,25 +102,25 @@ fn distance_at(ray: ColumnRay, t: f32) -> f32 {
 }
 
 fn in_workspace(o: vec3<f32>) -> bool {
-    if params.workspace == 0u {
+    if cfg.workspace == 0u {
         return true;
     }
-    let w = params.rot0.xyz * o.x + params.rot1.xyz * o.y + params.rot2.xyz * o.z + params.trans.xyz;
-    return all(w >= params.ws_min.xyz) && all(w <= params.ws_max.xyz);
+    let w = cfg.rot0.xyz * o.x + cfg.rot1.xyz * o.y + cfg.rot2.xyz * o.z + cfg.trans.xyz;
+    return all(w >= cfg.ws_min.xyz) && all(w <= cfg.ws_max.xyz);
 }
 
 // Whether gray cell (gx, gy, gd) is an obstacle: confirmed by every secondary camera that sees
 // all of it (errata items 3, 4).
 fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
-    if params.principal_only != 0u {
+    if cfg.principal_only != 0u {
         return true;
     }
     let near_t = near(gd);
     let far_t = far(gd);
-    let cw = params.principal.width + 1u;
-    let pixel = gy * params.principal.width + gx;
-    for (var s = 0u; s < params.secondary_count; s++) {
-        if (params.disabled_secondaries & (1u << s)) != 0u {
+    let cw = cfg.principal.width + 1u;
+    let pixel = gy * cfg.principal.width + gx;
+    for (var s = 0u; s < cfg.secondary_count; s++) {
+        if (cfg.disabled_secondaries & (1u << s)) != 0u {
             continue;
         }
         let sec = secondaries.cameras[s];
@@ -170,7 +175,7 @@ fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
             for (var x = x0; x <= x1; x++) {
                 let d = evidence_depth[sec.free_offset + y * sec.width + x];
                 var beyond: bool;
-                if params.confirmation == CONFIRMATION_CONSERVATIVE {
+                if cfg.confirmation == CONFIRMATION_CONSERVATIVE {
                     beyond = d > zmax;
                 } else {
                     beyond = d >= zmin;
@@ -190,11 +195,11 @@ fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
 
 // Whether the verdict memo serves this cycle's options: the conservative test, every camera.
 fn memoized() -> bool {
-    return params.confirmation == CONFIRMATION_CONSERVATIVE && params.principal_only == 0u && params.disabled_secondaries == 0u;
+    return cfg.confirmation == CONFIRMATION_CONSERVATIVE && cfg.principal_only == 0u && cfg.disabled_secondaries == 0u;
 }
 
 fn memo_word(pixel: u32, gd: u32) -> u32 {
-    return pixel * ((params.cells + MEMO_CELLS_PER_WORD - 1u) / MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD;
+    return pixel * ((cfg.cells + MEMO_CELLS_PER_WORD - 1u) / MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD;
 }
 
 // is_confirmed through the memo when it serves the options.
@@ -202,7 +207,7 @@ fn confirmed(gx: u32, gy: u32, gd: u32) -> bool {
     if !memoized() {
         return is_confirmed(gx, gy, gd);
     }
-    let w = memo_word(gy * params.principal.width + gx, gd);
+    let w = memo_word(gy * cfg.principal.width + gx, gd);
     let shift = 2u * (gd % MEMO_CELLS_PER_WORD);
     let state = (atomicLoad(&verdicts[w]) >> shift) & 3u;
     if state != 0u {
@@ -275,7 +280,7 @@ fn candidate(ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: 
 fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32, hi: f32, start: f32) -> Found {
     let d_min = boundaries[0];
     let a = max(max(lo, start), d_min);
-    let b = min(hi, boundaries[params.cells]);
+    let b = min(hi, boundaries[cfg.cells]);
     if !(a < b) {
         return Found(false, 0.0);
     }
@@ -337,7 +342,7 @@ fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32,
 fn evaluate_pixel(point: PointJob, gx: u32, gy: u32) -> PixelHit {
     let miss = PixelHit(false, 0.0, vec3<f32>(0.0));
     let limit = point.rho;
-    let pixel = gy * params.principal.width + gx;
+    let pixel = gy * cfg.principal.width + gx;
     let start = evidence_depth[pixel];
     if start >= point.p.z + limit {
         return miss;
@@ -366,7 +371,7 @@ fn evaluate_pixel(point: PointJob, gx: u32, gy: u32) -> PixelHit {
 
 // The CPU scan's order: TILE x TILE tiles row-major, pixels row-major inside.
 fn scan_key(gx: u32, gy: u32) -> u32 {
-    return ((gy / TILE) * params.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE;
+    return ((gy / TILE) * cfg.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE;
 }
 
 // Eq. (10), quantized so that sums do not depend on their order: round(v * SUM_SCALE), ties to
@@ -384,7 +389,7 @@ fn direction_fixed(p: vec3<f32>, o: vec3<f32>) -> vec3<i32> {
 // The point whose jobs hold `job`: the last with job_offset <= job.
 fn find_point(job: u32) -> u32 {
     var lo = 0u;
-    var hi = params.point_count;
+    var hi = cfg.point_count;
     while lo + 1u < hi {
         let mid = (lo + hi) / 2u;
         if points[mid].job_offset <= job {
@@ -400,7 +405,7 @@ fn find_point(job: u32) -> u32 {
 // no pixel of it can give a hit: a plane of the block's pyramid, with a margin for f32
 // rounding; behind the camera the rays are at least p.z away.
 fn block_misses(point: PointJob, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
-    let c = params.principal;
+    let c = cfg.principal;
     let mx = vec2<f32>((f32(x0) - 0.5 - c.cx) / c.fx, (f32(x1) + 0.5 - c.cx) / c.fx);
     let my = vec2<f32>((f32(y0) - 0.5 - c.cy) / c.fy, (f32(y1) + 0.5 - c.cy) / c.fy);
     let p = point.p;
@@ -421,11 +426,12 @@ var<workgroup> wg_key: array<u32, WIN_PIXELS>;
 // adapters run slowly, so there is only the one).
 @compute @workgroup_size(WIN, WIN)
 fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    cfg = params;
     let job = flat_workgroup(wid, nwg);
     var hit = PixelHit(false, 0.0, vec3<f32>(0.0));
     var key = NO_HIT;
     var p = vec3<f32>(0.0);
-    if job < params.job_count {
+    if job < cfg.job_count {
         let point = points[find_point(job)];
         p = point.p;
         let tile = job - point.job_offset;
@@ -442,7 +448,7 @@ fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: ve
     wg_dir[li] = select(vec3<i32>(0), direction_fixed(p, hit.o), hit.found);
     wg_key[li] = select(NO_HIT, key, hit.found);
     workgroupBarrier();
-    if li == 0u && job < params.job_count {
+    if li == 0u && job < cfg.job_count {
         var best = INF_BITS;
         var nearest_key = NO_HIT;
         var count = 0u;

@@ -1,7 +1,7 @@
 // Each point's tiles reduced in job order: counts and direction sums added, the nearest taken
 // with ties to the lowest scan key. CPU twin: src/gpu/cpu/query_reduce.rs.
 
-@group(0) @binding(0) var<uniform> params: QueryParams;
+@group(0) @binding(0) var<storage, read> params: QueryParams;
 @group(0) @binding(1) var<storage, read> points: array<PointJob>;
 @group(0) @binding(2) var<storage, read> partials: array<Accum>;
 @group(0) @binding(3) var<storage, read_write> accums: array<Accum>;

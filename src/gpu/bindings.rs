@@ -72,10 +72,10 @@ pub const MAP_BUILD: Shader = shader!("map_build": uniform params, storage_rw ra
 pub const FRAME_EVIDENCE: Shader = shader!("frame_evidence":
     uniform params, storage depth_in, storage robot_in, storage_rw evidence_depth, storage_rw observed);
 pub const QUERY: Shader = shader!("query":
-    uniform params, storage boundaries, uniform secondaries, storage rays, storage visible,
+    storage params, storage boundaries, uniform secondaries, storage rays, storage visible,
     storage evidence_depth, storage observed, storage points, storage_rw partials, storage_rw verdicts);
 pub const QUERY_REDUCE: Shader = shader!("query_reduce":
-    uniform params, storage points, storage partials, storage_rw accums);
+    storage params, storage points, storage partials, storage_rw accums);
 
 pub const ROBOT_BODY: Shader = shader!("robot_body":
     uniform params, storage tile_start, storage tile_entries, storage triangles, storage_rw body);

@@ -40,7 +40,7 @@ impl QueryPass {
         limits: &wgpu::Limits,
     ) -> Result<Self, GpuError> {
         let pipeline = ComputePipeline::new(device, &QUERY_ENTRY);
-        let params = buffer(device, "query params", size_of::<QueryParams>() as u64, UNIFORM);
+        let params = buffer(device, "query params", size_of::<QueryParams>() as u64, STORAGE);
         let boundaries = buffer(device, "grid boundaries", plan.boundaries.len() as u64 * 4, STORAGE);
         queue.write_buffer(&boundaries, 0, bytemuck::cast_slice(&plan.boundaries));
         let secondaries = buffer(device, "secondary cameras", size_of::<QuerySecondaries>() as u64, UNIFORM);
