@@ -32,13 +32,14 @@ fn series(report: &Report, sweep: Sweep) -> Vec<Series> {
     let cases: Vec<_> = report.cases.iter().filter(|c| c.sweep == sweep).collect();
     let Some(first) = cases.first() else { return Vec::new() };
     let mut out = Vec::new();
-    for (k, t) in first.cycles.iter().enumerate() {
+    for t in &first.cycles {
         for (what, warm) in [("warm", true), ("new frame", false)] {
+            // A backend may skip a case (a software GPU adapter past its point limit).
             let points = cases
                 .iter()
-                .map(|c| {
-                    let t = &c.cycles[k];
-                    (x_of(sweep, c), if warm { t.warm.median_ms } else { t.new_frame.median_ms })
+                .filter_map(|c| {
+                    let t = c.cycles.iter().find(|o| o.backend == t.backend)?;
+                    Some((x_of(sweep, c), if warm { t.warm.median_ms } else { t.new_frame.median_ms }))
                 })
                 .collect();
             out.push(Series { name: format!("{} {what}", t.backend), points });
@@ -159,4 +160,53 @@ pub(crate) fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
     writer.write_image_data(rgb).expect("writing to memory");
     writer.finish().expect("writing to memory");
     bytes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::machine::Machine;
+    use crate::bench::report::{CaseResult, CycleTiming};
+    use crate::bench::timing::Timing;
+
+    /// A backend that skipped a case (a software GPU adapter past its point limit) has one point
+    /// fewer in its series, and the others keep every point.
+    #[test]
+    fn a_backend_missing_from_a_case_is_left_out_of_that_point() {
+        let timing = |ms: f64| Timing { median_ms: ms, runs: 1 };
+        let cycle = |backend: &str, ms: f64| CycleTiming {
+            backend: backend.into(),
+            warm: timing(ms),
+            new_frame: timing(2.0 * ms),
+            stages: Vec::new(),
+        };
+        let case = |points: usize, cycles: Vec<CycleTiming>| CaseResult {
+            sweep: Sweep::Points,
+            cameras: 2,
+            width: 640,
+            height: 480,
+            points,
+            points_source: "sampled".into(),
+            rho: 0.4,
+            cycles,
+            baselines: Vec::new(),
+            within_rho: Default::default(),
+        };
+        let machine = Machine { cpu: "test".into(), cores: 2, memory_gib: None, date: "2026-12-23".into() };
+        let report = Report {
+            config: "test".into(),
+            machine,
+            cases: vec![case(9, vec![cycle("cpu", 1.0), cycle("gpu", 5.0)]), case(1000, vec![cycle("cpu", 40.0)])],
+            rigs: Vec::new(),
+            targets: Vec::new(),
+            stream: None,
+            robot_body: Vec::new(),
+            frame_targets: Vec::new(),
+        };
+        let series = series(&report, Sweep::Points);
+        let find = |name: &str| series.iter().find(|s| s.name == name).map(|s| s.points.clone());
+        assert_eq!(find("cpu warm"), Some(vec![(9.0, 1.0), (1000.0, 40.0)]));
+        assert_eq!(find("gpu warm"), Some(vec![(9.0, 5.0)]));
+        assert_eq!(find("gpu new frame"), Some(vec![(9.0, 10.0)]));
+    }
 }

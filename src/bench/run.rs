@@ -85,6 +85,10 @@ fn voxel_name(side: f64) -> String {
     format!("voxel {} cm", side * 100.0)
 }
 
+/// The most control points the bench gives a software GPU adapter (lavapipe), as the criterion
+/// bench does: its 1,000-point cycle took over 10 s, the readback's limit.
+pub const SOFTWARE_GPU_MAX_POINTS: usize = 100;
+
 /// Runs `config`: an engine on each of `targets` (rows named by [`Target::name`]) and the
 /// baselines on every case. Every input (rigs, frames, points) is made before the first timing.
 ///
@@ -173,6 +177,14 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
             let mut cycles = Vec::new();
             for engine in &mut engines {
                 let name = engine.target().name();
+                let software = matches!(engine.target(), Target::Gpu(d) if d.info.device_type == wgpu::DeviceType::Cpu);
+                if software && points.len() > SOFTWARE_GPU_MAX_POINTS {
+                    eprintln!(
+                        "bench: {} points: no {name} row (a software adapter; a cycle of 1,000 points there passes the 10 s readback limit)",
+                        points.len()
+                    );
+                    continue;
+                }
                 engine.new_frame(frame, shadow)?;
                 within_rho.insert(name.clone(), hits(&engine.evaluate(points, &options)?));
                 let mut failed = None;

@@ -194,8 +194,8 @@ impl RowRays {
             lo: [0.0; TILE],
             hi: [0.0; TILE],
         };
-        for k in 0..TILE {
-            let u = DVec3::new(ux[k], uy, 1.0);
+        for (k, &ux) in ux.iter().enumerate() {
+            let u = DVec3::new(ux, uy, 1.0);
             let uu = u.length_squared();
             let t_star = p.dot(u) / uu;
             let h2 = (p - u * t_star).length_squared();
