@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use depthgrid::bench::inputs::sampled_points;
+use depthgrid::bench::run::SOFTWARE_GPU_MAX_POINTS;
 use depthgrid::calibration::{CalibrationOptions, check_calibration};
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
@@ -117,8 +118,8 @@ fn cpu_and_gpu(c: &mut Criterion) {
         let points = sampled_points(n, 0.4, 0x5eed);
         group.throughput(Throughput::Elements(n as u64));
         for engine in &mut engines {
-            let software = matches!(engine.target(), Target::Gpu(d) if d.info.device_type == wgpu::DeviceType::Cpu);
-            if software && n > 100 {
+            let software = matches!(engine.target(), Target::Gpu(d) if d.is_software());
+            if software && n > SOFTWARE_GPU_MAX_POINTS {
                 continue;
             }
             let name = if let Target::Gpu(_) = engine.target() { "gpu" } else { "cpu" };

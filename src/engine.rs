@@ -56,6 +56,13 @@ pub struct GpuDevice {
     pub info: wgpu::AdapterInfo,
 }
 
+impl GpuDevice {
+    /// Whether the adapter is a software one (lavapipe): the shaders run on the host's cores.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+}
+
 impl From<&GpuContext> for GpuDevice {
     fn from(c: &GpuContext) -> Self {
         GpuDevice { device: c.device.clone(), queue: c.queue.clone(), info: c.info.clone() }
@@ -92,7 +99,7 @@ impl Target {
     /// hardware GPU is used, a software one is not.
     pub fn auto_on(device: GpuDevice) -> Choice {
         let adapter = describe_adapter(&device.info);
-        if device.info.device_type == wgpu::DeviceType::Cpu {
+        if device.is_software() {
             Choice {
                 target: Target::Cpu,
                 reason: format!(

@@ -177,7 +177,7 @@ pub fn run_config(config: &BenchConfig, targets: &[Target]) -> Result<Report, Er
             let mut cycles = Vec::new();
             for engine in &mut engines {
                 let name = engine.target().name();
-                let software = matches!(engine.target(), Target::Gpu(d) if d.info.device_type == wgpu::DeviceType::Cpu);
+                let software = matches!(engine.target(), Target::Gpu(d) if d.is_software());
                 if software && points.len() > SOFTWARE_GPU_MAX_POINTS {
                     eprintln!(
                         "bench: {} points: no {name} row (a software adapter; a cycle of 1,000 points there passes the 10 s readback limit)",

@@ -172,6 +172,8 @@ struct Column {
 /// BENCHMARKS.md, ninth session). Lanes past the row's pixels repeat its last one.
 struct RowRays {
     reach: f64,
+    ux: [f64; TILE],
+    uy: f64,
     uu: [f64; TILE],
     pu: [f64; TILE],
     t_star: [f64; TILE],
@@ -184,9 +186,10 @@ impl RowRays {
     #[inline(always)]
     fn new(p: DVec3, uxs: &[f64], uy: f64, reach: f64) -> Self {
         let last = uxs.len() - 1;
-        let ux: [f64; TILE] = std::array::from_fn(|k| uxs[k.min(last)]);
         let mut r = RowRays {
             reach,
+            ux: std::array::from_fn(|k| uxs[k.min(last)]),
+            uy,
             uu: [0.0; TILE],
             pu: [0.0; TILE],
             t_star: [0.0; TILE],
@@ -194,23 +197,23 @@ impl RowRays {
             lo: [0.0; TILE],
             hi: [0.0; TILE],
         };
-        for (k, &ux) in ux.iter().enumerate() {
-            let u = DVec3::new(ux, uy, 1.0);
-            let uu = u.length_squared();
-            let t_star = p.dot(u) / uu;
+        for k in 0..TILE {
+            let u = DVec3::new(r.ux[k], uy, 1.0);
+            let (uu, pu) = (u.length_squared(), p.dot(u));
+            let t_star = pu / uu;
             let h2 = (p - u * t_star).length_squared();
             // NaN where the ray misses the ball: such a lane is never read (the `h2` test first).
             let along = ((reach * reach - h2) / uu).sqrt();
-            (r.uu[k], r.pu[k], r.t_star[k], r.h2[k]) = (uu, p.dot(u), t_star, h2);
+            (r.uu[k], r.pu[k], r.t_star[k], r.h2[k]) = (uu, pu, t_star, h2);
             (r.lo[k], r.hi[k]) = (t_star - along, t_star + along);
         }
         r
     }
 
-    /// Lane `k`'s ray, `ux` its pixel's.
+    /// Lane `k`'s ray.
     #[inline(always)]
-    fn ray(&self, k: usize, ux: f64, uy: f64) -> ColumnRay {
-        ColumnRay { u: DVec3::new(ux, uy, 1.0), uu: self.uu[k], t_star: self.t_star[k], h2: self.h2[k] }
+    fn ray(&self, k: usize) -> ColumnRay {
+        ColumnRay { u: DVec3::new(self.ux[k], self.uy, 1.0), uu: self.uu[k], t_star: self.t_star[k], h2: self.h2[k] }
     }
 }
 
@@ -548,7 +551,7 @@ impl<'m> Query<'m> {
                         if p2 * rays.uu[k] - rays.pu[k] * rays.pu[k] >= reach * reach * rays.uu[k] {
                             continue;
                         }
-                        let ray = rays.ray(k, uxs[k], uy);
+                        let ray = rays.ray(k);
                         if ray.h2 >= reach * reach {
                             continue;
                         }
