@@ -93,10 +93,11 @@ fn bundled(c: &mut Criterion) {
 }
 
 /// CPU and GPU side by side: one cycle (points up, dispatch, results back for the GPU) for 1 to
-/// 10,000 control points sampled near the arm, and the map build. On a software adapter
+/// 10,000 control points sampled near the arm, a new frame with its first answer, and the map
+/// build. On a software adapter
 /// (lavapipe) the GPU rows stop at 100 points: a 1,000-point cycle takes over 10 s there.
 fn cpu_and_gpu(c: &mut Criterion) {
-    let (rig, frame, _) = bundled_inputs();
+    let (rig, frame, bundled_points) = bundled_inputs();
     let map = Arc::new(DepthGridMap::build(&rig, &mut |_| {}));
     let shadow = RobotShadow::default();
     let mut engines = vec![Target::Cpu.engine(map.clone()).expect("the CPU engine")];
@@ -127,6 +128,21 @@ fn cpu_and_gpu(c: &mut Criterion) {
                 b.iter(|| black_box(engine.evaluate(&points, &options).unwrap()))
             });
         }
+    }
+    group.finish();
+
+    // A new frame and its first answer (the bundled points): evidence, the per-frame state (the
+    // GPU's square minima) and the first cycle, which judges the gray cells.
+    let mut group = c.benchmark_group("new_frame_by_backend");
+    group.sample_size(10);
+    for engine in &mut engines {
+        let name = if let Target::Gpu(_) = engine.target() { "gpu" } else { "cpu" };
+        group.bench_function(format!("{name}/bundled_points"), |b| {
+            b.iter(|| {
+                engine.new_frame(&frame, shadow).expect("the bundled frame");
+                black_box(engine.evaluate(&bundled_points, &options).unwrap())
+            })
+        });
     }
     group.finish();
 

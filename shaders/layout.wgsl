@@ -41,9 +41,37 @@ struct Secondary {
     corner_offset: u32,
     visible_offset: u32,
     free_offset: u32,
+    // Levels of its square minima above the image (free_minima.wgsl): squares of side 2^k,
+    // k = 1..=levels.
+    levels: u32,
     pad0: u32,
     pad1: u32,
-    pad2: u32,
+    // Where level k starts in evidence_depth: level_offset[k / 4][k % 4]; level 0 is the image
+    // itself (free_offset).
+    level_offset: array<vec4<u32>, 4>,
+}
+
+// One secondary camera's part of level k of the square minima: pixels first_pixel .. of the
+// level's dispatch, each the minimum of 4 values of level k - 1 (at src_offset) half = 2^(k-1)
+// apart, written at dst_offset; width x height pixels at every level.
+struct MinimaCamera {
+    src_offset: u32,
+    dst_offset: u32,
+    width: u32,
+    height: u32,
+    half: u32,
+    first_pixel: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+// One level of every secondary camera's square minima (storage: a buffer per level).
+struct MinimaLevel {
+    cameras: array<MinimaCamera, MAX_SECONDARIES>,
+    camera_count: u32,
+    pixels: u32,
+    pad0: u32,
+    pad1: u32,
 }
 
 // One camera's slice of the frame buffers (global pixel index space) and its depth noise

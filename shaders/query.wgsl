@@ -4,6 +4,8 @@
 // semantics). With the conservative test and every secondary camera (the default options) a
 // gray cell's verdict is kept in `verdicts` for the frame (cleared with each upload): judged
 // once however many points and cycles ask, and cells judged cleared are skipped 16 at a time.
+// A footprint is tested on the secondary's square minima (free_minima.wgsl): a few values
+// instead of every pixel.
 // Per block the hits are reduced into one Accum; query_reduce.wgsl reduces the blocks of each
 // point.
 
@@ -109,88 +111,99 @@ fn in_workspace(o: vec3<f32>) -> bool {
     return all(w >= cfg.ws_min.xyz) && all(w <= cfg.ws_max.xyz);
 }
 
-// Whether gray cell (gx, gy, gd) is an obstacle: confirmed by every secondary camera that sees
-// all of it (errata items 3, 4).
-fn is_confirmed(gx: u32, gy: u32, gd: u32) -> bool {
-    if cfg.principal_only != 0u {
-        return true;
+// Whether a free depth `v` of a secondary camera shows the cell (camera depths zmin..zmax) free:
+// beyond all of it (the conservative test) or beyond its near side (the printed one).
+fn beyond(v: f32, zmin: f32, zmax: f32) -> bool {
+    if cfg.confirmation == CONFIRMATION_CONSERVATIVE {
+        return v > zmax;
     }
-    let near_t = near(gd);
-    let far_t = far(gd);
+    return v >= zmin;
+}
+
+// Whether every pixel of secondary s's `rect` (x0, y0, x1, y1, inclusive) is beyond: the same
+// answer as testing each pixel, from the minima of squares of side 2^k (free_minima.wgsl), k
+// the largest level within the rect's shorter side: one row of squares every 2^k pixels, the
+// last moved back inside the rect (overlapping), so 4 squares for a rect within 2^(k+1) a side.
+// Not the core's block pyramid (src/query/min_pyramid.rs), whose descent diverges across the
+// lanes a software adapter runs together: there it was slower than testing every pixel
+// (BENCHMARKS.md, tenth session).
+fn footprint_clears(s: u32, rect: vec4<u32>, zmin: f32, zmax: f32) -> bool {
+    let size = rect.zw - rect.xy + 1u;
+    let k = min(firstLeadingBit(min(size.x, size.y)), secondaries.cameras[s].levels);
+    let side = 1u << k;
+    let base = secondaries.cameras[s].level_offset[k / 4u][k % 4u];
+    let width = secondaries.cameras[s].width;
+    let last = rect.zw + 1u - side;
+    var clears = true;
+    for (var y = rect.y; y <= rect.w && clears; y += side) {
+        let row = base + min(y, last.y) * width;
+        for (var x = rect.x; x <= rect.z && clears; x += side) {
+            clears = beyond(evidence_depth[row + min(x, last.x)], zmin, zmax);
+        }
+    }
+    return clears;
+}
+
+// Whether secondary camera s shows principal column (gx, gy) free from depth near_t to far_t:
+// it sees all of that span (the column's visible interval, widened by `margin`; the 8 projected
+// corners in front of it; their box, grown by `pad` pixels, inside its image) and every pixel
+// of the box is beyond it (`beyond`).
+fn camera_clears(s: u32, gx: u32, gy: u32, near_t: f32, far_t: f32, margin: f32, pad: f32) -> bool {
+    let sec = secondaries.cameras[s];
     let cw = cfg.principal.width + 1u;
-    let pixel = gy * cfg.principal.width + gx;
-    for (var s = 0u; s < cfg.secondary_count; s++) {
-        if (cfg.disabled_secondaries & (1u << s)) != 0u {
-            continue;
-        }
-        let sec = secondaries.cameras[s];
-        // may_see: the column's visible interval, with its margin.
-        let vis = visible[sec.visible_offset + pixel];
-        let margin = VISIBLE_MARGIN * far_t;
-        if !(near_t >= vis.x - margin && far_t <= vis.y + margin) {
-            continue;
-        }
-        // slice(near) and slice(far), united: the 8 projected corners.
-        let base = sec.corner_offset + gy * cw + gx;
-        let b = sec.origin.xyz;
-        var umin = infinity();
-        var umax = -infinity();
-        var vmin = infinity();
-        var vmax = -infinity();
-        var zmin = infinity();
-        var zmax = -infinity();
-        var seen = true;
-        for (var n = 0u; n < 8u; n++) {
-            let a = rays[base + (n & 1u) + ((n >> 1u) & 1u) * cw].xyz;
-            let t = select(near_t, far_t, n >= 4u);
-            let z = t * a.z + b.z;
-            if !(z > MIN_DEPTH_K) {
-                seen = false;
-                break;
-            }
-            let u = (t * a.x + b.x) / z;
-            let v = (t * a.y + b.y) / z;
-            umin = min(umin, u);
-            umax = max(umax, u);
-            vmin = min(vmin, v);
-            vmax = max(vmax, v);
-            zmin = min(zmin, z);
-            zmax = max(zmax, z);
-        }
-        if !seen {
-            continue;
-        }
-        // footprint_of: all of the cell inside camera k's image.
-        let w = f32(sec.width) - 0.5;
-        let h = f32(sec.height) - 0.5;
-        if !(umin >= -0.5 && vmin >= -0.5 && umin < w && vmin < h && umax >= -0.5 && vmax >= -0.5 && umax < w && vmax < h) {
-            continue;
-        }
-        let x0 = u32(floor(umin + 0.5));
-        let x1 = u32(floor(umax + 0.5));
-        let y0 = u32(floor(vmin + 0.5));
-        let y1 = u32(floor(vmax + 0.5));
-        var clears = true;
-        for (var y = y0; y <= y1 && clears; y++) {
-            for (var x = x0; x <= x1; x++) {
-                let d = evidence_depth[sec.free_offset + y * sec.width + x];
-                var beyond: bool;
-                if cfg.confirmation == CONFIRMATION_CONSERVATIVE {
-                    beyond = d > zmax;
-                } else {
-                    beyond = d >= zmin;
-                }
-                if !beyond {
-                    clears = false;
-                    break;
-                }
-            }
-        }
-        if clears {
+    // may_see: the column's visible interval, with its margin.
+    let vis = visible[sec.visible_offset + gy * cfg.principal.width + gx];
+    if !(near_t >= vis.x - margin && far_t <= vis.y + margin) {
+        return false;
+    }
+    // slice(near) and slice(far), united: the 8 projected corners.
+    let base = sec.corner_offset + gy * cw + gx;
+    let b = sec.origin.xyz;
+    var umin = infinity();
+    var umax = -infinity();
+    var vmin = infinity();
+    var vmax = -infinity();
+    var zmin = infinity();
+    var zmax = -infinity();
+    for (var n = 0u; n < 8u; n++) {
+        let a = rays[base + (n & 1u) + ((n >> 1u) & 1u) * cw].xyz;
+        let t = select(near_t, far_t, n >= 4u);
+        let z = t * a.z + b.z;
+        if !(z > MIN_DEPTH_K) {
             return false;
         }
+        let u = (t * a.x + b.x) / z;
+        let v = (t * a.y + b.y) / z;
+        umin = min(umin, u);
+        umax = max(umax, u);
+        vmin = min(vmin, v);
+        vmax = max(vmax, v);
+        zmin = min(zmin, z);
+        zmax = max(zmax, z);
     }
-    return true;
+    umin -= pad;
+    vmin -= pad;
+    umax += pad;
+    vmax += pad;
+    // footprint_of: all of the span inside camera k's image.
+    let w = f32(sec.width) - 0.5;
+    let h = f32(sec.height) - 0.5;
+    if !(umin >= -0.5 && vmin >= -0.5 && umin < w && vmin < h && umax >= -0.5 && vmax >= -0.5 && umax < w && vmax < h) {
+        return false;
+    }
+    let rect = vec4<u32>(u32(floor(umin + 0.5)), u32(floor(vmin + 0.5)), u32(floor(umax + 0.5)), u32(floor(vmax + 0.5)));
+    return footprint_clears(s, rect, zmin, zmax);
+}
+
+// Whether some enabled secondary camera shows column (gx, gy) free from near_t to far_t. A gray
+// cell is an obstacle when none does: confirmed by every secondary camera that sees all of it
+// (errata items 3, 4).
+fn some_camera_clears(gx: u32, gy: u32, near_t: f32, far_t: f32, margin: f32, pad: f32) -> bool {
+    var cleared = false;
+    for (var s = 0u; s < cfg.secondary_count && !cleared; s++) {
+        cleared = (cfg.disabled_secondaries & (1u << s)) == 0u && camera_clears(s, gx, gy, near_t, far_t, margin, pad);
+    }
+    return cleared;
 }
 
 // Whether the verdict memo serves this cycle's options: the conservative test, every camera.
@@ -202,19 +215,73 @@ fn memo_word(pixel: u32, gd: u32) -> u32 {
     return pixel * ((cfg.cells + MEMO_CELLS_PER_WORD - 1u) / MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD;
 }
 
-// is_confirmed through the memo when it serves the options.
-fn confirmed(gx: u32, gy: u32, gd: u32) -> bool {
-    if !memoized() {
-        return is_confirmed(gx, gy, gd);
+// Records cells lo..=hi of the pixel's column cleared in the memo.
+fn mark_cleared(pixel: u32, lo: u32, hi: u32) {
+    var c = lo;
+    while c <= hi {
+        let field = c % MEMO_CELLS_PER_WORD;
+        let n = min(hi - c + 1u, MEMO_CELLS_PER_WORD - field);
+        let fields = select((1u << (2u * n)) - 1u, 0xffffffffu, n == MEMO_CELLS_PER_WORD);
+        atomicOr(&verdicts[memo_word(pixel, c)], (fields << (2u * field)) & 0x55555555u);
+        c += n;
     }
-    let w = memo_word(gy * cfg.principal.width + gx, gd);
+}
+
+// Whether gray cell gd of column (gx, gy) is an obstacle (is_confirmed), through the memo when
+// it serves the options. On a walk toward cell `to`, a cell judged cleared into the memo is
+// followed by runs of the cells after it, all of them to `to` or halved toward the cell, until
+// one that some camera clears at once (Judge::judge_toward), recorded cleared so that the walk
+// passes over it; a run of one cell is left to its own test. A run's test is the cell's with
+// the run's two ends (SecondaryMap::run_footprint): the span's 8 corners bound each cell's (the
+// span is convex, and in f32 a cell's projected corner strays from their box by far less than
+// RUN_PAD_PX), its far side is the farthest, and the visible interval's margin is the nearest
+// cell's, so a camera that clears the run clears each cell: the verdicts are each cell's own
+// test's. One loop holds every test, so that the shader holds one copy of it (a second copy
+// made every cycle slower on lavapipe, BENCHMARKS.md, tenth session).
+fn confirmed(gx: u32, gy: u32, gd: u32, to: u32) -> bool {
+    if cfg.principal_only != 0u {
+        return true;
+    }
+    let memo = memoized();
+    let pixel = gy * cfg.principal.width + gx;
+    let w = memo_word(pixel, gd);
     let shift = 2u * (gd % MEMO_CELLS_PER_WORD);
-    let state = (atomicLoad(&verdicts[w]) >> shift) & 3u;
-    if state != 0u {
-        return state == MEMO_CONFIRMED;
+    if memo {
+        let state = (atomicLoad(&verdicts[w]) >> shift) & 3u;
+        if state != 0u {
+            return state == MEMO_CONFIRMED;
+        }
     }
-    let c = is_confirmed(gx, gy, gd);
-    atomicOr(&verdicts[w], select(MEMO_CLEARED, MEMO_CONFIRMED, c) << shift);
+    let up = to > gd;
+    // Wraps when not used (gd = 0 has no cell below).
+    let first = select(gd - 1u, gd + 1u, up);
+    var lo = gd;
+    var hi = gd;
+    var end = to;
+    var cell = true;
+    var c = false;
+    var judging = true;
+    while judging {
+        let cleared = some_camera_clears(gx, gy, near(lo), far(hi), VISIBLE_MARGIN * far(lo), select(RUN_PAD_PX, 0.0, cell));
+        if cell {
+            c = !cleared;
+            if memo {
+                atomicOr(&verdicts[w], select(MEMO_CLEARED, MEMO_CONFIRMED, c) << shift);
+            }
+            cell = false;
+            judging = memo && cleared && to != gd;
+        } else if cleared {
+            mark_cleared(pixel, lo, hi);
+            judging = false;
+        } else if up {
+            end = first + (end - first) / 2u;
+        } else {
+            end = first - (first - end) / 2u;
+        }
+        judging = judging && end != first;
+        lo = min(first, end);
+        hi = max(first, end);
+    }
     return c;
 }
 
@@ -270,9 +337,10 @@ fn next_open_down(pixel: u32, g: u32, to: u32) -> u32 {
     return found;
 }
 
-fn candidate(ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
+// Cell g of a walk toward cell `to`: whether it holds an obstacle point, and the nearest.
+fn candidate(ray: ColumnRay, a: f32, b: f32, g: u32, to: u32, surface: u32, gx: u32, gy: u32) -> Found {
     let t = clamp(ray.t_star, max(near(g), a), min(far(g), b));
-    let obstacle = in_workspace(ray.u * t) && (surface == g || confirmed(gx, gy, g));
+    let obstacle = in_workspace(ray.u * t) && (surface == g || confirmed(gx, gy, g, to));
     return Found(obstacle, t);
 }
 
@@ -299,7 +367,7 @@ fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32,
             g = next_open_up(pixel, g, g_hi);
         }
         if g <= g_hi {
-            up = candidate(ray, a, b, g, surface, gx, gy);
+            up = candidate(ray, a, b, g, g_hi, surface, gx, gy);
         }
         g += 1u;
     }
@@ -322,7 +390,7 @@ fn nearest_obstacle_depth(gx: u32, gy: u32, pixel: u32, ray: ColumnRay, lo: f32,
         }
         walking = g != NO_CELL && ray.t_star - min(far(g), b) < limit_down;
         if walking {
-            down = candidate(ray, a, b, g, surface, gx, gy);
+            down = candidate(ray, a, b, g, g_lo, surface, gx, gy);
             walking = !down.found && g > g_lo;
         }
     }

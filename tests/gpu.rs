@@ -158,8 +158,21 @@ fn struct_layouts_match_naga() {
     check_layout!(module, Pinhole { fx, fy, cx, cy, width, height, pad0, pad1 });
     check_layout!(
         module,
-        Secondary { origin, width, height, corner_offset, visible_offset, free_offset, pad0, pad1, pad2 }
+        Secondary {
+            origin,
+            width,
+            height,
+            corner_offset,
+            visible_offset,
+            free_offset,
+            levels,
+            pad0,
+            pad1,
+            level_offset
+        }
     );
+    check_layout!(module, MinimaCamera { src_offset, dst_offset, width, height, half, first_pixel, pad0, pad1 });
+    check_layout!(module, MinimaLevel { cameras, camera_count, pixels, pad0, pad1 });
     check_layout!(
         module,
         EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot, noise_a, noise_b, noise_k, width }
@@ -449,6 +462,57 @@ fn gpu_evidence_equals_core_and_twin() {
 }
 
 #[test]
+fn free_minima_levels_are_the_square_minima_of_the_evidence() {
+    let mut squares = 0;
+    for seed in 0..4u64 {
+        let mut rng = Rng::new(0x7079_7261 + seed);
+        let rig = random_rig(&mut rng);
+        let scene = random_scene(&mut rng);
+        let frame = render_frame(&rig, &scene, &mut rng, 0.03, seed % 2 == 0);
+        let map = DepthGridMap::build(&rig, &mut |_| {});
+        let mut gpu_query = engine(&map);
+        let mut twin = CpuTwin::new(&map).expect("twin");
+        gpu_query.upload_frame(&frame, RobotShadow::default()).expect("upload");
+        twin.upload_frame(&frame, RobotShadow::default()).expect("twin upload");
+        let got = gpu_query.read_evidence().expect("evidence readback").depth;
+        assert_eq!(
+            got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            twin.evidence_depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            "seed {seed}: GPU evidence and minima against the twin's"
+        );
+        let plan = gpu_query.plan();
+        assert_eq!(got.len(), plan.evidence_words as usize);
+        for (s, sec) in plan.secondaries.iter().enumerate() {
+            let (w, h) = (sec.width, sec.height);
+            assert_eq!(sec.levels, MAX_MINIMA_LEVELS.min(w.min(h).ilog2()), "these small rigs get every level");
+            let image = &got[sec.free_offset as usize..][..(w * h) as usize];
+            // The exact formula: level k at (x, y) is the minimum of the image over
+            // [x, x + 2^k) x [y, y + 2^k), cut at the image's edge.
+            for k in 1..=sec.levels {
+                let level = &got[sec.level_offset(k) as usize..][..(w * h) as usize];
+                for y in 0..h {
+                    for x in 0..w {
+                        let mut min = f32::INFINITY;
+                        for v in y..(y + (1 << k)).min(h) {
+                            for u in x..(x + (1 << k)).min(w) {
+                                min = min.min(image[(v * w + u) as usize]);
+                            }
+                        }
+                        assert_eq!(
+                            level[(y * w + x) as usize],
+                            min,
+                            "seed {seed} secondary {s} level {k} at ({x}, {y})"
+                        );
+                        squares += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(squares > 10_000, "only {squares} squares checked");
+}
+
+#[test]
 fn gpu_evidence_from_u16_equals_twin_and_core_within_an_ulp() {
     let mut rng = Rng::new(0x7531_6000);
     let rig = random_rig(&mut rng);
@@ -653,7 +717,7 @@ fn bundled_scene_cycle_equals_core() {
 
 #[test]
 fn the_verdict_memo_is_filled_once_per_frame_equal_to_the_twins() {
-    let mut judged = 0;
+    let (mut judged, mut cleared) = (0, 0);
     for seed in 0..3u64 {
         let mut rng = Rng::new(0x6d65_6d6f + seed);
         let rig = random_rig(&mut rng);
@@ -683,12 +747,31 @@ fn the_verdict_memo_is_filled_once_per_frame_equal_to_the_twins() {
         twin.evaluate_accums(&points, &options).expect("twin cycle");
         let twin_memo: Vec<u32> = twin.verdicts.iter().map(|v| v.load(std::sync::atomic::Ordering::Relaxed)).collect();
         assert_eq!(after_first, twin_memo, "seed {seed}: the GPU's verdicts against the twin's");
-        judged += after_first.iter().map(|w| (0..16).filter(|f| (w >> (2 * f)) & 3 != 0).count()).sum::<usize>();
+        // Each verdict, those of the runs cleared at once included, is the cell's own test's.
+        let words = memo_words(map.grid().cells()) as usize;
+        let width = rig.principal().intrinsics.width as usize;
+        for (w, &word) in after_first.iter().enumerate() {
+            for f in 0..16u32 {
+                let state = (word >> (2 * f)) & 3;
+                if state == 0 {
+                    continue;
+                }
+                let (pixel, gd) = (w / words, (w % words) as u32 * 16 + f);
+                let (gx, gy) = ((pixel % width) as u32, (pixel / width) as u32);
+                let cell = twin.is_confirmed(&options, gx, gy, gd);
+                assert_eq!(state == MEMO_CONFIRMED, cell, "seed {seed}: cell ({gx}, {gy}, {gd}) memo {state}");
+                judged += 1;
+                if !cell {
+                    cleared += 1;
+                }
+            }
+        }
         // A new frame starts with nothing judged.
         gpu_query.upload_frame(&frame, shadow).expect("upload");
         assert!(gpu_query.read_verdicts().expect("memo readback").iter().all(|&w| w == 0), "seed {seed}");
     }
-    assert!(judged > 1000, "only {judged} cells judged: the memo was hardly used");
+    eprintln!("{judged} cells judged, {cleared} cleared");
+    assert!(judged > 1000 && cleared > 0, "only {judged} cells judged ({cleared} cleared): the memo was hardly used");
 }
 
 #[test]

@@ -71,6 +71,7 @@ macro_rules! shader {
 pub const MAP_BUILD: Shader = shader!("map_build": uniform params, storage_rw rays, storage_rw visible);
 pub const FRAME_EVIDENCE: Shader = shader!("frame_evidence":
     uniform params, storage depth_in, storage robot_in, storage_rw evidence_depth, storage_rw observed);
+pub const FREE_MINIMA: Shader = shader!("free_minima": storage level, storage_rw evidence_depth);
 pub const QUERY: Shader = shader!("query":
     storage params, storage boundaries, uniform secondaries, storage rays, storage visible,
     storage evidence_depth, storage observed, storage points, storage_rw partials, storage_rw verdicts);
@@ -81,18 +82,26 @@ pub const ROBOT_BODY: Shader = shader!("robot_body":
     uniform params, storage tile_start, storage tile_entries, storage triangles, storage_rw body);
 
 /// Every WGSL file of the GPU path.
-pub const SHADERS: [&Shader; 5] = [&MAP_BUILD, &FRAME_EVIDENCE, &QUERY, &QUERY_REDUCE, &ROBOT_BODY];
+pub const SHADERS: [&Shader; 6] = [&MAP_BUILD, &FRAME_EVIDENCE, &FREE_MINIMA, &QUERY, &QUERY_REDUCE, &ROBOT_BODY];
 
 pub const CORNER_RAYS: Entry = Entry { shader: &MAP_BUILD, name: "corner_rays", uses: Uses::Only(&["params", "rays"]) };
 pub const VISIBLE_INTERVALS: Entry = Entry { shader: &MAP_BUILD, name: "visible_intervals", uses: Uses::All };
 pub const FRAME_EVIDENCE_ENTRY: Entry = Entry { shader: &FRAME_EVIDENCE, name: "frame_evidence", uses: Uses::All };
+pub const FREE_MINIMA_ENTRY: Entry = Entry { shader: &FREE_MINIMA, name: "free_minima", uses: Uses::All };
 pub const QUERY_ENTRY: Entry = Entry { shader: &QUERY, name: "query", uses: Uses::All };
 pub const QUERY_REDUCE_ENTRY: Entry = Entry { shader: &QUERY_REDUCE, name: "query_reduce", uses: Uses::All };
 pub const ROBOT_BODY_ENTRY: Entry = Entry { shader: &ROBOT_BODY, name: "robot_body", uses: Uses::All };
 
 /// Every entry point of the GPU path.
-pub const ENTRIES: [&Entry; 6] =
-    [&CORNER_RAYS, &VISIBLE_INTERVALS, &FRAME_EVIDENCE_ENTRY, &QUERY_ENTRY, &QUERY_REDUCE_ENTRY, &ROBOT_BODY_ENTRY];
+pub const ENTRIES: [&Entry; 7] = [
+    &CORNER_RAYS,
+    &VISIBLE_INTERVALS,
+    &FRAME_EVIDENCE_ENTRY,
+    &FREE_MINIMA_ENTRY,
+    &QUERY_ENTRY,
+    &QUERY_REDUCE_ENTRY,
+    &ROBOT_BODY_ENTRY,
+];
 
 impl Entry {
     /// `(binding number, binding)` of each binding the entry point uses, in binding order.

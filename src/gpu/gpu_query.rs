@@ -1,9 +1,11 @@
 //! [`GpuQuery`]: the depth grid map in storage buffers and every control point evaluated in one
 //! dispatch per cycle, on a device the host lends (or [`super::GpuContext`]'s own).
 //!
-//! Per frame: the depth words go up, `frame_evidence` computes what each pixel says and the
-//! query's verdict memo is cleared. Per cycle: the points' jobs go up (`write_buffer`), `query`
-//! runs one workgroup per window tile (judging each gray cell once per frame into the memo), `query_reduce` one invocation per point, the accumulators come back, and the host
+//! Per frame: the depth words go up, `frame_evidence` computes what each pixel says,
+//! `free_minima` the secondaries' square minima of it, and the query's verdict memo is cleared.
+//! Per cycle: the points' jobs go up (`write_buffer`), `query` runs one workgroup per window tile
+//! (judging each gray cell once per frame into the memo, runs of cells at once), `query_reduce`
+//! one invocation per point, the accumulators come back, and the host
 //! finishes each point in f64 ([`Plan::finish`]). Each pass is a type of [`super::pass`]; buffers
 //! grow to the largest cycle seen and are reused: nothing is allocated per frame once sized.
 
@@ -18,7 +20,7 @@ use super::bindings::storage_bindings_needed;
 use super::context::{read_back, scoped};
 use super::error::GpuError;
 use super::layout::Accum;
-use super::pass::{FrameEvidencePass, MapBuildPass, QueryPass, QueryReducePass, READBACK};
+use super::pass::{FrameEvidencePass, FreeMinimaPass, MapBuildPass, QueryPass, QueryReducePass, READBACK};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
 /// The map's tables as the GPU built them (for comparison with the CPU map).
@@ -33,7 +35,8 @@ pub struct GpuMapTables {
 /// The frame evidence as the GPU computed it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GpuEvidence {
-    /// Principal `occupied_from`, then each secondary's `free_until`, at [`Plan::cameras`]'s offsets.
+    /// Principal `occupied_from`, then each secondary's `free_until`, at [`Plan::cameras`]'s
+    /// offsets; then the secondaries' square minima ([`Plan::minima`]).
     pub depth: Vec<f32>,
     /// Principal `observed` (1 or 0).
     pub observed: Vec<u32>,
@@ -49,6 +52,7 @@ pub struct GpuQuery {
     plan: Plan,
     map: MapBuildPass,
     evidence: FrameEvidencePass,
+    minima: FreeMinimaPass,
     query: QueryPass,
     reduce: QueryReducePass,
     frame_ready: bool,
@@ -91,6 +95,7 @@ impl GpuQuery {
             map.record(&mut encoder);
             queue.submit([encoder.finish()]);
             let evidence = FrameEvidencePass::new(device, &plan, &limits)?;
+            let minima = FreeMinimaPass::new(device, queue, &plan, &evidence, &limits)?;
             let query = QueryPass::new(device, queue, &plan, (&map, &evidence), (16, 64), &limits)?;
             let reduce = QueryReducePass::new(device, &query);
             Ok(GpuQuery {
@@ -100,6 +105,7 @@ impl GpuQuery {
                 plan,
                 map,
                 evidence,
+                minima,
                 query,
                 reduce,
                 frame_ready: false,
@@ -152,6 +158,7 @@ impl GpuQuery {
             let mut encoder =
                 self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame_evidence") });
             self.evidence.record(&mut encoder);
+            self.minima.record(&mut encoder);
             self.query.clear_memo(&mut encoder);
             self.queue.submit([encoder.finish()]);
         })?;
@@ -261,7 +268,7 @@ impl GpuQuery {
         if !self.frame_ready {
             return Err(GpuError::NoFrame);
         }
-        let mut depth = vec![0.0f32; self.plan.total_pixels as usize];
+        let mut depth = vec![0.0f32; self.plan.evidence_words as usize];
         let mut observed = vec![0u32; self.plan.pixels() as usize];
         self.read_buffer(&self.evidence.evidence_depth, &mut depth)?;
         self.read_buffer(&self.evidence.observed, &mut observed)?;

@@ -55,6 +55,19 @@ pub const CONFIRMATION_PRINTED: u32 = 1;
 pub const BODY_TILE: u32 = 16;
 /// Hits a pixel keeps in the robot body pass; with more, its exit is its entry (safe).
 pub const BODY_MAX_HITS: u32 = 16;
+/// Growth of a run's footprint box (pixels) in `query.wgsl`'s `run_cleared`: a cell's projected
+/// corner, computed in f32 like the run's, strays from the run's box by a few roundings of
+/// `2^-24` relative (about `1e-4` px in a 1000 px image); this is a hundred times that, and only
+/// makes a run's test stricter.
+pub const RUN_PAD_PX: f32 = 0.01;
+/// Most levels of square minima a secondary camera gets (squares up to 32 px a side): a
+/// footprint test reads at most 4 squares when its rectangle's short side is within 64 px, and
+/// each level costs a copy of the image in memory.
+pub const MAX_MINIMA_LEVELS: u32 = 5;
+/// Bytes the evidence buffer may take with its square minima: WebGPU's default
+/// `max_storage_buffer_binding_size` (128 MiB), so that any device takes the rig; a rig with
+/// more pixels gets fewer levels.
+pub const MINIMA_BUDGET_BYTES: u64 = 128 << 20;
 
 enum Value {
     U32(u32),
@@ -90,6 +103,7 @@ const CONSTANTS: &[(&str, Value)] = &[
     ("CONFIRMATION_PRINTED", Value::U32(CONFIRMATION_PRINTED)),
     ("BODY_TILE", Value::U32(BODY_TILE)),
     ("BODY_MAX_HITS", Value::U32(BODY_MAX_HITS)),
+    ("RUN_PAD_PX", Value::F32(RUN_PAD_PX)),
 ];
 
 /// The shared structs, after the prelude in every pass.
@@ -172,9 +186,45 @@ pub struct Secondary {
     pub corner_offset: u32,
     pub visible_offset: u32,
     pub free_offset: u32,
+    /// Levels of the camera's square minima above the image (squares of side `2^k`,
+    /// `k = 1..=levels`).
+    pub levels: u32,
     pub pad0: u32,
     pub pad1: u32,
-    pub pad2: u32,
+    /// Where level `k` starts in `evidence_depth`: `level_offset[k / 4][k % 4]` (level 0: the
+    /// image, `free_offset`).
+    pub level_offset: [[u32; 4]; 4],
+}
+
+impl Secondary {
+    pub fn level_offset(&self, level: u32) -> u32 {
+        self.level_offset[level as usize / 4][level as usize % 4]
+    }
+}
+
+/// One secondary camera's part of one level of the square minima (`free_minima.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct MinimaCamera {
+    pub src_offset: u32,
+    pub dst_offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub half: u32,
+    pub first_pixel: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+}
+
+/// One level of every secondary camera's square minima.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct MinimaLevel {
+    pub cameras: [MinimaCamera; MAX_SECONDARIES],
+    pub camera_count: u32,
+    pub pixels: u32,
+    pub pad0: u32,
+    pub pad1: u32,
 }
 
 /// WGSL `QuerySecondaries`: every secondary camera of the rig, unused entries zero.

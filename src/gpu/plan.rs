@@ -37,6 +37,11 @@ pub struct Plan {
     /// Per camera, its slice of the frame buffers.
     pub cameras: Vec<EvidenceCamera>,
     pub total_pixels: u32,
+    /// Per level above the images, every secondary camera's square minima of its free depth
+    /// (`free_minima.wgsl`), stored after the images in `evidence_depth`.
+    pub minima: Vec<MinimaLevel>,
+    /// Words of `evidence_depth`: the images, then the minima's levels.
+    pub evidence_words: u32,
     /// Corners per secondary camera's table.
     pub corners: u32,
     pub query: QueryParams,
@@ -111,7 +116,8 @@ impl Plan {
         let principal_from_world = world_from_principal.inverse();
         let corners = (i.width + 1) * (i.height + 1);
         let (cameras, offset) = evidence_cameras(rig);
-        let (map_params, secondaries) = secondary_tables(rig, &grid, &cameras);
+        let (map_params, mut secondaries) = secondary_tables(rig, &grid, &cameras);
+        let (minima, evidence_words) = free_minima_levels(&mut secondaries, offset);
         let boundaries: Vec<f32> =
             (0..=grid.cells()).map(|g| if g < grid.cells() { grid.near(g) } else { grid.d_max() } as f32).collect();
         let volume = MonitoredVolume::new(map);
@@ -127,6 +133,8 @@ impl Plan {
             boundaries,
             cameras,
             total_pixels: offset,
+            minima,
+            evidence_words,
             corners,
             query,
             volume,
@@ -478,6 +486,47 @@ fn secondary_tables(
         });
     }
     (map_params, secondaries)
+}
+
+/// Every secondary camera's square minima, laid out level by level from word `start` of
+/// `evidence_depth` (each level a whole image per camera): the levels' dispatch parameters, each
+/// camera's `levels` and `level_offset` set, and the buffer's length in words. Levels stop at
+/// [`MAX_MINIMA_LEVELS`], at the camera's shorter side, and where the buffer would pass
+/// [`MINIMA_BUDGET_BYTES`].
+fn free_minima_levels(secondaries: &mut [Secondary], start: u32) -> (Vec<MinimaLevel>, u32) {
+    let per_level: u64 = secondaries.iter().map(|s| u64::from(s.width * s.height)).sum();
+    let fits = |k: u32| (u64::from(start) + u64::from(k) * per_level) * 4 <= MINIMA_BUDGET_BYTES;
+    let top = (0..=MAX_MINIMA_LEVELS).rev().find(|&k| fits(k)).unwrap_or(0);
+    for s in secondaries.iter_mut() {
+        // Squares no wider than the image's shorter side: a footprint's rectangle is within it.
+        s.levels = top.min(s.width.min(s.height).max(1).ilog2());
+        s.level_offset[0][0] = s.free_offset;
+    }
+    let mut at = start;
+    let mut levels = Vec::new();
+    for k in 1..=secondaries.iter().map(|s| s.levels).max().unwrap_or(0) {
+        let mut level = MinimaLevel { camera_count: secondaries.len() as u32, ..Default::default() };
+        for (c, s) in secondaries.iter_mut().enumerate() {
+            level.cameras[c].first_pixel = level.pixels;
+            if k > s.levels {
+                continue;
+            }
+            level.cameras[c] = MinimaCamera {
+                src_offset: s.level_offset(k - 1),
+                dst_offset: at,
+                width: s.width,
+                height: s.height,
+                half: 1 << (k - 1),
+                first_pixel: level.pixels,
+                ..Default::default()
+            };
+            s.level_offset[k as usize / 4][k as usize % 4] = at;
+            at += s.width * s.height;
+            level.pixels += s.width * s.height;
+        }
+        levels.push(level);
+    }
+    (levels, at)
 }
 
 /// The query's constants that do not change from cycle to cycle.

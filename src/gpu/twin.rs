@@ -18,6 +18,7 @@ pub struct CpuTwin {
     pub plan: Plan,
     pub rays: Vec<[f32; 4]>,
     pub visible: Vec<[f32; 2]>,
+    /// The evidence images, then the secondaries' square minima.
     pub evidence_depth: Vec<f32>,
     pub observed: Vec<u32>,
     /// `query.wgsl`'s per-frame verdict memo, cleared with each frame.
@@ -42,7 +43,7 @@ impl CpuTwin {
             cpu::corner_rays(params, &mut rays);
             cpu::visible_intervals(params, &rays, &mut visible);
         }
-        let evidence_depth = vec![0.0; plan.total_pixels as usize];
+        let evidence_depth = vec![0.0; plan.evidence_words as usize];
         let observed = vec![0; plan.pixels() as usize];
         let verdicts =
             (0..plan.pixels() as usize * memo_words(plan.grid.cells()) as usize).map(|_| AtomicU32::new(0)).collect();
@@ -86,6 +87,9 @@ impl CpuTwin {
             &mut self.evidence_depth,
             &mut self.observed,
         );
+        for level in &self.plan.minima {
+            cpu::free_minima(level, &mut self.evidence_depth);
+        }
         self.verdicts.iter_mut().for_each(|v| *v.get_mut() = 0);
         self.frame_ready = true;
     }
@@ -116,6 +120,24 @@ impl CpuTwin {
         cpu::query(&bindings, &mut self.partials);
         cpu::query_reduce(&params, &self.jobs, &self.partials, &mut self.accums);
         Ok(&self.accums)
+    }
+
+    /// `query.wgsl`'s `is_confirmed` of cell `(gx, gy, gd)` on the uploaded frame with `options`:
+    /// the cell-by-cell verdict, which every verdict of the memo (runs included) must equal.
+    pub fn is_confirmed(&self, options: &QueryOptions, gx: u32, gy: u32, gd: u32) -> bool {
+        let params = self.plan.query_params(options, 0, 0);
+        let bindings = cpu::QueryBindings {
+            params: &params,
+            boundaries: &self.plan.boundaries,
+            secondaries: &self.secondaries,
+            rays: &self.rays,
+            visible: &self.visible,
+            evidence_depth: &self.evidence_depth,
+            observed: &self.observed,
+            points: &[],
+            verdicts: &self.verdicts,
+        };
+        bindings.is_confirmed(gx, gy, gd)
     }
 
     pub fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, GpuError> {

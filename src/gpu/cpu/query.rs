@@ -116,86 +116,103 @@ impl QueryBindings<'_> {
         w.cmpge(xyz(params.ws_min)).all() && w.cmple(xyz(params.ws_max)).all()
     }
 
-    fn is_confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
-        let params = self.params;
-        if params.principal_only != 0 {
-            return true;
+    fn beyond(&self, v: f32, zmin: f32, zmax: f32) -> bool {
+        if self.params.confirmation == CONFIRMATION_CONSERVATIVE { v > zmax } else { v >= zmin }
+    }
+
+    fn footprint_clears(&self, s: usize, rect: [u32; 4], zmin: f32, zmax: f32) -> bool {
+        let sec = &self.secondaries.cameras[s];
+        let size = [rect[2] - rect[0] + 1, rect[3] - rect[1] + 1];
+        let k = size[0].min(size[1]).ilog2().min(sec.levels);
+        let side = 1 << k;
+        let base = sec.level_offset(k);
+        let last = [rect[2] + 1 - side, rect[3] + 1 - side];
+        let mut clears = true;
+        let mut y = rect[1];
+        while y <= rect[3] && clears {
+            let row = base + y.min(last[1]) * sec.width;
+            let mut x = rect[0];
+            while x <= rect[2] && clears {
+                clears = self.beyond(self.evidence_depth[(row + x.min(last[0])) as usize], zmin, zmax);
+                x += side;
+            }
+            y += side;
         }
-        let near_t = self.near(gd);
-        let far_t = self.far(gd);
+        clears
+    }
+
+    #[expect(clippy::too_many_arguments, reason = "the shader function's parameters, one by one")]
+    fn camera_clears(&self, s: usize, gx: u32, gy: u32, near_t: f32, far_t: f32, margin: f32, pad: f32) -> bool {
+        let params = self.params;
+        let sec = self.secondaries.cameras[s];
         let cw = params.principal.width + 1;
-        let pixel = gy * params.principal.width + gx;
-        for s in 0..params.secondary_count as usize {
-            if (params.disabled_secondaries & (1 << s)) != 0 {
-                continue;
-            }
-            let sec = self.secondaries.cameras[s];
-            let vis = self.visible[(sec.visible_offset + pixel) as usize];
-            let margin = VISIBLE_MARGIN * far_t;
-            if !(near_t >= vis[0] - margin && far_t <= vis[1] + margin) {
-                continue;
-            }
-            let base = sec.corner_offset + gy * cw + gx;
-            let b = xyz(sec.origin);
-            let (mut umin, mut umax) = (f32::INFINITY, f32::NEG_INFINITY);
-            let (mut vmin, mut vmax) = (f32::INFINITY, f32::NEG_INFINITY);
-            let (mut zmin, mut zmax) = (f32::INFINITY, f32::NEG_INFINITY);
-            let mut seen = true;
-            for n in 0..8u32 {
-                let a = xyz(self.rays[(base + (n & 1) + ((n >> 1) & 1) * cw) as usize]);
-                let t = if n >= 4 { far_t } else { near_t };
-                let z = t * a.z + b.z;
-                if !(z > MIN_DEPTH_K) {
-                    seen = false;
-                    break;
-                }
-                let u = (t * a.x + b.x) / z;
-                let v = (t * a.y + b.y) / z;
-                umin = umin.min(u);
-                umax = umax.max(u);
-                vmin = vmin.min(v);
-                vmax = vmax.max(v);
-                zmin = zmin.min(z);
-                zmax = zmax.max(z);
-            }
-            if !seen {
-                continue;
-            }
-            let w = sec.width as f32 - 0.5;
-            let h = sec.height as f32 - 0.5;
-            if !(umin >= -0.5
-                && vmin >= -0.5
-                && umin < w
-                && vmin < h
-                && umax >= -0.5
-                && vmax >= -0.5
-                && umax < w
-                && vmax < h)
-            {
-                continue;
-            }
-            let x0 = (umin + 0.5).floor() as u32;
-            let x1 = (umax + 0.5).floor() as u32;
-            let y0 = (vmin + 0.5).floor() as u32;
-            let y1 = (vmax + 0.5).floor() as u32;
-            let mut clears = true;
-            let mut y = y0;
-            while y <= y1 && clears {
-                for x in x0..=x1 {
-                    let d = self.evidence_depth[(sec.free_offset + y * sec.width + x) as usize];
-                    let beyond = if params.confirmation == CONFIRMATION_CONSERVATIVE { d > zmax } else { d >= zmin };
-                    if !beyond {
-                        clears = false;
-                        break;
-                    }
-                }
-                y += 1;
-            }
-            if clears {
+        let vis = self.visible[(sec.visible_offset + gy * params.principal.width + gx) as usize];
+        if !(near_t >= vis[0] - margin && far_t <= vis[1] + margin) {
+            return false;
+        }
+        let base = sec.corner_offset + gy * cw + gx;
+        let b = xyz(sec.origin);
+        let (mut umin, mut umax) = (f32::INFINITY, f32::NEG_INFINITY);
+        let (mut vmin, mut vmax) = (f32::INFINITY, f32::NEG_INFINITY);
+        let (mut zmin, mut zmax) = (f32::INFINITY, f32::NEG_INFINITY);
+        for n in 0..8u32 {
+            let a = xyz(self.rays[(base + (n & 1) + ((n >> 1) & 1) * cw) as usize]);
+            let t = if n >= 4 { far_t } else { near_t };
+            let z = t * a.z + b.z;
+            if !(z > MIN_DEPTH_K) {
                 return false;
             }
+            let u = (t * a.x + b.x) / z;
+            let v = (t * a.y + b.y) / z;
+            umin = umin.min(u);
+            umax = umax.max(u);
+            vmin = vmin.min(v);
+            vmax = vmax.max(v);
+            zmin = zmin.min(z);
+            zmax = zmax.max(z);
         }
-        true
+        umin -= pad;
+        vmin -= pad;
+        umax += pad;
+        vmax += pad;
+        let w = sec.width as f32 - 0.5;
+        let h = sec.height as f32 - 0.5;
+        if !(umin >= -0.5
+            && vmin >= -0.5
+            && umin < w
+            && vmin < h
+            && umax >= -0.5
+            && vmax >= -0.5
+            && umax < w
+            && vmax < h)
+        {
+            return false;
+        }
+        let rect = [
+            (umin + 0.5).floor() as u32,
+            (vmin + 0.5).floor() as u32,
+            (umax + 0.5).floor() as u32,
+            (vmax + 0.5).floor() as u32,
+        ];
+        self.footprint_clears(s, rect, zmin, zmax)
+    }
+
+    fn some_camera_clears(&self, gx: u32, gy: u32, near_t: f32, far_t: f32, margin: f32, pad: f32) -> bool {
+        let mut cleared = false;
+        let mut s = 0;
+        while s < self.params.secondary_count as usize && !cleared {
+            cleared = (self.params.disabled_secondaries & (1 << s)) == 0
+                && self.camera_clears(s, gx, gy, near_t, far_t, margin, pad);
+            s += 1;
+        }
+        cleared
+    }
+
+    /// Whether gray cell `(gx, gy, gd)` is an obstacle, cell by cell without the memo: what
+    /// every verdict of the memo (those of runs included) must equal.
+    pub fn is_confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
+        self.params.principal_only != 0
+            || !self.some_camera_clears(gx, gy, self.near(gd), self.far(gd), VISIBLE_MARGIN * self.far(gd), 0.0)
     }
 
     fn memoized(&self) -> bool {
@@ -209,19 +226,60 @@ impl QueryBindings<'_> {
         (pixel * self.params.cells.div_ceil(MEMO_CELLS_PER_WORD) + gd / MEMO_CELLS_PER_WORD) as usize
     }
 
-    fn confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
-        if !self.memoized() {
-            return self.is_confirmed(gx, gy, gd);
+    fn confirmed(&self, gx: u32, gy: u32, gd: u32, to: u32) -> bool {
+        if self.params.principal_only != 0 {
+            return true;
         }
-        let w = self.memo_word(gy * self.params.principal.width + gx, gd);
+        let memo = self.memoized();
+        let pixel = gy * self.params.principal.width + gx;
+        let w = self.memo_word(pixel, gd);
         let shift = 2 * (gd % MEMO_CELLS_PER_WORD);
-        let state = (self.verdicts[w].load(Ordering::Relaxed) >> shift) & 3;
-        if state != 0 {
-            return state == MEMO_CONFIRMED;
+        if memo {
+            let state = (self.verdicts[w].load(Ordering::Relaxed) >> shift) & 3;
+            if state != 0 {
+                return state == MEMO_CONFIRMED;
+            }
         }
-        let c = self.is_confirmed(gx, gy, gd);
-        self.verdicts[w].fetch_or((if c { MEMO_CONFIRMED } else { MEMO_CLEARED }) << shift, Ordering::Relaxed);
+        let up = to > gd;
+        let first = if up { gd + 1 } else { gd.wrapping_sub(1) };
+        let (mut lo, mut hi, mut end) = (gd, gd, to);
+        let (mut cell, mut c, mut judging) = (true, false, true);
+        while judging {
+            let pad = if cell { 0.0 } else { RUN_PAD_PX };
+            let cleared =
+                self.some_camera_clears(gx, gy, self.near(lo), self.far(hi), VISIBLE_MARGIN * self.far(lo), pad);
+            if cell {
+                c = !cleared;
+                if memo {
+                    self.verdicts[w]
+                        .fetch_or((if c { MEMO_CONFIRMED } else { MEMO_CLEARED }) << shift, Ordering::Relaxed);
+                }
+                cell = false;
+                judging = memo && cleared && to != gd;
+            } else if cleared {
+                self.mark_cleared(pixel, lo, hi);
+                judging = false;
+            } else if up {
+                end = first + (end - first) / 2;
+            } else {
+                end = first - (first - end) / 2;
+            }
+            judging = judging && end != first;
+            lo = first.min(end);
+            hi = first.max(end);
+        }
         c
+    }
+
+    fn mark_cleared(&self, pixel: u32, lo: u32, hi: u32) {
+        let mut c = lo;
+        while c <= hi {
+            let field = c % MEMO_CELLS_PER_WORD;
+            let n = (hi - c + 1).min(MEMO_CELLS_PER_WORD - field);
+            let fields = if n == MEMO_CELLS_PER_WORD { u32::MAX } else { (1 << (2 * n)) - 1 };
+            self.verdicts[self.memo_word(pixel, c)].fetch_or((fields << (2 * field)) & 0x5555_5555, Ordering::Relaxed);
+            c += n;
+        }
     }
 
     fn next_open_up(&self, pixel: u32, g: u32, to: u32) -> u32 {
@@ -268,9 +326,9 @@ impl QueryBindings<'_> {
     }
 
     #[expect(clippy::too_many_arguments, reason = "the shader function's parameters, one by one")]
-    fn candidate(&self, ray: ColumnRay, a: f32, b: f32, g: u32, surface: u32, gx: u32, gy: u32) -> Found {
+    fn candidate(&self, ray: ColumnRay, a: f32, b: f32, g: u32, to: u32, surface: u32, gx: u32, gy: u32) -> Found {
         let t = clamp(ray.t_star, self.near(g).max(a), self.far(g).min(b));
-        let obstacle = self.in_workspace(ray.u * t) && (surface == g || self.confirmed(gx, gy, g));
+        let obstacle = self.in_workspace(ray.u * t) && (surface == g || self.confirmed(gx, gy, g, to));
         Found { found: obstacle, t }
     }
 
@@ -305,7 +363,7 @@ impl QueryBindings<'_> {
                 g = self.next_open_up(pixel, g, g_hi);
             }
             if g <= g_hi {
-                up = self.candidate(ray, a, b, g, surface, gx, gy);
+                up = self.candidate(ray, a, b, g, g_hi, surface, gx, gy);
             }
             g += 1;
         }
@@ -327,7 +385,7 @@ impl QueryBindings<'_> {
             }
             walking = g != NO_CELL && ray.t_star - self.far(g).min(b) < limit_down;
             if walking {
-                down = self.candidate(ray, a, b, g, surface, gx, gy);
+                down = self.candidate(ray, a, b, g, g_lo, surface, gx, gy);
                 walking = !down.found && g > g_lo;
             }
         }

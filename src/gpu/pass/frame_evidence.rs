@@ -15,7 +15,7 @@ pub struct FrameEvidencePass {
     bind: wgpu::BindGroup,
     groups: (u32, u32),
     /// Principal `occupied_from`, then each secondary's `free_until`, at [`Plan::cameras`]'s
-    /// offsets (metres).
+    /// offsets (metres); after them the secondaries' square minima ([`Plan::minima`]).
     pub evidence_depth: wgpu::Buffer,
     /// Principal `observed` (1 or 0).
     pub observed: wgpu::Buffer,
@@ -29,7 +29,10 @@ impl FrameEvidencePass {
         let depth_in = buffer(device, "depth images", frame_size, STORAGE);
         let robot_size = check_binding(limits, "the frame's robot entry and exit depths", 2 * frame_size)?;
         let robot_in = buffer(device, "robot depth images", robot_size, STORAGE);
-        let evidence_depth = buffer(device, "evidence depth", frame_size, STORAGE);
+        // The images' evidence, then the secondaries' square minima (`free_minima.wgsl`).
+        let evidence_size =
+            check_binding(limits, "the frame's evidence and square minima", plan.evidence_words as u64 * 4)?;
+        let evidence_depth = buffer(device, "evidence depth", evidence_size, STORAGE);
         let observed = buffer(device, "principal observed", plan.pixels() as u64 * 4, STORAGE);
         let bind = pipeline.bind(
             device,

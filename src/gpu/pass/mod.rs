@@ -1,14 +1,17 @@
 //! The GPU path's host code, one type per WGSL pass: each owns its pipeline, the buffers it
 //! writes, and its bind group (made by binding name, [`super::bindings`]), and records itself into
-//! an encoder. Data flows one way, as on the CPU: map build → frame evidence → query → reduce.
+//! an encoder. Data flows one way, as on the CPU: map build → frame evidence → free minima → query →
+//! reduce.
 
 pub mod frame_evidence;
+pub mod free_minima;
 pub mod map_build;
 pub mod query;
 pub mod query_reduce;
 pub mod robot_body;
 
 pub use frame_evidence::FrameEvidencePass;
+pub use free_minima::FreeMinimaPass;
 pub use map_build::MapBuildPass;
 pub use query::QueryPass;
 pub use query_reduce::QueryReducePass;
