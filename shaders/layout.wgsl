@@ -51,27 +51,27 @@ struct Secondary {
     level_offset: array<vec4<u32>, 4>,
 }
 
-// One secondary camera's part of level k of the square minima: pixels first_pixel .. of the
-// level's dispatch, each the minimum of 4 values of level k - 1 (at src_offset) half = 2^(k-1)
-// apart, written at dst_offset; width x height pixels at every level.
+// One secondary camera's part of level k of the square minima: each pixel the minimum of 4
+// values of level k - 1 (at src_offset) half = 2^(k-1) apart, written at dst_offset; width x
+// height pixels at every level, width 0 for a camera without this level.
 struct MinimaCamera {
     src_offset: u32,
     dst_offset: u32,
     width: u32,
     height: u32,
     half: u32,
-    first_pixel: u32,
     pad0: u32,
     pad1: u32,
+    pad2: u32,
 }
 
 // One level of every secondary camera's square minima (storage: a buffer per level).
 struct MinimaLevel {
     cameras: array<MinimaCamera, MAX_SECONDARIES>,
     camera_count: u32,
-    pixels: u32,
     pad0: u32,
     pad1: u32,
+    pad2: u32,
 }
 
 // One camera's slice of the frame buffers (global pixel index space) and its depth noise

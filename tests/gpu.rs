@@ -171,8 +171,8 @@ fn struct_layouts_match_naga() {
             level_offset
         }
     );
-    check_layout!(module, MinimaCamera { src_offset, dst_offset, width, height, half, first_pixel, pad0, pad1 });
-    check_layout!(module, MinimaLevel { cameras, camera_count, pixels, pad0, pad1 });
+    check_layout!(module, MinimaCamera { src_offset, dst_offset, width, height, half, pad0, pad1, pad2 });
+    check_layout!(module, MinimaLevel { cameras, camera_count, pad0, pad1, pad2 });
     check_layout!(
         module,
         EvidenceCamera { pixel_offset, pixel_count, depth_scale, has_robot, noise_a, noise_b, noise_k, width }

@@ -60,6 +60,8 @@ pub const BODY_MAX_HITS: u32 = 16;
 /// `2^-24` relative (about `1e-4` px in a 1000 px image); this is a hundred times that, and only
 /// makes a run's test stricter.
 pub const RUN_PAD_PX: f32 = 0.01;
+/// Side of the square minima pass's workgroups (pixels); `MINIMA_TILE²` invocations.
+pub const MINIMA_TILE: u32 = 8;
 /// Most levels of square minima a secondary camera gets (squares up to 32 px a side): a
 /// footprint test reads at most 4 squares when its rectangle's short side is within 64 px, and
 /// each level costs a copy of the image in memory.
@@ -104,6 +106,7 @@ const CONSTANTS: &[(&str, Value)] = &[
     ("BODY_TILE", Value::U32(BODY_TILE)),
     ("BODY_MAX_HITS", Value::U32(BODY_MAX_HITS)),
     ("RUN_PAD_PX", Value::F32(RUN_PAD_PX)),
+    ("MINIMA_TILE", Value::U32(MINIMA_TILE)),
 ];
 
 /// The shared structs, after the prelude in every pass.
@@ -211,9 +214,9 @@ pub struct MinimaCamera {
     pub width: u32,
     pub height: u32,
     pub half: u32,
-    pub first_pixel: u32,
     pub pad0: u32,
     pub pad1: u32,
+    pub pad2: u32,
 }
 
 /// One level of every secondary camera's square minima.
@@ -222,9 +225,9 @@ pub struct MinimaCamera {
 pub struct MinimaLevel {
     pub cameras: [MinimaCamera; MAX_SECONDARIES],
     pub camera_count: u32,
-    pub pixels: u32,
     pub pad0: u32,
     pub pad1: u32,
+    pub pad2: u32,
 }
 
 /// WGSL `QuerySecondaries`: every secondary camera of the rig, unused entries zero.

@@ -507,7 +507,6 @@ fn free_minima_levels(secondaries: &mut [Secondary], start: u32) -> (Vec<MinimaL
     for k in 1..=secondaries.iter().map(|s| s.levels).max().unwrap_or(0) {
         let mut level = MinimaLevel { camera_count: secondaries.len() as u32, ..Default::default() };
         for (c, s) in secondaries.iter_mut().enumerate() {
-            level.cameras[c].first_pixel = level.pixels;
             if k > s.levels {
                 continue;
             }
@@ -517,12 +516,10 @@ fn free_minima_levels(secondaries: &mut [Secondary], start: u32) -> (Vec<MinimaL
                 width: s.width,
                 height: s.height,
                 half: 1 << (k - 1),
-                first_pixel: level.pixels,
                 ..Default::default()
             };
             s.level_offset[k as usize / 4][k as usize % 4] = at;
             at += s.width * s.height;
-            level.pixels += s.width * s.height;
         }
         levels.push(level);
     }

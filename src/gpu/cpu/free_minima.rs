@@ -5,23 +5,17 @@ use crate::gpu::layout::MinimaLevel;
 
 /// Entry point `free_minima` over all of its invocations.
 pub fn free_minima(level: &MinimaLevel, evidence_depth: &mut [f32]) {
-    for g in 0..level.pixels {
-        let mut k = 0;
-        for c in 1..level.camera_count as usize {
-            if g >= level.cameras[c].first_pixel {
-                k = c;
+    for camera in &level.cameras[..level.camera_count as usize] {
+        for y in 0..camera.height {
+            for x in 0..camera.width {
+                let x2 = (x + camera.half).min(camera.width - 1);
+                let r0 = camera.src_offset + y * camera.width;
+                let r1 = camera.src_offset + (y + camera.half).min(camera.height - 1) * camera.width;
+                let e = |at: u32| evidence_depth[at as usize];
+                let a = e(r0 + x).min(e(r0 + x2));
+                let b = e(r1 + x).min(e(r1 + x2));
+                evidence_depth[(camera.dst_offset + y * camera.width + x) as usize] = a.min(b);
             }
         }
-        let camera = level.cameras[k];
-        let i = g - camera.first_pixel;
-        let x = i % camera.width;
-        let y = i / camera.width;
-        let x2 = (x + camera.half).min(camera.width - 1);
-        let r0 = camera.src_offset + y * camera.width;
-        let r1 = camera.src_offset + (y + camera.half).min(camera.height - 1) * camera.width;
-        let e = |at: u32| evidence_depth[at as usize];
-        let a = e(r0 + x).min(e(r0 + x2));
-        let b = e(r1 + x).min(e(r1 + x2));
-        evidence_depth[(camera.dst_offset + i) as usize] = a.min(b);
     }
 }

@@ -3,15 +3,15 @@
 
 use super::super::bindings::FREE_MINIMA_ENTRY;
 use super::super::error::GpuError;
-use super::super::layout::{MinimaLevel, WG_LINEAR};
+use super::super::layout::{MINIMA_TILE, MinimaCamera, MinimaLevel};
 use super::super::plan::Plan;
-use super::{ComputePipeline, FrameEvidencePass, STORAGE, buffer, dispatch_grid};
+use super::{ComputePipeline, FrameEvidencePass, STORAGE, buffer};
 
 pub struct FreeMinimaPass {
     pipeline: ComputePipeline,
     /// Per level: its parameters (written once: they depend on the rig only), its bind group and
     /// its workgroups.
-    levels: Vec<(wgpu::Buffer, wgpu::BindGroup, (u32, u32))>,
+    levels: Vec<(wgpu::Buffer, wgpu::BindGroup, [u32; 3])>,
 }
 
 impl FreeMinimaPass {
@@ -28,7 +28,18 @@ impl FreeMinimaPass {
             let params = buffer(device, "minima level", size_of::<MinimaLevel>() as u64, STORAGE);
             queue.write_buffer(&params, 0, bytemuck::bytes_of(level));
             let bind = pipeline.bind(device, &[("level", &params), ("evidence_depth", &evidence.evidence_depth)]);
-            let groups = dispatch_grid(level.pixels.div_ceil(WG_LINEAR), limits)?;
+            // Workgroups over the widest and tallest camera, one layer a camera.
+            let cameras = &level.cameras[..level.camera_count as usize];
+            let side = |f: fn(&MinimaCamera) -> u32| cameras.iter().map(f).max().unwrap_or(0).div_ceil(MINIMA_TILE);
+            let groups = [side(|c| c.width), side(|c| c.height), level.camera_count];
+            let max = limits.max_compute_workgroups_per_dimension;
+            if let Some(&needed) = groups.iter().find(|&&g| g > max) {
+                return Err(GpuError::Limit {
+                    what: "workgroups per dimension",
+                    needed: needed as u64,
+                    limit: max as u64,
+                });
+            }
             levels.push((params, bind, groups));
         }
         Ok(FreeMinimaPass { pipeline, levels })
@@ -37,7 +48,7 @@ impl FreeMinimaPass {
     /// Records every level in order: each reads the one before (a pass each, so wgpu orders them).
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder) {
         for (_, bind, groups) in &self.levels {
-            self.pipeline.record(encoder, bind, *groups);
+            self.pipeline.record_3d(encoder, bind, *groups);
         }
     }
 }

@@ -71,11 +71,16 @@ impl ComputePipeline {
 
     /// Records one dispatch of `groups` workgroups (see [`dispatch_grid`]).
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder, bind: &wgpu::BindGroup, groups: (u32, u32)) {
+        self.record_3d(encoder, bind, [groups.0, groups.1, 1]);
+    }
+
+    /// Records one dispatch of `x × y × z` workgroups.
+    pub fn record_3d(&self, encoder: &mut wgpu::CommandEncoder, bind: &wgpu::BindGroup, [x, y, z]: [u32; 3]) {
         let mut pass = encoder
             .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.entry.name), timestamp_writes: None });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind, &[]);
-        pass.dispatch_workgroups(groups.0, groups.1, 1);
+        pass.dispatch_workgroups(x, y, z);
     }
 }
 
