@@ -10,7 +10,7 @@ use crate::query::{ControlPoint, PointResult, QueryOptions};
 
 use super::cpu;
 use super::error::GpuError;
-use super::layout::{Accum, PointJob, QuerySecondaries, memo_words};
+use super::layout::{Accum, PointJob, QueryParams, QuerySecondaries, memo_words};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
 #[derive(Debug)]
@@ -102,23 +102,15 @@ impl CpuTwin {
         }
         let job_count = self.plan.prepare_points(points, options.mode, &mut self.jobs, &mut self.prepared);
         let params = self.plan.query_params(options, job_count, points.len() as u32);
-        self.partials.clear();
-        self.partials.resize(job_count as usize, Accum::POISON);
+        // Out of `self` while the bindings borrow it.
+        let mut partials = std::mem::take(&mut self.partials);
+        partials.clear();
+        partials.resize(job_count as usize, Accum::POISON);
+        cpu::query(&self.bindings(&params, &self.jobs), &mut partials);
         self.accums.clear();
         self.accums.resize(points.len(), Accum::POISON);
-        let bindings = cpu::QueryBindings {
-            params: &params,
-            boundaries: &self.plan.boundaries,
-            secondaries: &self.secondaries,
-            rays: &self.rays,
-            visible: &self.visible,
-            evidence_depth: &self.evidence_depth,
-            observed: &self.observed,
-            points: &self.jobs,
-            verdicts: &self.verdicts,
-        };
-        cpu::query(&bindings, &mut self.partials);
-        cpu::query_reduce(&params, &self.jobs, &self.partials, &mut self.accums);
+        cpu::query_reduce(&params, &self.jobs, &partials, &mut self.accums);
+        self.partials = partials;
         Ok(&self.accums)
     }
 
@@ -126,18 +118,22 @@ impl CpuTwin {
     /// the cell-by-cell verdict, which every verdict of the memo (runs included) must equal.
     pub fn is_confirmed(&self, options: &QueryOptions, gx: u32, gy: u32, gd: u32) -> bool {
         let params = self.plan.query_params(options, 0, 0);
-        let bindings = cpu::QueryBindings {
-            params: &params,
+        self.bindings(&params, &[]).is_confirmed(gx, gy, gd)
+    }
+
+    /// The buffers `query.wgsl` binds, for a cycle with `params` and `points`.
+    fn bindings<'a>(&'a self, params: &'a QueryParams, points: &'a [PointJob]) -> cpu::QueryBindings<'a> {
+        cpu::QueryBindings {
+            params,
             boundaries: &self.plan.boundaries,
             secondaries: &self.secondaries,
             rays: &self.rays,
             visible: &self.visible,
             evidence_depth: &self.evidence_depth,
             observed: &self.observed,
-            points: &[],
+            points,
             verdicts: &self.verdicts,
-        };
-        bindings.is_confirmed(gx, gy, gd)
+        }
     }
 
     pub fn evaluate(&mut self, points: &[ControlPoint], options: &QueryOptions) -> Result<Vec<PointResult>, GpuError> {
