@@ -86,7 +86,15 @@ impl Target {
             Backend::Cpu => Choice { target: Target::Cpu, reason: "backend cpu (asked for)".into() },
             Backend::Gpu => {
                 let target = gpu(AdapterPreference::PreferHardware)?;
-                Choice { reason: format!("backend {} (asked for)", target.describe()), target }
+                let reason = match &target {
+                    Target::Gpu(d) if d.is_software() => format!(
+                        "backend {} (asked for; a software adapter: slower than the CPU path, and its driver \
+                         ends an invocation's loops after 65,535 iterations, README \"What the distance guarantees\")",
+                        target.describe()
+                    ),
+                    _ => format!("backend {} (asked for)", target.describe()),
+                };
+                Choice { reason, target }
             }
             Backend::Auto => match gpu(AdapterPreference::HardwareOnly) {
                 Ok(target) => Choice { reason: format!("backend auto: {}", target.describe()), target },

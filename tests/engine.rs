@@ -40,7 +40,10 @@ fn auto_uses_a_hardware_gpu_and_says_why_it_skips_a_software_one() {
     }
     let gpu = Target::choose(Backend::Gpu).expect("lavapipe is installed for the tests");
     assert!(matches!(gpu.target, Target::Gpu(_)), "{}", gpu.reason);
-    assert_eq!(gpu.reason, format!("backend {} (asked for)", gpu.target.describe()));
+    assert!(gpu.reason.starts_with(&format!("backend {} (asked for", gpu.target.describe())), "{}", gpu.reason);
+    // A software adapter is taken when asked for, with its limits named.
+    let software = matches!(&gpu.target, Target::Gpu(d) if d.is_software());
+    assert_eq!(gpu.reason.contains("software adapter"), software, "{}", gpu.reason);
 }
 
 #[test]
