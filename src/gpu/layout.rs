@@ -55,7 +55,7 @@ pub const CONFIRMATION_PRINTED: u32 = 1;
 pub const BODY_TILE: u32 = 16;
 /// Hits a pixel keeps in the robot body pass; with more, its exit is its entry (safe).
 pub const BODY_MAX_HITS: u32 = 16;
-/// Growth of a run's footprint box (pixels) in `query.wgsl`'s `run_cleared`: a cell's projected
+/// Growth of a run's footprint box (pixels) in `query.wgsl`'s `confirmed`: a cell's projected
 /// corner, computed in f32 like the run's, strays from the run's box by a few roundings of
 /// `2^-24` relative (about `1e-4` px in a 1000 px image); this is a hundred times that, and only
 /// makes a run's test stricter.

@@ -562,3 +562,38 @@ fn query_constants(
         ..Default::default()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Secondaries of `width × height` whose images start at `start`, one after another.
+    fn secondaries(n: u32, (width, height): (u32, u32), start: u32) -> Vec<Secondary> {
+        let at = |s: u32| start + s * width * height;
+        (0..n).map(|s| Secondary { width, height, free_offset: at(s), ..Default::default() }).collect()
+    }
+
+    /// Every level of every camera lies after the images, one after another, and the buffer
+    /// stays within the budget: a rig too large for five levels gets fewer, the same for each.
+    #[test]
+    fn minima_levels_follow_the_images_and_fit_the_budget() {
+        for (n, size, want) in [(1, (640, 480), 5), (3, (97, 33), 5), (7, (1280, 720), 4), (7, (4096, 4096), 0)] {
+            let images = (n + 1) * size.0 * size.1;
+            let mut cams = secondaries(n, size, size.0 * size.1);
+            let (levels, words) = free_minima_levels(&mut cams, images);
+            assert!(u64::from(words) * 4 <= MINIMA_BUDGET_BYTES || want == 0, "{n} x {size:?}");
+            let top = want.min(size.0.min(size.1).ilog2());
+            assert_eq!(levels.len() as u32, top, "{n} x {size:?}");
+            let mut next = images;
+            for k in 1..=top {
+                for c in &cams {
+                    assert_eq!(c.levels, top);
+                    assert_eq!(c.level_offset(k), next, "{n} x {size:?}: level {k}");
+                    next += c.width * c.height;
+                }
+            }
+            assert_eq!(words, next);
+            assert!(cams.iter().all(|c| c.level_offset(0) == c.free_offset));
+        }
+    }
+}

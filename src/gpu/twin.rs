@@ -114,8 +114,9 @@ impl CpuTwin {
         Ok(&self.accums)
     }
 
-    /// `query.wgsl`'s `is_confirmed` of cell `(gx, gy, gd)` on the uploaded frame with `options`:
-    /// the cell-by-cell verdict, which every verdict of the memo (runs included) must equal.
+    /// Whether cell `(gx, gy, gd)` is confirmed on the uploaded frame with `options` by its own
+    /// test alone (`query.wgsl`'s `confirmed` without the memo and without runs): the verdict
+    /// every verdict of the memo, runs included, must equal.
     pub fn is_confirmed(&self, options: &QueryOptions, gx: u32, gy: u32, gd: u32) -> bool {
         let params = self.plan.query_params(options, 0, 0);
         self.bindings(&params, &[]).is_confirmed(gx, gy, gd)

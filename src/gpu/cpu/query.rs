@@ -208,8 +208,9 @@ impl QueryBindings<'_> {
         cleared
     }
 
-    /// Whether gray cell `(gx, gy, gd)` is an obstacle, cell by cell without the memo: what
-    /// every verdict of the memo (those of runs included) must equal.
+    /// Whether gray cell `(gx, gy, gd)` is an obstacle by its own test: the first step of
+    /// [`QueryBindings::confirmed`], without the memo and without runs (tests check the memo
+    /// against it; the shader has no function of its own for it).
     pub fn is_confirmed(&self, gx: u32, gy: u32, gd: u32) -> bool {
         self.params.principal_only != 0
             || !self.some_camera_clears(gx, gy, self.near(gd), self.far(gd), VISIBLE_MARGIN * self.far(gd), 0.0)
