@@ -129,12 +129,11 @@ pub struct EvidenceBuffers {
     cameras: Vec<CameraBuffers>,
 }
 
-/// One camera's share of [`EvidenceBuffers`]: the hole rule's scratch and output, zeros for a
-/// missing robot image, and the [`CameraEvidence`] an evidence gave back.
+/// One camera's share of [`EvidenceBuffers`]: the hole rule's scratch (its filled pixels too),
+/// zeros for a missing robot image, and the [`CameraEvidence`] an evidence gave back.
 #[derive(Debug, Default)]
 struct CameraBuffers {
     scratch: HoleScratch,
-    fill: Vec<Fill>,
     zeros: Vec<f32>,
     out: CameraEvidence,
 }
@@ -156,6 +155,7 @@ struct CameraEvidence {
 fn camera_evidence(
     rig: &Rig,
     frame: &Frame,
+    rule: &HoleRule,
     k: usize,
     shadow: RobotShadow,
     buffers: &mut CameraBuffers,
@@ -164,7 +164,7 @@ fn camera_evidence(
     let noise = rig.noise_of(k);
     let n = camera.depth.metres.len();
     let principal = k == 0;
-    let CameraBuffers { fill, zeros, out, .. } = buffers;
+    let CameraBuffers { scratch, zeros, out } = buffers;
     // Every element is written below: the resizes only set the lengths (and zero what is new).
     let mut out = std::mem::take(out);
     out.kinds.resize(n, PixelKind::Invalid);
@@ -178,30 +178,46 @@ fn camera_evidence(
     let exit = camera.robot_exit.as_ref().map_or(zeros.as_slice(), |r| r.metres.as_slice());
     let tolerance = &rig.robot_tolerance;
     // Every slice `n` long, so that the loop's indexing needs no checks.
-    let (metres, fill, robot, exit) = (&camera.depth.metres[..n], &fill[..n], &robot[..n], &exit[..n]);
+    let (metres, robot, exit) = (&camera.depth.metres[..n], &robot[..n], &exit[..n]);
     let (kinds, depth) = (&mut out.kinds[..n], &mut out.depth[..n]);
-    for i in 0..n {
-        let (m, r, e) = (metres[i], robot[i], exit[i]);
-        // A hole filled with the robot reads as the robot's depth; one filled with free depth
-        // stays invalid, free up to that depth.
-        let (m, free) = match fill[i] {
-            Fill::None => (m, 0.0),
-            Fill::Free(free) => (m, free),
-            Fill::Robot => (r, 0.0),
-        };
+    // One pixel: its kind, and the depth that `depth` holds for it; an invalid pixel is free up
+    // to `free` (its hole's fill, else nothing).
+    let classify = |i: usize, m: f32, r: f32, free: f32| {
         let kind = pixel_kind(m, r, tolerance);
-        kinds[i] = kind;
-        depth[i] = match kind {
+        let d = match kind {
             PixelKind::Invalid => free,
             PixelKind::Surface => noise.free_depth(m),
             // Principal, case iv: free up to the robot, the robot's own extent, then gray; a
-            // secondary shows no obstacle up to where the robot ends.
-            PixelKind::Robot => shadow.robot_end(r, e, principal),
+            // secondary shows no obstacle up to where the robot ends. The exit image is read
+            // only here: most pixels are not the robot's.
+            PixelKind::Robot => shadow.robot_end(r, exit[i], principal),
         };
+        (kind, d)
+    };
+    let (seen, robot_depth) = (&mut out.seen, &mut out.robot_depth);
+    let mut write = |i: usize, (kind, d): (PixelKind, f32), r: f32| {
+        kinds[i] = kind;
+        depth[i] = d;
         if principal {
-            out.seen[i] = kind == PixelKind::Surface;
-            out.robot_depth[i] = if kind == PixelKind::Robot { r } else { 0.0 };
+            seen[i] = kind == PixelKind::Surface;
+            robot_depth[i] = if kind == PixelKind::Robot { r } else { 0.0 };
         }
+    };
+    for i in 0..n {
+        let (m, r) = (metres[i], robot[i]);
+        write(i, classify(i, m, r, 0.0), r);
+    }
+    // The hole rule's pixels, few: one filled with the robot reads as the robot's depth, one
+    // filled with free depth stays invalid, free up to that depth.
+    let robot_image = camera.robot.as_ref().map(|r| r.metres.as_slice());
+    for &(i, fill) in rule.fill_sparse(k, metres, robot_image, scratch) {
+        let (i, r) = (i as usize, robot[i as usize]);
+        let (m, free) = match fill {
+            Fill::None => (metres[i], 0.0),
+            Fill::Free(free) => (metres[i], free),
+            Fill::Robot => (r, 0.0),
+        };
+        write(i, classify(i, m, r, free), r);
     }
     // The silhouette ring: the robot's edge just outside its model's outline is the robot, with
     // nothing assumed behind its measured surface. Its candidates lie next to the robot image's
@@ -288,10 +304,7 @@ impl Evidence {
         let rule = HoleRule::new(rig);
         buffers.cameras.resize_with(frame.cameras.len(), CameraBuffers::default);
         let rule = &rule;
-        let camera = move |k: usize, b: &mut CameraBuffers| {
-            camera_fill_into(rule, frame, k, &mut b.scratch, &mut b.fill);
-            camera_evidence(rig, frame, k, shadow, b)
-        };
+        let camera = move |k: usize, b: &mut CameraBuffers| camera_evidence(rig, frame, rule, k, shadow, b);
         // The cameras' pixels are independent: each camera on its own thread (BENCHMARKS.md,
         // sixth session).
         let per_camera: Vec<CameraEvidence> = std::thread::scope(|s| {

@@ -113,8 +113,23 @@ impl HoleRule {
         scratch: &mut HoleScratch,
         fill: &mut Vec<Fill>,
     ) {
+        hole_fill_into(&self.input(k, depth, robot), scratch, fill);
+    }
+
+    /// [`hole_fill_sparse`] of camera `k`'s `depth` and `robot` images (metres).
+    pub fn fill_sparse<'s>(
+        &self,
+        k: usize,
+        depth: &[f32],
+        robot: Option<&[f32]>,
+        scratch: &'s mut HoleScratch,
+    ) -> &'s [(u32, Fill)] {
+        hole_fill_sparse(&self.input(k, depth, robot), scratch)
+    }
+
+    fn input<'a>(&'a self, k: usize, depth: &'a [f32], robot: Option<&'a [f32]>) -> HoleInput<'a> {
         let (intrinsics, noise) = &self.cameras[k];
-        let input = HoleInput {
+        HoleInput {
             depth,
             robot,
             intrinsics,
@@ -122,8 +137,7 @@ impl HoleRule {
             tolerance: &self.tolerance,
             detection_capability: self.detection_capability,
             d_max: self.d_max,
-        };
-        hole_fill_into(&input, scratch, fill);
+        }
     }
 }
 
@@ -136,16 +150,26 @@ pub fn hole_fill(input: &HoleInput, scratch: &mut HoleScratch) -> Vec<Fill> {
 
 /// [`hole_fill`] into `fill`, whose allocation is reused.
 pub fn hole_fill_into(input: &HoleInput, scratch: &mut HoleScratch, fill: &mut Vec<Fill>) {
+    fill.clear();
+    fill.resize(input.depth.len(), Fill::None);
+    for &(i, value) in hole_fill_sparse(input, scratch) {
+        fill[i as usize] = value;
+    }
+}
+
+/// [`hole_fill`]'s pixels that are filled (row-major index, and what they take), each once, in
+/// `scratch`: the few pixels of small holes, so that the evidence need not read a whole image of
+/// [`Fill::None`] (on this memory-bound machine every image a pass reads or writes costs,
+/// BENCHMARKS.md, eleventh session).
+pub fn hole_fill_sparse<'s>(input: &HoleInput, scratch: &'s mut HoleScratch) -> &'s [(u32, Fill)] {
     let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;
     let (width, height) = (intrinsics.width as usize, intrinsics.height as usize);
     debug_assert_eq!(depth.len(), width * height);
     let robot_at = |i: usize| robot.map_or(0.0, |r| r[i]);
-    fill.clear();
-    fill.resize(depth.len(), Fill::None);
-    let seen = &mut scratch.seen;
+    let HoleScratch { seen, stack, region, filled } = scratch;
+    filled.clear();
     seen.clear();
     seen.resize(depth.len(), false);
-    let (stack, region) = (&mut scratch.stack, &mut scratch.region);
     let z_scale = 3f64.sqrt() / 2.0 * c;
     for start in 0..depth.len() {
         if depth[start] > 0.0 || seen[start] {
@@ -193,10 +217,9 @@ pub fn hole_fill_into(input: &HoleInput, scratch: &mut HoleScratch, fill: &mut V
         } else {
             continue;
         };
-        for &i in region.iter() {
-            fill[i as usize] = value;
-        }
+        filled.extend(region.iter().map(|&i| (i, value)));
     }
+    filled
 }
 
 /// Buffers [`hole_fill`] reuses.
@@ -205,6 +228,7 @@ pub struct HoleScratch {
     seen: Vec<bool>,
     stack: Vec<u32>,
     region: Vec<u32>,
+    filled: Vec<(u32, Fill)>,
 }
 
 #[cfg(test)]
