@@ -15,7 +15,7 @@ use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
 use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
 use depthgrid::frame::robot_body::load_robot_pose;
-use depthgrid::frame::{Evidence, Frame, RobotShadow};
+use depthgrid::frame::{Evidence, EvidenceBuffers, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
 use depthgrid::points::PointSet;
 use depthgrid::query::{ControlPoint, Mode, Query, QueryOptions};
@@ -74,6 +74,11 @@ fn bundled(c: &mut Criterion) {
         })
     });
     group.bench_function("new_frame_evidence_only", |b| b.iter(|| black_box(Evidence::new(&rig, &frame, shadow))));
+    // The evidence stage as the engine runs it: in the last frame's buffers.
+    group.bench_function("new_frame_evidence_in_last_buffers", |b| {
+        let mut buffers = EvidenceBuffers::default();
+        b.iter(|| Evidence::new_in(&rig, &frame, shadow, &mut buffers).recycle(&mut buffers))
+    });
     // The same through the engine, as a controller runs it: the last frame's buffers reused.
     group.bench_function("new_frame_engine", |b| {
         let mut engine = Target::Cpu.engine(Arc::new(map.clone())).expect("a CPU engine");
