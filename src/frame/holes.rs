@@ -289,3 +289,68 @@ mod tests {
         assert!(fill(&depth, None).iter().all(|&f| f == Fill::None));
     }
 }
+
+#[cfg(all(test, feature = "scene"))]
+mod sparse_tests {
+    use super::*;
+    use crate::scene::rng::SplitMix64;
+
+    #[test]
+    fn the_sparse_fill_lists_each_filled_pixel_once_as_the_dense_fill_has_it() {
+        let mut rng = SplitMix64::new(0x686f_6c65);
+        let (mut free, mut robot_fills) = (0, 0);
+        for case in 0..30 {
+            let (w, h) = (8 + rng.below(40), 8 + rng.below(30));
+            let intrinsics = Intrinsics {
+                fx: 80.0,
+                fy: 80.0,
+                cx: w as f64 / 2.0,
+                cy: h as f64 / 2.0,
+                width: w as u32,
+                height: h as u32,
+            };
+            // Dropouts and small black spots on a surface, a robot over part of the image.
+            let mut depth: Vec<f32> = (0..w * h).map(|_| rng.range(1.0, 3.0) as f32).collect();
+            for _ in 0..rng.below(12) {
+                let (x, y, s) = (rng.below(w), rng.below(h), 1 + rng.below(3));
+                for yy in y..(y + s).min(h) {
+                    for xx in x..(x + s).min(w) {
+                        depth[yy * w + xx] = 0.0;
+                    }
+                }
+            }
+            // The robot's depth where it is measured (and under its dropouts): holes in it may
+            // take the robot.
+            let robot: Vec<f32> = (0..w * h)
+                .map(|i| if i % w < w / 2 { if depth[i] > 0.0 { depth[i] } else { 2.0 } } else { 0.0 })
+                .collect();
+            let input = HoleInput {
+                depth: &depth,
+                robot: (case % 2 == 0).then_some(robot.as_slice()),
+                intrinsics: &intrinsics,
+                noise: &DepthNoise::default(),
+                tolerance: &RobotTolerance::default(),
+                detection_capability: 0.05,
+                d_max: 0.5,
+            };
+            let dense = hole_fill(&input, &mut HoleScratch::default());
+            let mut scratch = HoleScratch::default();
+            let sparse = hole_fill_sparse(&input, &mut scratch).to_vec();
+            let mut pixels: Vec<u32> = sparse.iter().map(|&(i, _)| i).collect();
+            pixels.sort_unstable();
+            pixels.dedup();
+            assert_eq!(pixels.len(), sparse.len(), "case {case}: a pixel listed twice");
+            for &(i, value) in &sparse {
+                assert_ne!(value, Fill::None, "case {case}: pixel {i}");
+                assert_eq!(dense[i as usize], value, "case {case}: pixel {i}");
+                free += matches!(value, Fill::Free(_)) as usize;
+                robot_fills += (value == Fill::Robot) as usize;
+            }
+            assert_eq!(dense.iter().filter(|&&f| f != Fill::None).count(), sparse.len(), "case {case}");
+        }
+        assert!(
+            free > 0 && robot_fills > 0,
+            "the cases must fill with free depth ({free}) and the robot ({robot_fills})"
+        );
+    }
+}
