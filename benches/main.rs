@@ -13,7 +13,7 @@ use depthgrid::bench::run::SOFTWARE_GPU_MAX_POINTS;
 use depthgrid::calibration::{CalibrationOptions, check_calibration};
 use depthgrid::distortion::{Distortion, DistortionModel};
 use depthgrid::engine::{Backend, Target};
-use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill};
+use depthgrid::frame::holes::{HoleInput, HoleScratch, hole_fill_sparse};
 use depthgrid::frame::robot_body::load_robot_pose;
 use depthgrid::frame::{Evidence, EvidenceBuffers, Frame, RobotShadow};
 use depthgrid::map::DepthGridMap;
@@ -178,7 +178,8 @@ fn holes_vga(c: &mut Criterion) {
     let mut scratch = HoleScratch::default();
     let mut group = c.benchmark_group("holes_vga_one_camera");
     group.throughput(Throughput::Elements(1));
-    group.bench_function("label_and_fill", |b| b.iter(|| black_box(hole_fill(&input, &mut scratch))));
+    // The filled pixels as a list, as the CPU evidence and the GPU upload take them.
+    group.bench_function("label_and_fill", |b| b.iter(|| black_box(hole_fill_sparse(&input, &mut scratch).len())));
     group.finish();
 }
 

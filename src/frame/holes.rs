@@ -97,14 +97,8 @@ impl HoleRule {
         }
     }
 
-    /// [`hole_fill`] of camera `k`'s `depth` and `robot` images (metres).
-    pub fn fill(&self, k: usize, depth: &[f32], robot: Option<&[f32]>, scratch: &mut HoleScratch) -> Vec<Fill> {
-        let mut fill = Vec::new();
-        self.fill_into(k, depth, robot, scratch, &mut fill);
-        fill
-    }
-
-    /// [`HoleRule::fill`] into `fill`, whose allocation is reused.
+    /// [`hole_fill`] of camera `k`'s `depth` and `robot` images (metres) into `fill`, whose
+    /// allocation is reused.
     pub fn fill_into(
         &self,
         k: usize,
@@ -158,8 +152,8 @@ pub fn hole_fill_into(input: &HoleInput, scratch: &mut HoleScratch, fill: &mut V
 }
 
 /// [`hole_fill`]'s pixels that are filled (row-major index, and what they take), each once, in
-/// `scratch`: the few pixels of small holes, so that the evidence need not read a whole image of
-/// [`Fill::None`] (on this memory-bound machine every image a pass reads or writes costs,
+/// `scratch`: the few pixels of small holes, so that the CPU evidence and the GPU upload need not
+/// read a whole image of [`Fill::None`] (on this memory-bound machine every image a pass reads or writes costs,
 /// BENCHMARKS.md, eleventh session).
 pub fn hole_fill_sparse<'s>(input: &HoleInput, scratch: &'s mut HoleScratch) -> &'s [(u32, Fill)] {
     let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;

@@ -279,12 +279,15 @@ impl Plan {
     /// ([`crate::frame::holes`]): a pixel filled with free depth `f` goes up as the metres word
     /// `-f`, one filled with the robot as the robot's depth, the rest as measured.
     fn put_depth(&self, k: usize, metres: &[f32], robot: Option<&[f32]>, words: &mut [u32], scratch: &mut HoleScratch) {
-        let fill = self.holes.fill(k, metres, robot, scratch);
-        for (i, (w, m)) in words.iter_mut().zip(metres).enumerate() {
-            *w = match fill[i] {
-                // Any invalid value goes up as 0, so that no negative word reads as a fill.
-                Fill::None if *m > 0.0 => m.to_bits(),
-                Fill::None => 0,
+        for (w, m) in words.iter_mut().zip(metres) {
+            // Any invalid value goes up as 0, so that no negative word reads as a fill.
+            *w = if *m > 0.0 { m.to_bits() } else { 0 };
+        }
+        // The few filled pixels, as the CPU evidence applies them (no image of fills).
+        for &(i, fill) in self.holes.fill_sparse(k, metres, robot, scratch) {
+            let i = i as usize;
+            words[i] = match fill {
+                Fill::None => words[i],
                 Fill::Free(f) => (-f).to_bits(),
                 Fill::Robot => robot.map_or(0.0, |r| r[i]).to_bits(),
             };
