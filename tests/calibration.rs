@@ -668,3 +668,46 @@ fn timing_per_camera() {
     let per_camera = start.elapsed().as_secs_f64() / (runs * (cell.rig.cameras.len() - 1)) as f64;
     eprintln!("{}: {:.1} ms per secondary camera", cell.name, per_camera * 1e3);
 }
+
+/// A known failure, kept as its reproduction (issue 13; README, Calibration check): on the facing
+/// cells a true camera's estimate is off by a few millimetres along the floor (6-9 mm on
+/// `0xca11000f`-`0xca110011`), and a camera moved 12-18 mm along that direction still passes,
+/// with a σ of 0.5-2 mm. The pairs next to depth edges carry most of what such a view says
+/// about the horizontal shift, and their residuals are not what the noise model expects
+/// (±20 mm at the true pose on frames without noise, BENCHMARKS.md, twelfth session): the
+/// estimate is biased there and its uncertainty too small. What must hold: a camera 15 mm off
+/// does not pass.
+#[test]
+#[ignore = "known failure (issue 13): a facing camera moved along its estimate's bias passes"]
+fn a_facing_camera_moved_along_its_bias_does_not_pass() {
+    let mut wrong_passes = Vec::new();
+    for i in 15..=20u64 {
+        let seed = 0xCA11_0000 + i;
+        let cell = random_cell_spread(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let report = check(&cell.rig, &cell.frame);
+        for c in report.cameras.iter().filter(|c| c.verdict == Verdict::Passed) {
+            let bias = DVec3::from_array(c.translation);
+            if bias.length() < 2e-3 {
+                continue;
+            }
+            // Moved 15 mm the way the estimate already leans: the correction needed is 15 mm back.
+            let mut wrong = cell.rig.clone();
+            wrong.cameras[c.camera].world_from_camera.translation += bias.normalize() * 0.015;
+            let again = check(&wrong, &cell.frame);
+            let w = again.cameras.iter().find(|x| x.camera == c.camera).unwrap();
+            eprintln!(
+                "{}, {}: true estimate {:.1} mm; moved 15 mm along it: {:?}, estimate {:.1} mm (σ {:.1} mm)",
+                cell.name,
+                c.name,
+                bias.length() * 1e3,
+                w.verdict,
+                w.translation_error_m * 1e3,
+                w.translation_sigma_m * 1e3
+            );
+            if w.verdict == Verdict::Passed {
+                wrong_passes.push(format!("{}, {}", cell.name, c.name));
+            }
+        }
+    }
+    assert!(wrong_passes.is_empty(), "cameras 15 mm off passed: {wrong_passes:?}");
+}
