@@ -117,6 +117,19 @@ fn random_cell(seed: u64, cameras: usize) -> Cell {
     random_cell_spread(seed, cameras, (30.0, 90.0))
 }
 
+/// The cameras of randomized cell `i` (seed `0xCA11_0000 + i`): 2 to 4 in turn.
+fn cameras_of(i: u64) -> usize {
+    [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6]
+}
+
+/// The secondaries' azimuth from the principal in the cells whose cameras face each other (degrees).
+const FACING: (f64, f64) = (90.0, 170.0);
+
+/// Randomized cell `i` with its secondaries facing the principal ([`FACING`]).
+fn facing_cell(i: u64) -> Cell {
+    random_cell_spread(0xCA11_0000 + i, cameras_of(i), FACING)
+}
+
 /// [`random_cell`] with the secondaries `spread` degrees (from, to) in azimuth from the principal.
 fn random_cell_spread(seed: u64, cameras: usize, spread: (f64, f64)) -> Cell {
     let (rig, scene) = random_rig_and_scene(seed, cameras, spread, None);
@@ -222,7 +235,7 @@ fn cells() -> &'static [Cell] {
     CELLS.get_or_init(|| {
         // 14 cells, 2 to 4 cameras in turn (the first 6 as before; 8 more found a camera inside
         // a machine, fixed in `cell_scene`, and the wide gate's slide along the floor).
-        (1..=14u64).map(|i| random_cell(0xCA11_0000 + i, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6])).collect()
+        (1..=14u64).map(|i| random_cell(0xCA11_0000 + i, cameras_of(i))).collect()
     })
 }
 
@@ -394,8 +407,7 @@ fn facing_true_passes(name: &str, report: &CalibrationReport) -> usize {
 fn cameras_facing_each_other_never_get_the_wrong_verdict() {
     let (mut passed, mut failed, mut true_total, mut perturbed_total) = (0, 0, 0, 0);
     for i in 15..=20u64 {
-        let seed = 0xCA11_0000 + i;
-        let cell = random_cell_spread(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let cell = facing_cell(i);
         let report = check(&cell.rig, &cell.frame);
         true_total += report.cameras.len();
         passed += facing_true_passes(&cell.name, &report);
@@ -427,7 +439,7 @@ fn cameras_facing_each_other_check_against_the_robot() {
     let mut worst = (0.0f64, 0.0f64);
     for i in 15..=20u64 {
         let seed = 0xCA11_0000 + i;
-        let cell = random_arm_cell(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let cell = random_arm_cell(seed, cameras_of(i), FACING);
         let report = check(&cell.rig, &cell.frame(&cell.rig));
         true_total += report.cameras.len();
         passed += facing_true_passes(&cell.name, &report);
@@ -682,8 +694,7 @@ fn timing_per_camera() {
 fn a_facing_camera_moved_along_its_bias_does_not_pass() {
     let mut wrong_passes = Vec::new();
     for i in 15..=20u64 {
-        let seed = 0xCA11_0000 + i;
-        let cell = random_cell_spread(seed, [2, 3, 4, 3, 2, 4][(i as usize - 1) % 6], (90.0, 170.0));
+        let cell = facing_cell(i);
         let report = check(&cell.rig, &cell.frame);
         for c in report.cameras.iter().filter(|c| c.verdict == Verdict::Passed) {
             let bias = DVec3::from_array(c.translation);

@@ -153,8 +153,8 @@ pub fn hole_fill_into(input: &HoleInput, scratch: &mut HoleScratch, fill: &mut V
 
 /// [`hole_fill`]'s pixels that are filled (row-major index, and what they take), each once, in
 /// `scratch`: the few pixels of small holes, so that the CPU evidence and the GPU upload need not
-/// read a whole image of [`Fill::None`] (on this memory-bound machine every image a pass reads or writes costs,
-/// BENCHMARKS.md, eleventh session).
+/// read a whole image of [`Fill::None`] (on this memory-bound machine every image a pass reads or
+/// writes costs, BENCHMARKS.md, eleventh session).
 pub fn hole_fill_sparse<'s>(input: &HoleInput, scratch: &'s mut HoleScratch) -> &'s [(u32, Fill)] {
     let HoleInput { depth, robot, intrinsics, noise, tolerance, detection_capability: c, d_max } = *input;
     let (width, height) = (intrinsics.width as usize, intrinsics.height as usize);
