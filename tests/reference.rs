@@ -311,6 +311,9 @@ fn check_point(
         stats.worst_farther_of_bound = stats.worst_farther_of_bound.max((all.distance - d) / b_safe);
         stats.worst_nearer_of_bound = stats.worst_nearer_of_bound.max((d - all.distance) / b_useful);
     }
+    if !is_mean_of_unit_vectors(&all) {
+        fail("the direction is no mean of unit vectors");
+    }
     // Mode::Image scans every pixel: the same answer as the window.
     let same = all.status == image.status
         && all.count == image.count
@@ -1253,6 +1256,13 @@ impl CapabilityStats {
     }
 }
 
+/// Whether an obstacle's direction is what eq. (11) makes it, the mean of `count` unit vectors:
+/// at most 1 long, and exactly 1 for one pixel.
+fn is_mean_of_unit_vectors(r: &PointResult) -> bool {
+    let length = r.direction.length();
+    r.status != Status::Obstacle || (length <= 1.0 + 1e-9 && (r.count != 1 || (length - 1.0).abs() <= 1e-9))
+}
+
 fn capability(mode: Mode) -> QueryOptions {
     QueryOptions { capability_rule: true, ..options(mode, false) }
 }
@@ -1287,6 +1297,9 @@ fn run_capability_scenes(seed: u64, scenes: &[usize], per_kind: usize, max_neare
                 stats
                     .failures
                     .push(format!("scene {n} point {p}: modes differ: all {all:?} image {image:?} min {min:?}"));
+            }
+            if !is_mean_of_unit_vectors(&all) {
+                stats.failures.push(format!("scene {n} point {p}: the direction is no mean of unit vectors: {all:?}"));
             }
             let off = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
             if all.status == Status::Obstacle
@@ -1367,6 +1380,9 @@ fn run_robot_capability_scenes(
                 measured_surface_distance(rig.principal(), &depth[0], p, |s| scene.distance_to_robot(s) < 1e-4);
             let centre = eroded.nearest_centre(p, RHO + b_useful, unseen);
             let d_ref = Some(centre.map_or(surface, |c| c.min(surface))).filter(|&d| d <= RHO + b_useful);
+            if !is_mean_of_unit_vectors(&r) {
+                stats.failures.push(format!("scene {n} point {p}: the direction is no mean of unit vectors: {r:?}"));
+            }
             let off = query.evaluate_point(&evidence, &point(p, RHO), &options(Mode::All, false));
             off_stats.check(&format!("scene {n}, without the rule"), p, &off, d_ref, bounds);
             let nearer = stats.nearer.len();

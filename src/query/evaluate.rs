@@ -607,7 +607,12 @@ impl<'m> Query<'m> {
                         }
                         let o = ray.u * t;
                         acc.count += 1;
-                        acc.sum += direction(p, o);
+                        // Without the capability rule `d` is |o − p| (eq. (7)), so the unit
+                        // vector costs no second root; under it `d` is reduced by `c/2`.
+                        acc.sum += match options.capability_rule {
+                            false if d > 0.0 => (o - p) / d,
+                            _ => direction(p, o),
+                        };
                         if d < acc.best {
                             acc.best = d;
                             acc.nearest = o;
@@ -643,13 +648,23 @@ impl<'m> Query<'m> {
             return None;
         }
         let surface = (cells.surface != NO_SURFACE).then_some(cells.surface);
-        // The cell of a depth is monotone in it: cell(max(x, y)) = max(cell(x), cell(y)).
-        let (g_lo, g_hi) = (grid.cell_of_depth_clamped(lo).max(cells.first), grid.cell_of_depth_clamped(b));
+        // The cell of a depth is monotone in it: cell(max(x, y)) = max(cell(x), cell(y)), and
+        // `cells.first` is the cell of `max(start, d_min)`; no lookup where that decides (the
+        // lookups were a sixth of a warm cycle's instructions, BENCHMARKS.md, thirteenth session).
+        let first_depth = start.max(grid.d_min());
+        let g_lo = if lo <= first_depth { cells.first } else { grid.cell_of_depth_clamped(lo).max(cells.first) };
+        let g_hi = grid.cell_of_depth_clamped(b);
         // The usual case near a point: every cell in range judged cleared, no surface there.
         if !surface.is_some_and(|s| (g_lo..=g_hi).contains(&s)) && m.next_open_up(g_lo, g_hi).is_none() {
             return None;
         }
-        let g_c = grid.cell_of_depth_clamped(ray.t_star).clamp(g_lo, g_hi);
+        let g_c = if ray.t_star <= a {
+            g_lo
+        } else if ray.t_star >= b {
+            g_hi
+        } else {
+            grid.cell_of_depth_clamped(ray.t_star).clamp(g_lo, g_hi)
+        };
         // A cell is an obstacle when it is the surface's or judged confirmed, and in the workspace.
         let depth = |g: u32| ray.nearest_depth(grid.near(g).max(a), grid.far(g).min(b));
         let mut up = None;
