@@ -166,8 +166,8 @@ struct Column {
 }
 
 /// The eq. (5) rays of up to [`TILE`] pixels of one row and where each comes within `reach`
-/// (metres) of the point: the operations of the scan's per-pixel tests and of
-/// [`ColumnRay::along`], in the same order (so the same bits), but for the whole row at once,
+/// (metres) of the point: the operations of [`ColumnRay::along`], in the same order (so the
+/// same bits), and the lateral distance the scan tests, but for the whole row at once,
 /// in lanes the compiler pairs (the divisions and square roots were a fifth of a warm cycle,
 /// BENCHMARKS.md, ninth session). Lanes past the row's pixels repeat its last one.
 struct RowRays {
@@ -175,7 +175,6 @@ struct RowRays {
     ux: [f64; TILE],
     uy: f64,
     uu: [f64; TILE],
-    pu: [f64; TILE],
     t_star: [f64; TILE],
     h2: [f64; TILE],
     lo: [f64; TILE],
@@ -191,7 +190,6 @@ impl RowRays {
             ux: std::array::from_fn(|k| uxs[k.min(last)]),
             uy,
             uu: [0.0; TILE],
-            pu: [0.0; TILE],
             t_star: [0.0; TILE],
             h2: [0.0; TILE],
             lo: [0.0; TILE],
@@ -204,7 +202,7 @@ impl RowRays {
             let h2 = (p - u * t_star).length_squared();
             // NaN where the ray misses the ball: such a lane is never read (the `h2` test first).
             let along = ((reach * reach - h2) / uu).sqrt();
-            (r.uu[k], r.pu[k], r.t_star[k], r.h2[k]) = (uu, pu, t_star, h2);
+            (r.uu[k], r.t_star[k], r.h2[k]) = (uu, t_star, h2);
             (r.lo[k], r.hi[k]) = (t_star - along, t_star + along);
         }
         r
@@ -493,7 +491,6 @@ impl<'m> Query<'m> {
         let mut limit = prep.rho;
         let mut acc = Scan::EMPTY;
         let width = i.width as usize;
-        let p2 = p.length_squared();
         let mut judge = Judge::new(&self.map, evidence, cache, options);
         let (grid, memo) = (self.map.grid(), memoized(options));
         // Under the capability rule a gray cell reports `c/2` less: the search reaches that farther.
@@ -547,14 +544,11 @@ impl<'m> Query<'m> {
                         if reach != rays.reach {
                             rays = RowRays::new(p, uxs, uy, reach);
                         }
-                        // The lateral test of `ColumnRay` without its divisions: h² < reach².
-                        if p2 * rays.uu[k] - rays.pu[k] * rays.pu[k] >= reach * reach * rays.uu[k] {
+                        // The lateral test: the ray passes within reach of the point.
+                        if rays.h2[k] >= reach * reach {
                             continue;
                         }
                         let ray = rays.ray(k);
-                        if ray.h2 >= reach * reach {
-                            continue;
-                        }
                         let (lo, hi) = (rays.lo[k], rays.hi[k]);
                         // Case i: free as far as the range goes.
                         if start >= hi {
