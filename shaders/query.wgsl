@@ -25,6 +25,9 @@ var<private> cfg: QueryParams;
 @group(0) @binding(8) var<storage, read_write> partials: array<Accum>;
 // Per principal pixel, memo_words(cells) words of 2-bit verdicts (MEMO_CLEARED, MEMO_CONFIRMED).
 @group(0) @binding(9) var<storage, read_write> verdicts: array<atomic<u32>>;
+// Per job, the point it is of and its tile in the point's window (the host leaves out the tiles
+// whose rays all pass farther than rho from the point).
+@group(0) @binding(10) var<storage, read> tiles: array<vec2<u32>>;
 
 // Eq. (5)'s ray for one column (see ColumnRay in src/query/point_cell_distance.rs). `h2` is
 // taken as |p - t* u|^2, which keeps its precision in f32 where |p|^2 - |u|^2 t*^2 cancels.
@@ -454,42 +457,14 @@ fn direction_fixed(p: vec3<f32>, o: vec3<f32>) -> vec3<i32> {
     return vec3<i32>(round(dir * SUM_SCALE));
 }
 
-// The point whose jobs hold `job`: the last with job_offset <= job.
-fn find_point(job: u32) -> u32 {
-    var lo = 0u;
-    var hi = cfg.point_count;
-    while lo + 1u < hi {
-        let mid = (lo + hi) / 2u;
-        if points[mid].job_offset <= job {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    return lo;
-}
-
-// Whether every ray of block x0..=x1, y0..=y1 passes farther than rho from the point, so that
-// no pixel of it can give a hit: a plane of the block's pyramid, with a margin for f32
-// rounding; behind the camera the rays are at least p.z away.
-fn block_misses(point: PointJob, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
-    let c = cfg.principal;
-    let mx = vec2<f32>((f32(x0) - 0.5 - c.cx) / c.fx, (f32(x1) + 0.5 - c.cx) / c.fx);
-    let my = vec2<f32>((f32(y0) - 0.5 - c.cy) / c.fy, (f32(y1) + 0.5 - c.cy) / c.fy);
-    let p = point.p;
-    let vx = max(max(mx.x * p.z - p.x, 0.0) / sqrt(1.0 + mx.x * mx.x), max(p.x - mx.y * p.z, 0.0) / sqrt(1.0 + mx.y * mx.y));
-    let vy = max(max(my.x * p.z - p.y, 0.0) / sqrt(1.0 + my.x * my.x), max(p.y - my.y * p.z, 0.0) / sqrt(1.0 + my.y * my.y));
-    let bound = min(max(vx, vy), p.z);
-    return bound * bound > point.rho * point.rho * BLOCK_MARGIN;
-}
-
 // Per invocation its pixel's hit: the point and distance (inf: none), the quantized
 // direction, the scan key.
 var<workgroup> wg_hit: array<vec4<f32>, WIN_PIXELS>;
 var<workgroup> wg_dir: array<vec3<i32>, WIN_PIXELS>;
 var<workgroup> wg_key: array<u32, WIN_PIXELS>;
 
-// One workgroup per WIN x WIN block of a point's window, one invocation per pixel; one barrier,
+// One workgroup per WIN x WIN block of a point's window that `tiles` lists, one invocation per
+// pixel; one barrier,
 // then the first invocation reduces the block in invocation order (barriers are what software
 // adapters run slowly, so there is only the one).
 @compute @workgroup_size(WIN, WIN)
@@ -500,14 +475,14 @@ fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: ve
     var key = NO_HIT;
     var p = vec3<f32>(0.0);
     if job < cfg.job_count {
-        let point = points[find_point(job)];
+        let point = points[tiles[job].x];
         p = point.p;
-        let tile = job - point.job_offset;
+        let tile = tiles[job].y;
         let x0 = point.x0 + (tile % point.tiles_x) * WIN;
         let y0 = point.y0 + (tile / point.tiles_x) * WIN;
         let gx = x0 + lid.x;
         let gy = y0 + lid.y;
-        if gx <= point.x1 && gy <= point.y1 && !block_misses(point, x0, y0, min(x0 + WIN - 1u, point.x1), min(y0 + WIN - 1u, point.y1)) {
+        if gx <= point.x1 && gy <= point.y1 {
             hit = evaluate_pixel(point, gx, gy);
             key = scan_key(gx, gy);
         }

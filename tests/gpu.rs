@@ -109,9 +109,10 @@ fn bindings_declared_in_rust_match_every_shader_and_entry_point() {
         bindings::SHADERS.iter().map(|s| parse(&layout::shader_source(s.name).unwrap()).entry_points.len()).sum();
     assert_eq!(entries, bindings::ENTRIES.len(), "every Entry names an entry point");
     // The query's parameters are a storage buffer, not a uniform: lavapipe recompiled the pass on
-    // every dispatch of the uniform (BENCHMARKS.md, ninth session). One over WebGPU's default of
-    // 8 per stage; native Vulkan drivers allow far more, and a device with fewer is refused.
-    assert_eq!(bindings::storage_bindings_needed(), 9, "the query pass binds 9 storage buffers");
+    // every dispatch of the uniform (BENCHMARKS.md, ninth session); its tiles are a list the host
+    // makes (thirteenth session). Two over WebGPU's default of 8 per stage; native Vulkan drivers
+    // allow far more, and a device with fewer is refused.
+    assert_eq!(bindings::storage_bindings_needed(), 10, "the query pass binds 10 storage buffers");
 }
 
 fn struct_layout(module: &naga::Module, name: &str) -> (Vec<(String, u32)>, u32) {

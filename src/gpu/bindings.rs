@@ -74,7 +74,8 @@ pub const FRAME_EVIDENCE: Shader = shader!("frame_evidence":
 pub const FREE_MINIMA: Shader = shader!("free_minima": storage level, storage_rw evidence_depth);
 pub const QUERY: Shader = shader!("query":
     storage params, storage boundaries, uniform secondaries, storage rays, storage visible,
-    storage evidence_depth, storage observed, storage points, storage_rw partials, storage_rw verdicts);
+    storage evidence_depth, storage observed, storage points, storage_rw partials, storage_rw verdicts,
+    storage tiles);
 pub const QUERY_REDUCE: Shader = shader!("query_reduce":
     storage params, storage points, storage partials, storage_rw accums);
 

@@ -70,6 +70,7 @@ pub struct GpuQuery {
 struct Scratch {
     words: FrameWords,
     jobs: Vec<super::layout::PointJob>,
+    tiles: Vec<[u32; 2]>,
     prepared: Vec<PreparedPoint>,
     accums: Vec<Accum>,
     poison: Vec<Accum>,
@@ -200,7 +201,7 @@ impl GpuQuery {
             limit: u32::MAX as u64,
         })?;
         let s = &mut self.scratch;
-        let job_count = self.plan.prepare_points(points, options.mode, &mut s.jobs, &mut s.prepared);
+        let job_count = self.plan.prepare_points(points, options.mode, &mut s.jobs, &mut s.tiles, &mut s.prepared);
         let grown = scoped(&self.device, "sizing the query buffers", || {
             self.query.reserve(&self.device, &self.limits, (&self.map, &self.evidence), n, job_count)
         })??;
@@ -214,7 +215,7 @@ impl GpuQuery {
         s.poison.resize(self.query.point_capacity.max(self.query.job_capacity) as usize, Accum::POISON);
         let params = self.plan.query_params(options, job_count, n);
         let submission = scoped(&self.device, "a query cycle", || -> Result<_, GpuError> {
-            self.query.upload(&self.queue, &params, &s.jobs);
+            self.query.upload(&self.queue, &params, &s.jobs, &s.tiles);
             if self.poison {
                 self.queue.write_buffer(&self.reduce.accums, 0, bytemuck::cast_slice(&s.poison[..n as usize]));
                 if job_count > 0 {

@@ -11,9 +11,6 @@ use crate::query::frame_cache::TILE as SCAN_TILE;
 pub const WIN: u32 = 8;
 /// Pixels (invocations) per query workgroup.
 pub const WIN_PIXELS: u32 = WIN * WIN;
-/// The query's block test skips a block only when its rays pass farther than `rho` by this
-/// factor on the squared distance: far beyond the f32 rounding of the per-pixel test.
-pub const BLOCK_MARGIN: f32 = 1.001;
 /// Invocations of the one-dimensional passes.
 pub const WG_LINEAR: u32 = 64;
 /// Side of the CPU scan's tiles (pixels): the order nearest-cell ties are broken in.
@@ -79,7 +76,6 @@ enum Value {
 const CONSTANTS: &[(&str, Value)] = &[
     ("WIN", Value::U32(WIN)),
     ("WIN_PIXELS", Value::U32(WIN_PIXELS)),
-    ("BLOCK_MARGIN", Value::F32(BLOCK_MARGIN)),
     ("WG_LINEAR", Value::U32(WG_LINEAR)),
     ("TILE", Value::U32(TILE)),
     ("MAX_CAMERAS", Value::U32(MAX_CAMERAS as u32)),

@@ -21,6 +21,7 @@ use crate::frame::holes::{Fill, HoleRule, HoleScratch};
 
 use super::error::GpuError;
 use super::layout::*;
+use crate::query::tiles::block_depth_range;
 
 /// The host's part of the GPU path for one map.
 #[derive(Clone, Debug)]
@@ -342,17 +343,23 @@ impl Plan {
     }
 
     /// Each point's job, as `Query::evaluate_point` starts: principal frame, statuses of points
-    /// the grid cannot answer for, the window (errata item 1), cut into `WIN × WIN` tiles.
-    /// Returns the number of jobs (tiles).
+    /// the grid cannot answer for, the window (errata item 1), cut into `WIN × WIN` tiles; and in
+    /// `tiles` the tiles a workgroup runs for (point, tile in its window), those whose rays all
+    /// pass farther than `rho` from the point left out, as the CPU scan leaves them
+    /// ([`block_depth_range`]): a software adapter pays for every workgroup dispatched, a third
+    /// of them such tiles on the bundled points (BENCHMARKS.md, thirteenth session). Returns the
+    /// number of jobs (tiles run).
     pub fn prepare_points(
         &self,
         points: &[ControlPoint],
         mode: Mode,
         jobs: &mut Vec<PointJob>,
+        tiles: &mut Vec<[u32; 2]>,
         prepared: &mut Vec<PreparedPoint>,
     ) -> u32 {
         let i = self.principal;
         jobs.clear();
+        tiles.clear();
         prepared.clear();
         let mut offset = 0u32;
         for point in points {
@@ -362,7 +369,21 @@ impl Plan {
             let window = point_window(&i, p, point.rho, mode);
             let tiles_x = (window.x1 - window.x0 + 1).div_ceil(WIN);
             let tiles_y = (window.y1 - window.y0 + 1).div_ceil(WIN);
-            let n = if blind.is_some() { 0 } else { tiles_x * tiles_y };
+            if blind.is_none() {
+                // Grown past the f32 rounding of the pass's distances, so that no tile with a
+                // pixel the pass would find within `rho` is left out.
+                let reach = point.rho * (1.0 + 1e-5) + 1e-6;
+                for tile in 0..tiles_x * tiles_y {
+                    let (x0, y0) = (window.x0 + (tile % tiles_x) * WIN, window.y0 + (tile / tiles_x) * WIN);
+                    let (x1, y1) = ((x0 + WIN - 1).min(window.x1), (y0 + WIN - 1).min(window.y1));
+                    let mx = ((x0 as f64 - 0.5 - i.cx) / i.fx, (x1 as f64 + 0.5 - i.cx) / i.fx);
+                    let my = ((y0 as f64 - 0.5 - i.cy) / i.fy, (y1 as f64 + 0.5 - i.cy) / i.fy);
+                    if block_depth_range(p, reach, mx, my).is_some() {
+                        tiles.push([jobs.len() as u32, tile]);
+                    }
+                }
+            }
+            let n = tiles.len() as u32 - offset;
             jobs.push(PointJob {
                 p: [p.x as f32, p.y as f32, p.z as f32],
                 rho: point.rho as f32,

@@ -27,6 +27,7 @@ pub struct CpuTwin {
     frame_ready: bool,
     words: FrameWords,
     jobs: Vec<PointJob>,
+    tiles: Vec<[u32; 2]>,
     prepared: Vec<PreparedPoint>,
     partials: Vec<Accum>,
     accums: Vec<Accum>,
@@ -58,6 +59,7 @@ impl CpuTwin {
             frame_ready: false,
             words: FrameWords::default(),
             jobs: Vec::new(),
+            tiles: Vec::new(),
             prepared: Vec::new(),
             partials: Vec::new(),
             accums: Vec::new(),
@@ -100,13 +102,14 @@ impl CpuTwin {
         if !self.frame_ready {
             return Err(GpuError::NoFrame);
         }
-        let job_count = self.plan.prepare_points(points, options.mode, &mut self.jobs, &mut self.prepared);
+        let job_count =
+            self.plan.prepare_points(points, options.mode, &mut self.jobs, &mut self.tiles, &mut self.prepared);
         let params = self.plan.query_params(options, job_count, points.len() as u32);
         // Out of `self` while the bindings borrow it.
         let mut partials = std::mem::take(&mut self.partials);
         partials.clear();
         partials.resize(job_count as usize, Accum::POISON);
-        cpu::query(&self.bindings(&params, &self.jobs), &mut partials);
+        cpu::query(&self.bindings(&params, &self.jobs, &self.tiles), &mut partials);
         self.accums.clear();
         self.accums.resize(points.len(), Accum::POISON);
         cpu::query_reduce(&params, &self.jobs, &partials, &mut self.accums);
@@ -119,11 +122,16 @@ impl CpuTwin {
     /// every verdict of the memo, runs included, must equal.
     pub fn is_confirmed(&self, options: &QueryOptions, gx: u32, gy: u32, gd: u32) -> bool {
         let params = self.plan.query_params(options, 0, 0);
-        self.bindings(&params, &[]).is_confirmed(gx, gy, gd)
+        self.bindings(&params, &[], &[]).is_confirmed(gx, gy, gd)
     }
 
     /// The buffers `query.wgsl` binds, for a cycle with `params` and `points`.
-    fn bindings<'a>(&'a self, params: &'a QueryParams, points: &'a [PointJob]) -> cpu::QueryBindings<'a> {
+    fn bindings<'a>(
+        &'a self,
+        params: &'a QueryParams,
+        points: &'a [PointJob],
+        tiles: &'a [[u32; 2]],
+    ) -> cpu::QueryBindings<'a> {
         cpu::QueryBindings {
             params,
             boundaries: &self.plan.boundaries,
@@ -133,6 +141,7 @@ impl CpuTwin {
             evidence_depth: &self.evidence_depth,
             observed: &self.observed,
             points,
+            tiles,
             verdicts: &self.verdicts,
         }
     }

@@ -18,6 +18,8 @@ pub struct QueryBindings<'a> {
     pub evidence_depth: &'a [f32],
     pub observed: &'a [u32],
     pub points: &'a [PointJob],
+    /// Per job, its point and its tile in the point's window.
+    pub tiles: &'a [[u32; 2]],
     /// Per principal pixel, [`memo_words`] words of 2-bit verdicts.
     pub verdicts: &'a [AtomicU32],
 }
@@ -436,19 +438,6 @@ impl QueryBindings<'_> {
     fn scan_key(&self, gx: u32, gy: u32) -> u32 {
         ((gy / TILE) * self.params.tiles_x + gx / TILE) * (TILE * TILE) + (gy % TILE) * TILE + gx % TILE
     }
-
-    fn find_point(&self, job: u32) -> usize {
-        let (mut lo, mut hi) = (0u32, self.params.point_count);
-        while lo + 1 < hi {
-            let mid = (lo + hi) / 2;
-            if self.points[mid as usize].job_offset <= job {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        lo as usize
-    }
 }
 
 fn open_bits(word: u32) -> u32 {
@@ -465,32 +454,16 @@ fn direction_fixed(p: Vec3, o: Vec3) -> [i32; 3] {
     (dir * SUM_SCALE).to_array().map(|c| c.round_ties_even() as i32)
 }
 
-impl QueryBindings<'_> {
-    fn block_misses(&self, point: &PointJob, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
-        let c = self.params.principal;
-        let mx = ((x0 as f32 - 0.5 - c.cx) / c.fx, (x1 as f32 + 0.5 - c.cx) / c.fx);
-        let my = ((y0 as f32 - 0.5 - c.cy) / c.fy, (y1 as f32 + 0.5 - c.cy) / c.fy);
-        let p = Vec3::from(point.p);
-        let vx = ((mx.0 * p.z - p.x).max(0.0) / (1.0 + mx.0 * mx.0).sqrt())
-            .max((p.x - mx.1 * p.z).max(0.0) / (1.0 + mx.1 * mx.1).sqrt());
-        let vy = ((my.0 * p.z - p.y).max(0.0) / (1.0 + my.0 * my.0).sqrt())
-            .max((p.y - my.1 * p.z).max(0.0) / (1.0 + my.1 * my.1).sqrt());
-        let bound = vx.max(vy).min(p.z);
-        bound * bound > point.rho * point.rho * BLOCK_MARGIN
-    }
-}
-
 /// Twin of the `query` entry point: one [`Accum`] per job (window block) into `partials`, the
 /// block's pixels reduced in invocation order as the first invocation does after the barrier.
 pub fn query(bindings: &QueryBindings, partials: &mut [Accum]) {
     let params = bindings.params;
     for job in 0..params.job_count {
-        let point = bindings.points[bindings.find_point(job)];
+        let [n, tile] = bindings.tiles[job as usize];
+        let point = bindings.points[n as usize];
         let p = Vec3::from(point.p);
-        let tile = job - point.job_offset;
         let x0 = point.x0 + (tile % point.tiles_x) * WIN;
         let y0 = point.y0 + (tile / point.tiles_x) * WIN;
-        let misses = bindings.block_misses(&point, x0, y0, (x0 + WIN - 1).min(point.x1), (y0 + WIN - 1).min(point.y1));
         let mut best = INF_BITS;
         let mut nearest_key = NO_HIT;
         let mut count = 0u32;
@@ -498,7 +471,7 @@ pub fn query(bindings: &QueryBindings, partials: &mut [Accum]) {
         let mut nearest = Vec3::ZERO;
         for li in 0..WIN_PIXELS {
             let (gx, gy) = (x0 + li % WIN, y0 + li / WIN);
-            if gx > point.x1 || gy > point.y1 || misses {
+            if gx > point.x1 || gy > point.y1 {
                 continue;
             }
             let hit = bindings.evaluate_pixel(&point, gx, gy);

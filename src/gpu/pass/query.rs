@@ -21,6 +21,8 @@ pub struct QueryPass {
     pub points: wgpu::Buffer,
     /// Per window block, its accumulators, up to `job_capacity`.
     pub partials: wgpu::Buffer,
+    /// Per window block run, its point and its tile in the point's window, up to `job_capacity`.
+    tiles: wgpu::Buffer,
     /// Per principal pixel, [`memo_words`] words of the frame's gray-cell verdicts.
     pub verdicts: wgpu::Buffer,
     bind: wgpu::BindGroup,
@@ -48,13 +50,13 @@ impl QueryPass {
         let memo_size = plan.pixels() as u64 * memo_words(plan.grid.cells()) as u64 * 4;
         let verdicts =
             buffer(device, "gray-cell verdicts", check_binding(limits, "the verdict memo", memo_size)?, STORAGE);
-        let (point_buffer, partials) = job_buffers(device, points, jobs);
+        let (point_buffer, partials, tiles) = job_buffers(device, points, jobs);
         let bind = bind(
             &pipeline,
             device,
             [&params, &boundaries, &secondaries],
             (map, evidence),
-            (&point_buffer, &partials, &verdicts),
+            [&point_buffer, &partials, &verdicts, &tiles],
         );
         Ok(QueryPass {
             pipeline,
@@ -63,6 +65,7 @@ impl QueryPass {
             secondaries,
             points: point_buffer,
             partials,
+            tiles,
             verdicts,
             bind,
             point_capacity: points,
@@ -100,20 +103,23 @@ impl QueryPass {
         }
         self.point_capacity = points.max(self.point_capacity).next_power_of_two();
         self.job_capacity = jobs.max(self.job_capacity).next_power_of_two().min(max_jobs);
-        (self.points, self.partials) = job_buffers(device, self.point_capacity, self.job_capacity);
+        (self.points, self.partials, self.tiles) = job_buffers(device, self.point_capacity, self.job_capacity);
         self.bind = bind(
             &self.pipeline,
             device,
             [&self.params, &self.boundaries, &self.secondaries],
             inputs,
-            (&self.points, &self.partials, &self.verdicts),
+            [&self.points, &self.partials, &self.verdicts, &self.tiles],
         );
         Ok(true)
     }
 
-    pub fn upload(&self, queue: &wgpu::Queue, params: &QueryParams, jobs: &[PointJob]) {
+    pub fn upload(&self, queue: &wgpu::Queue, params: &QueryParams, jobs: &[PointJob], tiles: &[[u32; 2]]) {
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));
         queue.write_buffer(&self.points, 0, bytemuck::cast_slice(jobs));
+        if !tiles.is_empty() {
+            queue.write_buffer(&self.tiles, 0, bytemuck::cast_slice(tiles));
+        }
     }
 
     /// Records one workgroup per job (window block); nothing when there are none.
@@ -125,10 +131,11 @@ impl QueryPass {
     }
 }
 
-fn job_buffers(device: &wgpu::Device, points: u32, jobs: u32) -> (wgpu::Buffer, wgpu::Buffer) {
+fn job_buffers(device: &wgpu::Device, points: u32, jobs: u32) -> (wgpu::Buffer, wgpu::Buffer, wgpu::Buffer) {
     (
         buffer(device, "control point jobs", points as u64 * size_of::<PointJob>() as u64, STORAGE),
         buffer(device, "query partials", jobs as u64 * size_of::<Accum>() as u64, STORAGE),
+        buffer(device, "query tiles", jobs as u64 * size_of::<[u32; 2]>() as u64, STORAGE),
     )
 }
 
@@ -137,7 +144,7 @@ fn bind(
     device: &wgpu::Device,
     [params, boundaries, secondaries]: [&wgpu::Buffer; 3],
     (map, evidence): (&MapBuildPass, &FrameEvidencePass),
-    (points, partials, verdicts): (&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer),
+    [points, partials, verdicts, tiles]: [&wgpu::Buffer; 4],
 ) -> wgpu::BindGroup {
     pipeline.bind(
         device,
@@ -152,6 +159,7 @@ fn bind(
             ("points", points),
             ("partials", partials),
             ("verdicts", verdicts),
+            ("tiles", tiles),
         ],
     )
 }
