@@ -20,7 +20,7 @@ use super::bindings::storage_bindings_needed;
 use super::context::{read_back, scoped};
 use super::error::GpuError;
 use super::layout::Accum;
-use super::pass::{FrameEvidencePass, FreeMinimaPass, MapBuildPass, QueryPass, QueryReducePass, READBACK};
+use super::pass::{FrameEvidencePass, FreeMinimaPass, MapBuildPass, QueryPass, QueryReducePass, READBACK, buffer};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
 
 /// The map's tables as the GPU built them (for comparison with the CPU map).
@@ -55,6 +55,8 @@ pub struct GpuQuery {
     minima: FreeMinimaPass,
     query: QueryPass,
     reduce: QueryReducePass,
+    /// The principal part of `evidence_depth`, copied for the host's tile tests.
+    occupied_staging: wgpu::Buffer,
     frame_ready: bool,
     scratch: Scratch,
     lost: Option<Arc<Mutex<Option<String>>>>,
@@ -71,6 +73,9 @@ struct Scratch {
     words: FrameWords,
     jobs: Vec<super::layout::PointJob>,
     tiles: Vec<[u32; 2]>,
+    /// The frame's principal `occupied_from`, read back, and its [`Plan::occupied_minima`].
+    occupied: Vec<f32>,
+    occupied_minima: Vec<f32>,
     prepared: Vec<PreparedPoint>,
     accums: Vec<Accum>,
     poison: Vec<Accum>,
@@ -99,6 +104,7 @@ impl GpuQuery {
             let minima = FreeMinimaPass::new(device, queue, &plan, &evidence, &limits)?;
             let query = QueryPass::new(device, queue, &plan, (&map, &evidence), (16, 64), &limits)?;
             let reduce = QueryReducePass::new(device, &query);
+            let occupied_staging = buffer(device, "occupied_from readback", plan.pixels() as u64 * 4, READBACK);
             Ok(GpuQuery {
                 device: device.clone(),
                 queue: queue.clone(),
@@ -109,6 +115,7 @@ impl GpuQuery {
                 minima,
                 query,
                 reduce,
+                occupied_staging,
                 frame_ready: false,
                 scratch: Scratch::default(),
                 lost: None,
@@ -152,17 +159,30 @@ impl GpuQuery {
 
     fn run_evidence(&mut self, shadow: RobotShadow) -> Result<(), GpuError> {
         self.check_lost()?;
-        let words = &self.scratch.words;
-        let params = words.params(&self.plan, shadow);
-        scoped(&self.device, "uploading a frame", || {
-            self.evidence.upload(&self.queue, &params, &words.depth, words.robot());
+        let s = &mut self.scratch;
+        let params = s.words.params(&self.plan, shadow);
+        let bytes = self.plan.pixels() as u64 * 4;
+        let submission = scoped(&self.device, "uploading a frame", || {
+            self.evidence.upload(&self.queue, &params, &s.words.depth, s.words.robot());
             let mut encoder =
                 self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame_evidence") });
             self.evidence.record(&mut encoder);
             self.minima.record(&mut encoder);
             self.query.clear_memo(&mut encoder);
-            self.queue.submit([encoder.finish()]);
+            // The principal's `occupied_from` leads `evidence_depth`.
+            encoder.copy_buffer_to_buffer(&self.evidence.evidence_depth, 0, &self.occupied_staging, 0, bytes);
+            self.queue.submit([encoder.finish()])
         })?;
+        s.occupied.resize(self.plan.pixels() as usize, 0.0);
+        read_back(
+            &self.device,
+            &self.occupied_staging,
+            submission,
+            &mut s.occupied,
+            self.timeout,
+            "reading the frame's evidence back",
+        )?;
+        self.plan.occupied_minima(&s.occupied, &mut s.occupied_minima);
         self.frame_ready = true;
         Ok(())
     }
@@ -201,7 +221,14 @@ impl GpuQuery {
             limit: u32::MAX as u64,
         })?;
         let s = &mut self.scratch;
-        let job_count = self.plan.prepare_points(points, options.mode, &mut s.jobs, &mut s.tiles, &mut s.prepared);
+        let job_count = self.plan.prepare_points(
+            points,
+            options.mode,
+            &s.occupied_minima,
+            &mut s.jobs,
+            &mut s.tiles,
+            &mut s.prepared,
+        );
         let grown = scoped(&self.device, "sizing the query buffers", || {
             self.query.reserve(&self.device, &self.limits, (&self.map, &self.evidence), n, job_count)
         })??;

@@ -28,6 +28,8 @@ pub struct CpuTwin {
     words: FrameWords,
     jobs: Vec<PointJob>,
     tiles: Vec<[u32; 2]>,
+    /// The frame's [`Plan::occupied_minima`].
+    occupied_minima: Vec<f32>,
     prepared: Vec<PreparedPoint>,
     partials: Vec<Accum>,
     accums: Vec<Accum>,
@@ -60,6 +62,7 @@ impl CpuTwin {
             words: FrameWords::default(),
             jobs: Vec::new(),
             tiles: Vec::new(),
+            occupied_minima: Vec::new(),
             prepared: Vec::new(),
             partials: Vec::new(),
             accums: Vec::new(),
@@ -93,6 +96,7 @@ impl CpuTwin {
             cpu::free_minima(level, &mut self.evidence_depth);
         }
         self.verdicts.iter_mut().for_each(|v| *v.get_mut() = 0);
+        self.plan.occupied_minima(&self.evidence_depth, &mut self.occupied_minima);
         self.frame_ready = true;
     }
 
@@ -102,8 +106,14 @@ impl CpuTwin {
         if !self.frame_ready {
             return Err(GpuError::NoFrame);
         }
-        let job_count =
-            self.plan.prepare_points(points, options.mode, &mut self.jobs, &mut self.tiles, &mut self.prepared);
+        let job_count = self.plan.prepare_points(
+            points,
+            options.mode,
+            &self.occupied_minima,
+            &mut self.jobs,
+            &mut self.tiles,
+            &mut self.prepared,
+        );
         let params = self.plan.query_params(options, job_count, points.len() as u32);
         // Out of `self` while the bindings borrow it.
         let mut partials = std::mem::take(&mut self.partials);
