@@ -1,4 +1,5 @@
-// Every control point's surveillance window, one workgroup per WIN x WIN block of it, one
+// Every control point's surveillance window, one workgroup per WIN x WIN block of it that
+// `tiles` lists (the host leaves out the blocks that cannot hold a hit, Plan::prepare_points), one
 // invocation per principal pixel. CPU twin: src/gpu/cpu/query.rs; core: Query::evaluate_point,
 // nearest_obstacle_depth and is_confirmed in src/query/evaluate.rs (module doc there for the
 // semantics). With the conservative test and every secondary camera (the default options) a
@@ -25,8 +26,7 @@ var<private> cfg: QueryParams;
 @group(0) @binding(8) var<storage, read_write> partials: array<Accum>;
 // Per principal pixel, memo_words(cells) words of 2-bit verdicts (MEMO_CLEARED, MEMO_CONFIRMED).
 @group(0) @binding(9) var<storage, read_write> verdicts: array<atomic<u32>>;
-// Per job, the point it is of and its tile in the point's window (the host leaves out the tiles
-// whose rays all pass farther than rho from the point).
+// Per job, the point it is of and its tile in the point's window.
 @group(0) @binding(10) var<storage, read> tiles: array<vec2<u32>>;
 
 // Eq. (5)'s ray for one column (see ColumnRay in src/query/point_cell_distance.rs). `h2` is
