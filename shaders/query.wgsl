@@ -464,9 +464,8 @@ var<workgroup> wg_dir: array<vec3<i32>, WIN_PIXELS>;
 var<workgroup> wg_key: array<u32, WIN_PIXELS>;
 
 // One workgroup per WIN x WIN block of a point's window that `tiles` lists, one invocation per
-// pixel; one barrier,
-// then the first invocation reduces the block in invocation order (barriers are what software
-// adapters run slowly, so there is only the one).
+// pixel; one barrier, then the first invocation reduces the block in invocation order (barriers
+// are what software adapters run slowly, so there is only the one).
 @compute @workgroup_size(WIN, WIN)
 fn query(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     cfg = params;

@@ -157,6 +157,8 @@ impl GpuQuery {
         self.run_evidence(shadow)
     }
 
+    /// The frame's passes, then the principal's `occupied_from` read back for the host's tile
+    /// tests ([`Plan::occupied_minima`]): the one wait of an upload (1.2 MB at VGA).
     fn run_evidence(&mut self, shadow: RobotShadow) -> Result<(), GpuError> {
         self.check_lost()?;
         let s = &mut self.scratch;
