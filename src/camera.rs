@@ -94,6 +94,14 @@ impl Intrinsics {
         DVec3::new((px - self.cx) / self.fx, (py - self.cy) / self.fy, 1.0)
     }
 
+    /// The normalized image coordinates `((mx0, mx1), (my0, my1))` of the outer edges of pixels
+    /// `x0..=x1` × `y0..=y1`: the rays `z (mx, my, 1)` through the block's area.
+    pub fn block_bounds(&self, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> ((f64, f64), (f64, f64)) {
+        let x = |u: u32, edge: f64| (u as f64 + edge - self.cx) / self.fx;
+        let y = |v: u32, edge: f64| (v as f64 + edge - self.cy) / self.fy;
+        ((x(x0, -0.5), x(x1, 0.5)), (y(y0, -0.5), y(y1, 0.5)))
+    }
+
     /// Whether `(px, py)` lies on the image, pixel areas included: `[-0.5, width - 0.5)`.
     pub fn contains(&self, px: f64, py: f64) -> bool {
         px >= -0.5 && py >= -0.5 && px < self.width as f64 - 0.5 && py < self.height as f64 - 0.5

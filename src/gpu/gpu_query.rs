@@ -22,6 +22,7 @@ use super::error::GpuError;
 use super::layout::Accum;
 use super::pass::{FrameEvidencePass, FreeMinimaPass, MapBuildPass, QueryPass, QueryReducePass, READBACK, buffer};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
+use super::principal_occupied::PrincipalOccupied;
 
 /// The map's tables as the GPU built them (for comparison with the CPU map).
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +58,8 @@ pub struct GpuQuery {
     reduce: QueryReducePass,
     /// The principal part of `evidence_depth`, copied for the host's tile tests.
     occupied_staging: wgpu::Buffer,
+    /// The frame's principal `occupied_from`, read back for the host's tile tests.
+    occupied: PrincipalOccupied,
     frame_ready: bool,
     scratch: Scratch,
     lost: Option<Arc<Mutex<Option<String>>>>,
@@ -73,9 +76,6 @@ struct Scratch {
     words: FrameWords,
     jobs: Vec<super::layout::PointJob>,
     tiles: Vec<[u32; 2]>,
-    /// The frame's principal `occupied_from`, read back, and its [`Plan::occupied_minima`].
-    occupied: Vec<f32>,
-    occupied_minima: Vec<f32>,
     prepared: Vec<PreparedPoint>,
     accums: Vec<Accum>,
     poison: Vec<Accum>,
@@ -105,6 +105,7 @@ impl GpuQuery {
             let query = QueryPass::new(device, queue, &plan, (&map, &evidence), (16, 64), &limits)?;
             let reduce = QueryReducePass::new(device, &query);
             let occupied_staging = buffer(device, "occupied_from readback", plan.pixels() as u64 * 4, READBACK);
+            let occupied = PrincipalOccupied::new(&plan.principal);
             Ok(GpuQuery {
                 device: device.clone(),
                 queue: queue.clone(),
@@ -116,6 +117,7 @@ impl GpuQuery {
                 query,
                 reduce,
                 occupied_staging,
+                occupied,
                 frame_ready: false,
                 scratch: Scratch::default(),
                 lost: None,
@@ -158,7 +160,7 @@ impl GpuQuery {
     }
 
     /// The frame's passes, then the principal's `occupied_from` read back for the host's tile
-    /// tests ([`Plan::occupied_minima`]): the one wait of an upload (1.2 MB at VGA).
+    /// tests ([`PrincipalOccupied`]): the one wait of an upload (1.2 MB at VGA).
     fn run_evidence(&mut self, shadow: RobotShadow) -> Result<(), GpuError> {
         self.check_lost()?;
         let s = &mut self.scratch;
@@ -175,16 +177,10 @@ impl GpuQuery {
             encoder.copy_buffer_to_buffer(&self.evidence.evidence_depth, 0, &self.occupied_staging, 0, bytes);
             self.queue.submit([encoder.finish()])
         })?;
-        s.occupied.resize(self.plan.pixels() as usize, 0.0);
-        read_back(
-            &self.device,
-            &self.occupied_staging,
-            submission,
-            &mut s.occupied,
-            self.timeout,
-            "reading the frame's evidence back",
-        )?;
-        self.plan.occupied_minima(&s.occupied, &mut s.occupied_minima);
+        let (device, staging, timeout) = (&self.device, &self.occupied_staging, self.timeout);
+        self.occupied.update(|from| {
+            read_back(device, staging, submission, from, timeout, "reading the frame's evidence back")
+        })?;
         self.frame_ready = true;
         Ok(())
     }
@@ -226,7 +222,7 @@ impl GpuQuery {
         let job_count = self.plan.prepare_points(
             points,
             options.mode,
-            &s.occupied_minima,
+            &self.occupied,
             &mut s.jobs,
             &mut s.tiles,
             &mut s.prepared,

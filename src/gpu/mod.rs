@@ -12,6 +12,7 @@ pub mod gpu_robot_body;
 pub mod layout;
 pub mod pass;
 pub mod plan;
+pub mod principal_occupied;
 pub mod twin;
 
 pub use context::{AdapterPreference, GpuContext, describe_adapter};

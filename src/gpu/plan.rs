@@ -21,6 +21,8 @@ use crate::frame::holes::{Fill, HoleRule, HoleScratch};
 
 use super::error::GpuError;
 use super::layout::*;
+use super::principal_occupied::PrincipalOccupied;
+use crate::query::min_pyramid::Rect;
 use crate::query::tiles::block_depth_range;
 
 /// The host's part of the GPU path for one map.
@@ -342,44 +344,19 @@ impl Plan {
         }
     }
 
-    /// Per `WIN × WIN` block of principal pixels (row-major, `ceil(width / WIN)` a row), the least
-    /// `occupied_from` (metres) of its pixels, from the frame's evidence (`evidence_depth`'s
-    /// principal part): the first tile test of the CPU scan, for [`Plan::prepare_points`].
-    pub fn occupied_minima(&self, occupied_from: &[f32], out: &mut Vec<f32>) {
-        let (w, h) = (self.principal.width as usize, self.principal.height as usize);
-        let (bw, bh) = (w.div_ceil(WIN as usize), h.div_ceil(WIN as usize));
-        out.clear();
-        out.resize(bw * bh, f32::INFINITY);
-        for (y, row) in occupied_from[..w * h].chunks_exact(w).enumerate() {
-            let blocks = &mut out[(y / WIN as usize) * bw..][..bw];
-            for (b, pixels) in blocks.iter_mut().zip(row.chunks(WIN as usize)) {
-                // A NaN (none is made) would make its block never free.
-                *b = pixels.iter().fold(*b, |m, &v| {
-                    if v >= m {
-                        m
-                    } else if v < m {
-                        v
-                    } else {
-                        f32::NEG_INFINITY
-                    }
-                });
-            }
-        }
-    }
-
     /// Each point's job, as `Query::evaluate_point` starts: principal frame, statuses of points
     /// the grid cannot answer for, the window (errata item 1), cut into `WIN × WIN` tiles; and in
     /// `tiles` the tiles a workgroup runs for (point, tile in its window), leaving out those the
     /// CPU scan leaves out: the tiles whose rays all pass farther than `rho` from the point
-    /// ([`block_depth_range`]), and those free (`occupied_minima`, [`Plan::occupied_minima`];
-    /// empty: not tested) beyond every depth where their rays come within `rho`. A software
+    /// ([`block_depth_range`]), and those whose pixels are all free (`occupied`) beyond every
+    /// depth where their rays come within `rho`. A software
     /// adapter pays for every workgroup dispatched, two thirds of them such tiles on the bundled
     /// points (BENCHMARKS.md, thirteenth session). Returns the number of jobs (tiles run).
     pub fn prepare_points(
         &self,
         points: &[ControlPoint],
         mode: Mode,
-        occupied_minima: &[f32],
+        occupied: &PrincipalOccupied,
         jobs: &mut Vec<PointJob>,
         tiles: &mut Vec<[u32; 2]>,
         prepared: &mut Vec<PreparedPoint>,
@@ -403,10 +380,9 @@ impl Plan {
                 for tile in 0..tiles_x * tiles_y {
                     let (x0, y0) = (window.x0 + (tile % tiles_x) * WIN, window.y0 + (tile / tiles_x) * WIN);
                     let (x1, y1) = ((x0 + WIN - 1).min(window.x1), (y0 + WIN - 1).min(window.y1));
-                    let mx = ((x0 as f64 - 0.5 - i.cx) / i.fx, (x1 as f64 + 0.5 - i.cx) / i.fx);
-                    let my = ((y0 as f64 - 0.5 - i.cy) / i.fy, (y1 as f64 + 0.5 - i.cy) / i.fy);
+                    let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
                     let Some((_, far)) = block_depth_range(p, reach, mx, my) else { continue };
-                    if !self.free_beyond(occupied_minima, (x0, y0, x1, y1), far * (1.0 + 1e-5) + 1e-6) {
+                    if !occupied.free_beyond(Rect { x0, y0, x1, y1 }, far * (1.0 + 1e-5) + 1e-6) {
                         tiles.push([jobs.len() as u32, tile]);
                     }
                 }
@@ -430,19 +406,6 @@ impl Plan {
             offset += n;
         }
         offset
-    }
-
-    /// Whether every pixel of `x0..=x1` × `y0..=y1` is free to `depth` (metres) or beyond, by
-    /// the blocks of [`Plan::occupied_minima`] that cover them; `false` without minima.
-    fn free_beyond(&self, minima: &[f32], (x0, y0, x1, y1): (u32, u32, u32, u32), depth: f64) -> bool {
-        if minima.is_empty() {
-            return false;
-        }
-        let bw = self.principal.width.div_ceil(WIN);
-        let least = (y0 / WIN..=y1 / WIN)
-            .flat_map(|by| (x0 / WIN..=x1 / WIN).map(move |bx| minima[(by * bw + bx) as usize]))
-            .fold(f32::INFINITY, f32::min);
-        least as f64 >= depth
     }
 
     /// [`Plan::finish`] for every point of a cycle, into `out` (cleared first).

@@ -12,6 +12,7 @@ use super::cpu;
 use super::error::GpuError;
 use super::layout::{Accum, PointJob, QueryParams, QuerySecondaries, memo_words};
 use super::plan::{FrameU16, FrameWords, Plan, PreparedPoint};
+use super::principal_occupied::PrincipalOccupied;
 
 #[derive(Debug)]
 pub struct CpuTwin {
@@ -28,8 +29,8 @@ pub struct CpuTwin {
     words: FrameWords,
     jobs: Vec<PointJob>,
     tiles: Vec<[u32; 2]>,
-    /// The frame's [`Plan::occupied_minima`].
-    occupied_minima: Vec<f32>,
+    /// The frame's principal `occupied_from`, for the host's tile tests.
+    occupied: PrincipalOccupied,
     prepared: Vec<PreparedPoint>,
     partials: Vec<Accum>,
     accums: Vec<Accum>,
@@ -50,6 +51,7 @@ impl CpuTwin {
         let observed = vec![0; plan.pixels() as usize];
         let verdicts =
             (0..plan.pixels() as usize * memo_words(plan.grid.cells()) as usize).map(|_| AtomicU32::new(0)).collect();
+        let occupied = PrincipalOccupied::new(&plan.principal);
         Ok(CpuTwin {
             secondaries: plan.query_secondaries(),
             plan,
@@ -62,7 +64,7 @@ impl CpuTwin {
             words: FrameWords::default(),
             jobs: Vec::new(),
             tiles: Vec::new(),
-            occupied_minima: Vec::new(),
+            occupied,
             prepared: Vec::new(),
             partials: Vec::new(),
             accums: Vec::new(),
@@ -96,7 +98,8 @@ impl CpuTwin {
             cpu::free_minima(level, &mut self.evidence_depth);
         }
         self.verdicts.iter_mut().for_each(|v| *v.get_mut() = 0);
-        self.plan.occupied_minima(&self.evidence_depth, &mut self.occupied_minima);
+        // The principal's `occupied_from` leads `evidence_depth`.
+        self.occupied.set(&self.evidence_depth[..self.plan.pixels() as usize]);
         self.frame_ready = true;
     }
 
@@ -109,7 +112,7 @@ impl CpuTwin {
         let job_count = self.plan.prepare_points(
             points,
             options.mode,
-            &self.occupied_minima,
+            &self.occupied,
             &mut self.jobs,
             &mut self.tiles,
             &mut self.prepared,

@@ -512,8 +512,7 @@ impl<'m> Query<'m> {
                 let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
                 // The depths where the tile's pixels' rays come within `limit` of the point: none,
                 // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
-                let mx = ((x0 as f64 - 0.5 - i.cx) * self.inv_fx, (x1 as f64 + 0.5 - i.cx) * self.inv_fx);
-                let my = ((y0 as f64 - 0.5 - i.cy) * self.inv_fy, (y1 as f64 + 0.5 - i.cy) * self.inv_fy);
+                let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
                 let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
                 if summary.min_occupied_from as f64 >= zb {
                     continue;

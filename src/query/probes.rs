@@ -86,8 +86,7 @@ impl Probes {
     ) -> bool {
         let i = &self.principal;
         let Cell { gx, gy, .. } = cell;
-        let (x0, x1) = ((gx as f64 - 0.5 - i.cx) / i.fx, (gx as f64 + 0.5 - i.cx) / i.fx);
-        let (y0, y1) = ((gy as f64 - 0.5 - i.cy) / i.fy, (gy as f64 + 0.5 - i.cy) / i.fy);
+        let ((x0, x1), (y0, y1)) = i.block_bounds((gx, gx), (gy, gy));
         let mut corners = [DVec3::ZERO; 8];
         for (n, c) in corners.iter_mut().enumerate() {
             let z = if n & 4 == 0 { near } else { far };
