@@ -36,6 +36,8 @@ pub struct Judge<'a> {
     confirmation: Confirmation,
     options: QueryOptions,
     column: (u32, u32),
+    /// Whether the last run [`Judge::judge_toward`] judged had its first cell confirmed.
+    first_confirmed: bool,
     /// Per secondary camera, `SLICE_SLOTS` entries keyed by boundary index modulo the slots.
     slices: Vec<(u32, Option<SliceBounds>)>,
 }
@@ -49,6 +51,7 @@ impl<'a> Judge<'a> {
             confirmation: options.confirmation,
             options: *options,
             column: (u32::MAX, u32::MAX),
+            first_confirmed: false,
             slices: vec![(u32::MAX, None); SLICE_SLOTS * map.secondaries().len()],
         }
     }
@@ -186,14 +189,23 @@ impl<'a> Judge<'a> {
         if g0 == g1 {
             return self.judge_cell(gx, gy, g0);
         }
+        let (first, rest) = if upward { (g0, (g0 + 1, g1)) } else { (g1, (g0, g1 - 1)) };
+        // After a run whose first cell was confirmed the next one's most often is too (a
+        // column beside it, behind the same occluder: 87 % on the bundled frame, BENCHMARKS.md,
+        // fourteenth session): that cell alone first, then the rest. Only the order of the
+        // tests changes, not a verdict.
+        if self.first_confirmed {
+            self.first_confirmed = self.judge_cell(gx, gy, first);
+            return self.first_confirmed || self.judge_run(gx, gy, rest, upward);
+        }
         if self.cleared_whole(gx, gy, (g0, g1)) {
             return false;
         }
         // A run that holds a confirmed cell most often has it first, next to where the walk
         // stands (3 in 4 on the bundled frame, BENCHMARKS.md): judge that one alone, then the
         // rest in halves.
-        let (first, rest) = if upward { (g0, (g0 + 1, g1)) } else { (g1, (g0, g1 - 1)) };
-        self.judge_cell(gx, gy, first) || self.judge_halves(gx, gy, rest, upward)
+        self.first_confirmed = self.judge_cell(gx, gy, first);
+        self.first_confirmed || self.judge_halves(gx, gy, rest, upward)
     }
 
     /// Judges cell `g` of column `(gx, gy)` into the memo: whether it is confirmed.
