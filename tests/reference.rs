@@ -323,12 +323,14 @@ fn check_point(
     if !same {
         fail("Mode::Image differs from Mode::All");
     }
-    // Mode::Min: the same distance.
+    // Mode::Min: the same distance and nearest point, though it visits the tiles in another
+    // order (nearest the point's projection first).
     let min_same = min.status == all.status
         && (min.distance == all.distance || (min.distance - all.distance).abs() <= 1e-12)
+        && min.nearest == all.nearest
         && min.count == u32::from(all.count > 0);
     if !min_same {
-        fail("Mode::Min distance or status differs from Mode::All");
+        fail("Mode::Min distance, nearest point or status differs from Mode::All");
     }
     // Principal only: every gray cell is an obstacle, never farther.
     if only.distance > all.distance || only.distance.is_nan() {
@@ -381,6 +383,34 @@ fn reference_two_cameras_safety_and_usefulness_and_modes_agree() {
 #[test]
 fn reference_three_cameras_safety_and_usefulness_and_modes_agree() {
     run_scenes(0x0005_eed0_0003, &[3, 3, 3, 3, 3], 12);
+}
+
+#[test]
+fn mode_min_breaks_ties_as_the_raster_order_does() {
+    // Two posts at 1 m, columns 55 and 65, mirror images about the principal point's column 60
+    // (the point is on the optical axis): each pixel of one is exactly as far from the point as
+    // its mirror pixel. Column 65's tile lies nearer the point's projection, so `Mode::Min`
+    // meets it first; the nearest point must still be the left post's, the first in raster
+    // order, as `Mode::All` reports it. Everything else is a wall at 3 m, beyond rho.
+    let i = depthgrid::camera::Intrinsics { fx: 50.0, fy: 50.0, cx: 60.0, cy: 60.0, width: 128, height: 128 };
+    let rig = rig(vec![identity_camera("p", i)], uniform_grid(0.3, 0.01, 300));
+    let mut depth = vec![3.0f32; i.pixel_count()];
+    for y in 40..=80 {
+        for x in [55, 65] {
+            depth[y * 128 + x] = 1.0;
+        }
+    }
+    let frame = depthgrid::frame::Frame::from_slices(&rig, &[depth.as_slice()], None).expect("frame");
+    let evidence = Evidence::new(&rig, &frame, RobotShadow::default());
+    let map = map(&rig);
+    let p = DVec3::new(0.0, 0.0, 0.8);
+    let all = eval(&map, &evidence, p, 0.5, QueryOptions { mode: Mode::All, ..QueryOptions::default() });
+    let min = eval(&map, &evidence, p, 0.5, QueryOptions { mode: Mode::Min, ..QueryOptions::default() });
+    let nearest = all.nearest.expect("the posts are within rho");
+    assert_eq!(all.status, Status::Obstacle);
+    assert!(nearest.x < 0.0, "the left post's pixel comes first in raster order: {}", describe(&all));
+    assert_eq!(min.distance.to_bits(), all.distance.to_bits(), "{} against {}", describe(&min), describe(&all));
+    assert_eq!(min.nearest, all.nearest, "{} against {}", describe(&min), describe(&all));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -219,14 +219,8 @@ impl GpuQuery {
             limit: u32::MAX as u64,
         })?;
         let s = &mut self.scratch;
-        let job_count = self.plan.prepare_points(
-            points,
-            options.mode,
-            &self.occupied,
-            &mut s.jobs,
-            &mut s.tiles,
-            &mut s.prepared,
-        );
+        let job_count =
+            self.plan.prepare_points(points, options.mode, &self.occupied, &mut s.jobs, &mut s.tiles, &mut s.prepared);
         let grown = scoped(&self.device, "sizing the query buffers", || {
             self.query.reserve(&self.device, &self.limits, (&self.map, &self.evidence), n, job_count)
         })??;

@@ -11,7 +11,7 @@
 //! is `occupied_from` beyond the range, case iii searches both ways from `t*` but never in front
 //! of the observed surface (errata item 2), case iv starts behind the robot (item 5).
 
-use std::ops::Range;
+use std::ops::{Range, RangeInclusive};
 use std::sync::{Arc, Mutex};
 
 use glam::DVec3;
@@ -140,10 +140,12 @@ struct Prepared {
 }
 
 impl Prepared {
-    /// The window's tile rows in bands of [`BAND_TILES`].
-    fn bands(&self) -> impl Iterator<Item = Range<usize>> + use<> {
+    /// The window's tile rows in bands of [`BAND_TILES`]; under [`Mode::Min`] one band, so
+    /// that the reach one tile narrows serves the whole window.
+    fn bands(&self, mode: Mode) -> impl Iterator<Item = Range<usize>> + use<> {
         let (first, last) = (self.window.y0 as usize / TILE, self.window.y1 as usize / TILE);
-        (first..=last).step_by(BAND_TILES).map(move |b| b..(b + BAND_TILES).min(last + 1))
+        let rows = if mode == Mode::Min { last + 1 - first } else { BAND_TILES };
+        (first..=last).step_by(rows).map(move |b| b..(b + rows).min(last + 1))
     }
 }
 
@@ -218,24 +220,74 @@ impl RowRays {
 /// Tile rows per band of work.
 const BAND_TILES: usize = 4;
 
+/// Under [`Mode::Min`], the reach's margin above the nearest distance so far (relative): far
+/// above the rounding of a pixel ray's range within the reach (about 1e-16).
+const MIN_TIE_MARGIN: f64 = 1e-9;
+
+/// The tiles `columns` × `rows` in square rings around the one nearest `(qx, qy)` (pixels),
+/// each ring row by row: every tile once.
+fn tiles_in_rings(columns: RangeInclusive<usize>, rows: Range<usize>, (qx, qy): (f64, f64)) -> Vec<(usize, usize)> {
+    let (x0, x1, y0, y1) = (*columns.start(), *columns.end(), rows.start, rows.end - 1);
+    let centre = |q: f64, lo: usize, hi: usize| (((q + 0.5) / TILE as f64).max(0.0) as usize).clamp(lo, hi);
+    let (cx, cy) = (centre(qx, x0, x1), centre(qy, y0, y1));
+    let mut tiles = Vec::with_capacity((x1 + 1 - x0) * (y1 + 1 - y0));
+    let radius = (cx - x0).max(x1 - cx).max(cy - y0).max(y1 - cy);
+    for r in 0..=radius {
+        let (rx0, rx1) = (cx.saturating_sub(r).max(x0), (cx + r).min(x1));
+        for ty in cy.saturating_sub(r).max(y0)..=(cy + r).min(y1) {
+            if ty.abs_diff(cy) == r {
+                tiles.extend((rx0..=rx1).map(|tx| (tx, ty)));
+            } else {
+                // The ring's sides: its two columns, where they are inside.
+                tiles.extend(
+                    [cx.checked_sub(r), Some(cx + r)]
+                        .into_iter()
+                        .flatten()
+                        .filter(|tx| (x0..=x1).contains(tx))
+                        .map(|tx| (tx, ty)),
+                );
+            }
+        }
+    }
+    tiles
+}
+
+/// The order of pixel `(gx, gy)` in a scan that visits the tiles row by row, and each tile's
+/// pixels row by row: what breaks a tie between equally near obstacles.
+fn pixel_key(tiles_x: usize, gx: u32, gy: u32) -> u64 {
+    let (x, y) = (gx as usize, gy as usize);
+    let tile = (y / TILE * tiles_x + x / TILE) as u64;
+    tile * (TILE * TILE) as u64 + (y % TILE * TILE + x % TILE) as u64
+}
+
 /// Eq. (11)'s accumulators over some pixels (principal frame): the nearest obstacle's distance
 /// (metres) and point, the sum of unit vectors toward each pixel's nearest obstacle and their count.
+/// Of equally near obstacles the nearest is the first pixel in raster order of the tiles
+/// ([`pixel_key`]), whatever order the pixels were visited in.
 #[derive(Clone, Copy, Debug)]
 struct Scan {
     best: f64,
     nearest: DVec3,
+    /// The [`pixel_key`] of the pixel `nearest` is on.
+    key: u64,
     sum: DVec3,
     count: u32,
 }
 
 impl Scan {
-    const EMPTY: Scan = Scan { best: f64::INFINITY, nearest: DVec3::ZERO, sum: DVec3::ZERO, count: 0 };
+    const EMPTY: Scan = Scan { best: f64::INFINITY, nearest: DVec3::ZERO, key: u64::MAX, sum: DVec3::ZERO, count: 0 };
 
-    /// Adds the pixels of `later`, scanned after these: on a tie the earlier point stays.
+    /// Whether an obstacle at distance `d` on the pixel of `key` is the nearest so far.
+    fn is_nearer(&self, d: f64, key: u64) -> bool {
+        d < self.best || (d == self.best && key < self.key)
+    }
+
+    /// Adds the pixels of `later`.
     fn merge(&mut self, later: &Scan) {
-        if later.best < self.best {
+        if self.is_nearer(later.best, later.key) {
             self.best = later.best;
             self.nearest = later.nearest;
+            self.key = later.key;
         }
         self.sum += later.sum;
         self.count += later.count;
@@ -363,7 +415,7 @@ impl<'m> Query<'m> {
             .iter()
             .enumerate()
             .filter_map(|(n, prep)| prep.as_ref().ok().map(|prep| (n, prep)))
-            .flat_map(|(n, prep)| prep.bands().map(move |band| (n, band)))
+            .flat_map(|(n, prep)| prep.bands(options.mode).map(move |band| (n, band)))
             .collect();
         let threads = match options.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -435,7 +487,7 @@ impl<'m> Query<'m> {
             Ok(prep) => {
                 let cache = self.frame_cache(evidence);
                 let mut scan = Scan::EMPTY;
-                for band in prep.bands() {
+                for band in prep.bands(options.mode) {
                     scan.merge(&self.scan(evidence, &cache, &prep, band, options));
                 }
                 self.finish(&prep, &scan, options)
@@ -501,118 +553,128 @@ impl<'m> Query<'m> {
             .collect();
         // Any cell within `reach` of the point is nearer than `p.z + reach` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
-        for ty in tile_rows {
-            for tx in window.x0 as usize / TILE..=window.x1 as usize / TILE {
-                let summary = cache.tiles.summary(evidence, grid, ty * tiles_x + tx);
-                let reach = limit + half;
-                if summary.min_occupied_from as f64 >= p.z + reach {
+        let columns = window.x0 as usize / TILE..=window.x1 as usize / TILE;
+        let tiles = match options.mode {
+            // Nearest the point's projection first: the reach falls early, and most tiles are
+            // then left at their first test. The answer does not depend on the order.
+            Mode::Min => tiles_in_rings(columns, tile_rows, (qx, qy)),
+            _ => tile_rows.flat_map(|ty| columns.clone().map(move |tx| (tx, ty))).collect(),
+        };
+        for (tx, ty) in tiles {
+            let summary = cache.tiles.summary(evidence, grid, ty * tiles_x + tx);
+            let reach = limit + half;
+            if summary.min_occupied_from as f64 >= p.z + reach {
+                continue;
+            }
+            let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
+            let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
+            // The depths where the tile's pixels' rays come within `limit` of the point: none,
+            // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
+            let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
+            let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
+            if summary.min_occupied_from as f64 >= zb {
+                continue;
+            }
+            if memo {
+                let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
+                if judge.tile_cleared(&self.tiles, (tx, ty), summary, (g0, g1)) {
                     continue;
                 }
-                let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
-                let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
-                // The depths where the tile's pixels' rays come within `limit` of the point: none,
-                // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
-                let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
-                let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
-                if summary.min_occupied_from as f64 >= zb {
-                    continue;
-                }
-                if memo {
-                    let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
-                    if judge.tile_cleared(&self.tiles, (tx, ty), summary, (g0, g1)) {
+            }
+            let memo_tile = memo.then(|| {
+                let cells = cache.tiles.columns(evidence, self.tiles.grid, grid, (tx, ty));
+                (cache.verdicts.tile(ty * tiles_x + tx), cells)
+            });
+            for gy in y0..=y1 {
+                let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
+                let row = gy as usize * width;
+                let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
+                let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
+                let mut rays = RowRays::new(p, uxs, uy, limit + half);
+                for (k, (gx, &start)) in (x0..=x1).zip(starts).enumerate() {
+                    let start = start as f64;
+                    let reach = limit + half;
+                    if start >= p.z + reach {
                         continue;
                     }
-                }
-                let memo_tile = memo.then(|| {
-                    let cells = cache.tiles.columns(evidence, self.tiles.grid, grid, (tx, ty));
-                    (cache.verdicts.tile(ty * tiles_x + tx), cells)
-                });
-                for gy in y0..=y1 {
-                    let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
-                    let row = gy as usize * width;
-                    let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
-                    let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
-                    let mut rays = RowRays::new(p, uxs, uy, limit + half);
-                    for (k, (gx, &start)) in (x0..=x1).zip(starts).enumerate() {
-                        let start = start as f64;
-                        let reach = limit + half;
-                        if start >= p.z + reach {
-                            continue;
+                    // `Mode::Min` narrows the reach as it finds nearer cells.
+                    if reach != rays.reach {
+                        rays = RowRays::new(p, uxs, uy, reach);
+                    }
+                    // The lateral test: the ray passes within reach of the point.
+                    if rays.h2[k] >= reach * reach {
+                        continue;
+                    }
+                    let ray = rays.ray(k);
+                    let (lo, hi) = (rays.lo[k], rays.hi[k]);
+                    // Case i: free as far as the range goes.
+                    if start >= hi {
+                        continue;
+                    }
+                    let column = Column { gx, gy, pixel: row + gx as usize };
+                    let nearest = match &memo_tile {
+                        _ if options.capability_rule => self.nearest_obstacle_capability(
+                            evidence,
+                            cache,
+                            column,
+                            &ray,
+                            (lo, hi),
+                            options,
+                            &mut judge,
+                            prep.bounded,
+                        ),
+                        Some((tile, cells)) => {
+                            let (x, y) = (gx as usize % TILE, gy as usize % TILE);
+                            let known = (tile.column(x, y), cells[y * TILE + x]);
+                            let nearest = self.nearest_obstacle_memoized(
+                                known,
+                                (gx, gy, start),
+                                &ray,
+                                lo,
+                                hi,
+                                &mut judge,
+                                prep.bounded,
+                            );
+                            nearest.map(|t| (t, ray.distance_at(t)))
                         }
-                        // `Mode::Min` narrows the reach as it finds nearer cells.
-                        if reach != rays.reach {
-                            rays = RowRays::new(p, uxs, uy, reach);
-                        }
-                        // The lateral test: the ray passes within reach of the point.
-                        if rays.h2[k] >= reach * reach {
-                            continue;
-                        }
-                        let ray = rays.ray(k);
-                        let (lo, hi) = (rays.lo[k], rays.hi[k]);
-                        // Case i: free as far as the range goes.
-                        if start >= hi {
-                            continue;
-                        }
-                        let column = Column { gx, gy, pixel: row + gx as usize };
-                        let nearest = match &memo_tile {
-                            _ if options.capability_rule => self.nearest_obstacle_capability(
+                        None => {
+                            let nearest = self.nearest_obstacle_depth(
                                 evidence,
                                 cache,
                                 column,
                                 &ray,
-                                (lo, hi),
+                                lo,
+                                hi,
                                 options,
                                 &mut judge,
                                 prep.bounded,
-                            ),
-                            Some((tile, cells)) => {
-                                let (x, y) = (gx as usize % TILE, gy as usize % TILE);
-                                let known = (tile.column(x, y), cells[y * TILE + x]);
-                                let nearest = self.nearest_obstacle_memoized(
-                                    known,
-                                    (gx, gy, start),
-                                    &ray,
-                                    lo,
-                                    hi,
-                                    &mut judge,
-                                    prep.bounded,
-                                );
-                                nearest.map(|t| (t, ray.distance_at(t)))
-                            }
-                            None => {
-                                let nearest = self.nearest_obstacle_depth(
-                                    evidence,
-                                    cache,
-                                    column,
-                                    &ray,
-                                    lo,
-                                    hi,
-                                    options,
-                                    &mut judge,
-                                    prep.bounded,
-                                );
-                                nearest.map(|t| (t, ray.distance_at(t)))
-                            }
-                        };
-                        let Some((t, d)) = nearest else { continue };
-                        if d >= limit {
-                            continue;
+                            );
+                            nearest.map(|t| (t, ray.distance_at(t)))
                         }
-                        let o = ray.u * t;
-                        acc.count += 1;
-                        // Without the capability rule `d` is |o − p| (eq. (7)), so the unit
-                        // vector costs no second root; under it `d` is reduced by `c/2`.
-                        acc.sum += match options.capability_rule {
-                            false if d > 0.0 => (o - p) / d,
-                            _ => direction(p, o),
-                        };
-                        if d < acc.best {
-                            acc.best = d;
-                            acc.nearest = o;
+                    };
+                    let Some((t, d)) = nearest else { continue };
+                    if d >= limit {
+                        continue;
+                    }
+                    let o = ray.u * t;
+                    acc.count += 1;
+                    // Without the capability rule `d` is |o − p| (eq. (7)), so the unit
+                    // vector costs no second root; under it `d` is reduced by `c/2`.
+                    acc.sum += match options.capability_rule {
+                        false if d > 0.0 => (o - p) / d,
+                        _ => direction(p, o),
+                    };
+                    if d <= acc.best {
+                        let key = pixel_key(tiles_x, gx, gy);
+                        if acc.is_nearer(d, key) {
+                            (acc.best, acc.nearest, acc.key) = (d, o, key);
                         }
-                        if options.mode == Mode::Min {
-                            limit = d;
-                        }
+                    }
+                    if options.mode == Mode::Min {
+                        // Nothing farther counts, but as near may still come first in raster
+                        // order: the reach keeps a margin above `d` past the rounding of the
+                        // ray's range, so that such a pixel is not left out.
+                        limit = d + (d * MIN_TIE_MARGIN).max(1e-12);
                     }
                 }
             }
@@ -974,5 +1036,31 @@ impl<'m> Query<'m> {
         let Some((min, max)) = self.volume.workspace_grown.filter(|_| bounded) else { return true };
         let o = self.map.rig().principal().world_from_camera.transform_point(o_principal);
         o.cmpge(min - DVec3::splat(margin)).all() && o.cmple(max + DVec3::splat(margin)).all()
+    }
+}
+
+#[cfg(all(test, feature = "scene"))]
+mod tests {
+    use super::*;
+    use crate::scene::rng::SplitMix64;
+
+    #[test]
+    fn rings_hold_every_tile_once_nearest_ring_first() {
+        let mut rng = SplitMix64::new(0x2195);
+        for case in 0..500 {
+            let (x0, y0) = (rng.below(30), rng.below(30));
+            let (x1, y1) = (x0 + rng.below(12), y0 + 1 + rng.below(12));
+            // Projections inside, outside and far outside the tiles (pixels).
+            let q = |rng: &mut SplitMix64| rng.range(-100.0, 500.0);
+            let (qx, qy) = (q(&mut rng), q(&mut rng));
+            let tiles = tiles_in_rings(x0..=x1, y0..y1, (qx, qy));
+            let mut sorted = tiles.clone();
+            sorted.sort_unstable();
+            let every: Vec<_> = (x0..=x1).flat_map(|tx| (y0..y1).map(move |ty| (tx, ty))).collect();
+            assert_eq!(sorted, every, "case {case}: {x0}..={x1} x {y0}..{y1}, ({qx}, {qy})");
+            let (cx, cy) = tiles[0];
+            let ring = |&(tx, ty): &(usize, usize)| tx.abs_diff(cx).max(ty.abs_diff(cy));
+            assert!(tiles.windows(2).all(|w| ring(&w[0]) <= ring(&w[1])), "case {case}: rings out of order");
+        }
     }
 }

@@ -263,11 +263,15 @@ impl ColumnVerdicts<'_> {
     }
 
     /// The first cell in `from..=to` not known to be cleared.
+    // Inlined, with `first_up` and `last_down`, into the scan's walk, which calls it per pixel
+    // (left out of line, the calls cost 6 % of a warm cycle, BENCHMARKS.md, fourteenth session).
+    #[inline(always)]
     pub fn next_open_up(&self, from: u32, to: u32) -> Option<u32> {
         first_up(from, to, |w| self.open(w))
     }
 
     /// The last cell in `to..=from` not known to be cleared.
+    #[inline(always)]
     pub fn next_open_down(&self, from: u32, to: u32) -> Option<u32> {
         last_down(from, to, |w| self.open(w))
     }
@@ -285,6 +289,7 @@ impl ColumnVerdicts<'_> {
 }
 
 /// The first cell in `from..=to` whose bit is set in `bits(word)`.
+#[inline(always)]
 fn first_up(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
     let mut mask = u64::MAX << (from % 64);
     for w in from as usize / 64..=to as usize / 64 {
@@ -299,6 +304,7 @@ fn first_up(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
 }
 
 /// The last cell in `to..=from` whose bit is set in `bits(word)`.
+#[inline(always)]
 fn last_down(from: u32, to: u32, bits: impl Fn(usize) -> u64) -> Option<u32> {
     let (mut w, mut mask) = (from as usize / 64, u64::MAX >> (63 - from % 64));
     loop {
