@@ -16,6 +16,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::DVec3;
 
+use crate::camera::Intrinsics;
 use crate::camera::Pose;
 use crate::error::Result;
 use crate::frame::Evidence;
@@ -38,7 +39,8 @@ pub enum Mode {
     /// Eq. (11): `D_min`, `V_mean` and `N` over every obstacle cell within `rho`.
     #[default]
     All,
-    /// `D_min` only (the same value as `All`); the search narrows as nearer cells are found.
+    /// `D_min` only (the same value and nearest point as `All`); the search visits the window's
+    /// tiles nearest the point's projection first and narrows as nearer cells are found.
     /// `direction` is the unit vector toward the nearest cell, `count` 1 or 0.
     Min,
     /// As `All`, but every pixel of the image is scanned instead of the window: the same answer,
@@ -225,14 +227,24 @@ const BAND_TILES: usize = 4;
 const MIN_TIE_MARGIN: f64 = 1e-9;
 
 /// The tiles `columns` × `rows` in square rings around the one nearest `(qx, qy)` (pixels),
-/// each ring row by row: every tile once.
-fn tiles_in_rings(columns: RangeInclusive<usize>, rows: Range<usize>, (qx, qy): (f64, f64)) -> Vec<(usize, usize)> {
+/// each ring row by row: every tile once, and where each ring's tiles are (ring `r` at
+/// Chebyshev distance `r` from the first tile).
+// Out of line, as `beyond_ring_distance`: inlined into the scan, they cost `Mode::All` 3 % more
+// instructions (BENCHMARKS.md, fourteenth session).
+#[inline(never)]
+fn tiles_in_rings(
+    columns: RangeInclusive<usize>,
+    rows: Range<usize>,
+    (qx, qy): (f64, f64),
+) -> (Vec<(usize, usize)>, Vec<Range<usize>>) {
     let (x0, x1, y0, y1) = (*columns.start(), *columns.end(), rows.start, rows.end - 1);
     let centre = |q: f64, lo: usize, hi: usize| (((q + 0.5) / TILE as f64).max(0.0) as usize).clamp(lo, hi);
     let (cx, cy) = (centre(qx, x0, x1), centre(qy, y0, y1));
     let mut tiles = Vec::with_capacity((x1 + 1 - x0) * (y1 + 1 - y0));
     let radius = (cx - x0).max(x1 - cx).max(cy - y0).max(y1 - cy);
+    let mut rings = Vec::with_capacity(radius + 1);
     for r in 0..=radius {
+        let start = tiles.len();
         let (rx0, rx1) = (cx.saturating_sub(r).max(x0), (cx + r).min(x1));
         for ty in cy.saturating_sub(r).max(y0)..=(cy + r).min(y1) {
             if ty.abs_diff(cy) == r {
@@ -248,8 +260,47 @@ fn tiles_in_rings(columns: RangeInclusive<usize>, rows: Range<usize>, (qx, qy): 
                 );
             }
         }
+        rings.push(start..tiles.len());
     }
-    tiles
+    (tiles, rings)
+}
+
+/// A lower bound (metres) on the distance from `p` (principal frame) of every pixel ray the
+/// scan takes in the tiles of `columns` × `rows` at ring `r >= 1` around tile `(cx, cy)` or
+/// farther ([`tiles_in_rings`]). Such a tile lies beyond a side of ring `r - 1`: its pixels past
+/// the column (or row) of normalized coordinate `m`, so its rays in the half-space `x >= m z`
+/// (or `x <= m z`, or the same in `y`), whose distance from `p` is `(m p_z - p_x) / √(1 + m²)`
+/// where positive. Sides past the tiles are left out.
+#[inline(never)]
+fn beyond_ring_distance(
+    i: &Intrinsics,
+    p: DVec3,
+    (cx, cy): (usize, usize),
+    r: usize,
+    (columns, rows): (&RangeInclusive<usize>, &Range<usize>),
+) -> f64 {
+    // The half-space past edge `e` (pixels) of axis `(c, f)`, `beyond` of it: distance of `p`'s
+    // `(q, z)` from it.
+    let side = |e: usize, (c, f): (f64, f64), beyond: bool, q: f64| {
+        let m = (e as f64 - 0.5 - c) / f;
+        let outside = if beyond { m * p.z - q } else { q - m * p.z };
+        (outside / (1.0 + m * m).sqrt()).max(0.0)
+    };
+    let mut bound = f64::INFINITY;
+    let (x, y) = ((i.cx, i.fx), (i.cy, i.fy));
+    if cx + r <= *columns.end() {
+        bound = bound.min(side((cx + r) * TILE, x, true, p.x));
+    }
+    if cx >= *columns.start() + r {
+        bound = bound.min(side((cx + 1 - r) * TILE, x, false, p.x));
+    }
+    if cy + r < rows.end {
+        bound = bound.min(side((cy + r) * TILE, y, true, p.y));
+    }
+    if cy >= rows.start + r {
+        bound = bound.min(side((cy + 1 - r) * TILE, y, false, p.y));
+    }
+    bound
 }
 
 /// The order of pixel `(gx, gy)` in a scan that visits the tiles row by row, and each tile's
@@ -554,127 +605,140 @@ impl<'m> Query<'m> {
         // Any cell within `reach` of the point is nearer than `p.z + reach` (case i beyond).
         let tiles_x = width.div_ceil(TILE);
         let columns = window.x0 as usize / TILE..=window.x1 as usize / TILE;
-        let tiles = match options.mode {
+        let (tiles, rings) = match options.mode {
             // Nearest the point's projection first: the reach falls early, and most tiles are
             // then left at their first test. The answer does not depend on the order.
-            Mode::Min => tiles_in_rings(columns, tile_rows, (qx, qy)),
-            _ => tile_rows.flat_map(|ty| columns.clone().map(move |tx| (tx, ty))).collect(),
+            Mode::Min => tiles_in_rings(columns.clone(), tile_rows.clone(), (qx, qy)),
+            _ => {
+                let tiles: Vec<_> = tile_rows.clone().flat_map(|ty| columns.clone().map(move |tx| (tx, ty))).collect();
+                let all = std::iter::once(0..tiles.len()).collect();
+                (tiles, all)
+            }
         };
-        for (tx, ty) in tiles {
-            let summary = cache.tiles.summary(evidence, grid, ty * tiles_x + tx);
-            let reach = limit + half;
-            if summary.min_occupied_from as f64 >= p.z + reach {
-                continue;
-            }
-            let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
-            let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
-            // The depths where the tile's pixels' rays come within `limit` of the point: none,
-            // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
-            let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
-            let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
-            if summary.min_occupied_from as f64 >= zb {
-                continue;
-            }
-            if memo {
-                let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
-                if judge.tile_cleared(&self.tiles, (tx, ty), summary, (g0, g1)) {
-                    continue;
+        for (r, ring) in rings.into_iter().enumerate() {
+            // Past the ring where every farther ray passes beyond the reach, no tile can help.
+            if r > 0 {
+                let bound = beyond_ring_distance(&i, p, tiles[0], r, (&columns, &tile_rows));
+                if bound >= (limit + half) * (1.0 + MIN_TIE_MARGIN) {
+                    break;
                 }
             }
-            let memo_tile = memo.then(|| {
-                let cells = cache.tiles.columns(evidence, self.tiles.grid, grid, (tx, ty));
-                (cache.verdicts.tile(ty * tiles_x + tx), cells)
-            });
-            for gy in y0..=y1 {
-                let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
-                let row = gy as usize * width;
-                let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
-                let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
-                let mut rays = RowRays::new(p, uxs, uy, limit + half);
-                for (k, (gx, &start)) in (x0..=x1).zip(starts).enumerate() {
-                    let start = start as f64;
-                    let reach = limit + half;
-                    if start >= p.z + reach {
+            for &(tx, ty) in &tiles[ring] {
+                let summary = cache.tiles.summary(evidence, grid, ty * tiles_x + tx);
+                let reach = limit + half;
+                if summary.min_occupied_from as f64 >= p.z + reach {
+                    continue;
+                }
+                let (x0, x1) = (((tx * TILE) as u32).max(window.x0), (((tx + 1) * TILE - 1) as u32).min(window.x1));
+                let (y0, y1) = (((ty * TILE) as u32).max(window.y0), (((ty + 1) * TILE - 1) as u32).min(window.y1));
+                // The depths where the tile's pixels' rays come within `limit` of the point: none,
+                // or in front of every pixel's `occupied_from`, and no pixel gives a cell.
+                let (mx, my) = i.block_bounds((x0, x1), (y0, y1));
+                let Some((za, zb)) = block_depth_range(p, reach, mx, my) else { continue };
+                if summary.min_occupied_from as f64 >= zb {
+                    continue;
+                }
+                if memo {
+                    let (g0, g1) = (grid.cell_of_depth_clamped(za), grid.cell_of_depth_clamped(zb));
+                    if judge.tile_cleared(&self.tiles, (tx, ty), summary, (g0, g1)) {
                         continue;
                     }
-                    // `Mode::Min` narrows the reach as it finds nearer cells.
-                    if reach != rays.reach {
-                        rays = RowRays::new(p, uxs, uy, reach);
-                    }
-                    // The lateral test: the ray passes within reach of the point.
-                    if rays.h2[k] >= reach * reach {
-                        continue;
-                    }
-                    let ray = rays.ray(k);
-                    let (lo, hi) = (rays.lo[k], rays.hi[k]);
-                    // Case i: free as far as the range goes.
-                    if start >= hi {
-                        continue;
-                    }
-                    let column = Column { gx, gy, pixel: row + gx as usize };
-                    let nearest = match &memo_tile {
-                        _ if options.capability_rule => self.nearest_obstacle_capability(
-                            evidence,
-                            cache,
-                            column,
-                            &ray,
-                            (lo, hi),
-                            options,
-                            &mut judge,
-                            prep.bounded,
-                        ),
-                        Some((tile, cells)) => {
-                            let (x, y) = (gx as usize % TILE, gy as usize % TILE);
-                            let known = (tile.column(x, y), cells[y * TILE + x]);
-                            let nearest = self.nearest_obstacle_memoized(
-                                known,
-                                (gx, gy, start),
-                                &ray,
-                                lo,
-                                hi,
-                                &mut judge,
-                                prep.bounded,
-                            );
-                            nearest.map(|t| (t, ray.distance_at(t)))
+                }
+                let memo_tile = memo.then(|| {
+                    let cells = cache.tiles.columns(evidence, self.tiles.grid, grid, (tx, ty));
+                    (cache.verdicts.tile(ty * tiles_x + tx), cells)
+                });
+                for gy in y0..=y1 {
+                    let uy = (qy.clamp(gy as f64 - 0.5, gy as f64 + 0.5) - i.cy) * self.inv_fy;
+                    let row = gy as usize * width;
+                    let starts = &evidence.occupied_from()[row + x0 as usize..=row + x1 as usize];
+                    let uxs = &ux[(x0 - window.x0) as usize..=(x1 - window.x0) as usize];
+                    let mut rays = RowRays::new(p, uxs, uy, limit + half);
+                    for (k, (gx, &start)) in (x0..=x1).zip(starts).enumerate() {
+                        let start = start as f64;
+                        let reach = limit + half;
+                        if start >= p.z + reach {
+                            continue;
                         }
-                        None => {
-                            let nearest = self.nearest_obstacle_depth(
+                        // `Mode::Min` narrows the reach as it finds nearer cells.
+                        if reach != rays.reach {
+                            rays = RowRays::new(p, uxs, uy, reach);
+                        }
+                        // The lateral test: the ray passes within reach of the point.
+                        if rays.h2[k] >= reach * reach {
+                            continue;
+                        }
+                        let ray = rays.ray(k);
+                        let (lo, hi) = (rays.lo[k], rays.hi[k]);
+                        // Case i: free as far as the range goes.
+                        if start >= hi {
+                            continue;
+                        }
+                        let column = Column { gx, gy, pixel: row + gx as usize };
+                        let nearest = match &memo_tile {
+                            _ if options.capability_rule => self.nearest_obstacle_capability(
                                 evidence,
                                 cache,
                                 column,
                                 &ray,
-                                lo,
-                                hi,
+                                (lo, hi),
                                 options,
                                 &mut judge,
                                 prep.bounded,
-                            );
-                            nearest.map(|t| (t, ray.distance_at(t)))
+                            ),
+                            Some((tile, cells)) => {
+                                let (x, y) = (gx as usize % TILE, gy as usize % TILE);
+                                let known = (tile.column(x, y), cells[y * TILE + x]);
+                                let nearest = self.nearest_obstacle_memoized(
+                                    known,
+                                    (gx, gy, start),
+                                    &ray,
+                                    lo,
+                                    hi,
+                                    &mut judge,
+                                    prep.bounded,
+                                );
+                                nearest.map(|t| (t, ray.distance_at(t)))
+                            }
+                            None => {
+                                let nearest = self.nearest_obstacle_depth(
+                                    evidence,
+                                    cache,
+                                    column,
+                                    &ray,
+                                    lo,
+                                    hi,
+                                    options,
+                                    &mut judge,
+                                    prep.bounded,
+                                );
+                                nearest.map(|t| (t, ray.distance_at(t)))
+                            }
+                        };
+                        let Some((t, d)) = nearest else { continue };
+                        if d >= limit {
+                            continue;
                         }
-                    };
-                    let Some((t, d)) = nearest else { continue };
-                    if d >= limit {
-                        continue;
-                    }
-                    let o = ray.u * t;
-                    acc.count += 1;
-                    // Without the capability rule `d` is |o − p| (eq. (7)), so the unit
-                    // vector costs no second root; under it `d` is reduced by `c/2`.
-                    acc.sum += match options.capability_rule {
-                        false if d > 0.0 => (o - p) / d,
-                        _ => direction(p, o),
-                    };
-                    if d <= acc.best {
-                        let key = pixel_key(tiles_x, gx, gy);
-                        if acc.is_nearer(d, key) {
-                            (acc.best, acc.nearest, acc.key) = (d, o, key);
+                        let o = ray.u * t;
+                        acc.count += 1;
+                        // Without the capability rule `d` is |o − p| (eq. (7)), so the unit
+                        // vector costs no second root; under it `d` is reduced by `c/2`.
+                        acc.sum += match options.capability_rule {
+                            false if d > 0.0 => (o - p) / d,
+                            _ => direction(p, o),
+                        };
+                        if d <= acc.best {
+                            let key = pixel_key(tiles_x, gx, gy);
+                            if acc.is_nearer(d, key) {
+                                (acc.best, acc.nearest, acc.key) = (d, o, key);
+                            }
                         }
-                    }
-                    if options.mode == Mode::Min {
-                        // Nothing farther counts, but as near may still come first in raster
-                        // order: the reach keeps a margin above `d` past the rounding of the
-                        // ray's range, so that such a pixel is not left out.
-                        limit = d + (d * MIN_TIE_MARGIN).max(1e-12);
+                        if options.mode == Mode::Min {
+                            // Nothing farther counts, but as near may still come first in raster
+                            // order: the reach keeps a margin above `d` past the rounding of the
+                            // ray's range, so that such a pixel is not left out.
+                            limit = d + (d * MIN_TIE_MARGIN).max(1e-12);
+                        }
                     }
                 }
             }
@@ -1053,14 +1117,16 @@ mod tests {
             // Projections inside, outside and far outside the tiles (pixels).
             let q = |rng: &mut SplitMix64| rng.range(-100.0, 500.0);
             let (qx, qy) = (q(&mut rng), q(&mut rng));
-            let tiles = tiles_in_rings(x0..=x1, y0..y1, (qx, qy));
+            let (tiles, rings) = tiles_in_rings(x0..=x1, y0..y1, (qx, qy));
             let mut sorted = tiles.clone();
             sorted.sort_unstable();
             let every: Vec<_> = (x0..=x1).flat_map(|tx| (y0..y1).map(move |ty| (tx, ty))).collect();
             assert_eq!(sorted, every, "case {case}: {x0}..={x1} x {y0}..{y1}, ({qx}, {qy})");
             let (cx, cy) = tiles[0];
             let ring = |&(tx, ty): &(usize, usize)| tx.abs_diff(cx).max(ty.abs_diff(cy));
-            assert!(tiles.windows(2).all(|w| ring(&w[0]) <= ring(&w[1])), "case {case}: rings out of order");
+            for (r, range) in rings.into_iter().enumerate() {
+                assert!(tiles[range].iter().all(|t| ring(t) == r), "case {case}: ring {r} holds another ring's tile");
+            }
         }
     }
 }
