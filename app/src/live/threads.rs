@@ -66,9 +66,13 @@ fn camera(shared: &Shared, k: usize) {
             continue;
         };
         let stamp = shared.start + at;
+        // Locked across the submission: an answer naming this image may come before
+        // `submit_frame` returns, and the query thread looks its image up in `recent` (a record
+        // made after the lock was taken again was missed under load, and the frame-to-answer
+        // time with it).
+        let mut activity = lock(&shared.cameras[k]);
         let result = shared.monitor.submit_frame(k, stamp, image);
         let submitted = shared.clock.now();
-        let mut activity = lock(&shared.cameras[k]);
         match result {
             Ok(seq) => {
                 activity.submitted += 1;
