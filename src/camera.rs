@@ -97,9 +97,17 @@ impl Intrinsics {
     /// The normalized image coordinates `((mx0, mx1), (my0, my1))` of the outer edges of pixels
     /// `x0..=x1` × `y0..=y1`: the rays `z (mx, my, 1)` through the block's area.
     pub fn block_bounds(&self, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> ((f64, f64), (f64, f64)) {
-        let x = |u: u32, edge: f64| (u as f64 + edge - self.cx) / self.fx;
-        let y = |v: u32, edge: f64| (v as f64 + edge - self.cy) / self.fy;
-        ((x(x0, -0.5), x(x1, 0.5)), (y(y0, -0.5), y(y1, 0.5)))
+        let ((mx0, _), (my0, _)) = self.pixel_edges(x0, y0);
+        let ((_, mx1), (_, my1)) = self.pixel_edges(x1, y1);
+        ((mx0, mx1), (my0, my1))
+    }
+
+    /// The normalized image coordinates `((mx0, mx1), (my0, my1))` of the edges of pixel
+    /// `(x, y)`: its column's left and right, its row's top and bottom.
+    pub fn pixel_edges(&self, x: u32, y: u32) -> ((f64, f64), (f64, f64)) {
+        let x = |edge: f64| (x as f64 + edge - self.cx) / self.fx;
+        let y = |edge: f64| (y as f64 + edge - self.cy) / self.fy;
+        ((x(-0.5), x(0.5)), (y(-0.5), y(0.5)))
     }
 
     /// Whether `(px, py)` lies on the image, pixel areas included: `[-0.5, width - 0.5)`.

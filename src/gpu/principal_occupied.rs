@@ -5,6 +5,7 @@
 
 use crate::camera::Intrinsics;
 use crate::query::min_pyramid::{Beyond, MinPyramid, Rect};
+use std::convert::Infallible;
 
 /// One principal image of `occupied_from` (metres, row-major) and its [`MinPyramid`].
 #[derive(Clone, Debug)]
@@ -31,8 +32,11 @@ impl PrincipalOccupied {
 
     /// A new frame's values (the whole image, row-major).
     pub fn set(&mut self, values: &[f32]) {
-        self.from.copy_from_slice(values);
-        self.minima.rebuild(&self.from);
+        let copy = |from: &mut [f32]| {
+            from.copy_from_slice(values);
+            Ok::<(), Infallible>(())
+        };
+        let Ok(()) = self.update(copy);
     }
 
     /// Whether every pixel of `rect` is free to `depth` (metres) or beyond; a NaN never is.

@@ -279,26 +279,29 @@ fn beyond_ring_distance(
     r: usize,
     (columns, rows): (&RangeInclusive<usize>, &Range<usize>),
 ) -> f64 {
-    // The half-space past edge `e` (pixels) of axis `(c, f)`, `beyond` of it: distance of `p`'s
-    // `(q, z)` from it.
-    let side = |e: usize, (c, f): (f64, f64), beyond: bool, q: f64| {
-        let m = (e as f64 - 0.5 - c) / f;
+    // Distance of `p`'s `(q, z)` from the half-space past normalized coordinate `m`, `beyond` it
+    // (greater) or not.
+    let side = |m: f64, beyond: bool, q: f64| {
         let outside = if beyond { m * p.z - q } else { q - m * p.z };
         (outside / (1.0 + m * m).sqrt()).max(0.0)
     };
+    // The left and top edges of the first pixel of tile `(tx, ty)`.
+    let edges = |tx: usize, ty: usize| {
+        let ((mx, _), (my, _)) = i.pixel_edges((tx * TILE) as u32, (ty * TILE) as u32);
+        (mx, my)
+    };
     let mut bound = f64::INFINITY;
-    let (x, y) = ((i.cx, i.fx), (i.cy, i.fy));
     if cx + r <= *columns.end() {
-        bound = bound.min(side((cx + r) * TILE, x, true, p.x));
+        bound = bound.min(side(edges(cx + r, 0).0, true, p.x));
     }
     if cx >= *columns.start() + r {
-        bound = bound.min(side((cx + 1 - r) * TILE, x, false, p.x));
+        bound = bound.min(side(edges(cx + 1 - r, 0).0, false, p.x));
     }
     if cy + r < rows.end {
-        bound = bound.min(side((cy + r) * TILE, y, true, p.y));
+        bound = bound.min(side(edges(0, cy + r).1, true, p.y));
     }
     if cy >= rows.start + r {
-        bound = bound.min(side((cy + 1 - r) * TILE, y, false, p.y));
+        bound = bound.min(side(edges(0, cy + 1 - r).1, false, p.y));
     }
     bound
 }
