@@ -681,19 +681,29 @@ fn timing_per_camera() {
     eprintln!("{}: {:.1} ms per secondary camera", cell.name, per_camera * 1e3);
 }
 
-/// A known failure, kept as its reproduction (issue 13; README, Calibration check): on the facing
-/// cells a true camera's estimate is off by a few millimetres along the floor (6-9 mm on
-/// `0xca11000f`-`0xca110011`), and a camera moved 12-18 mm along that direction still passes,
-/// with a σ of 0.5-2 mm. The pairs next to depth edges carry most of what such a view says
-/// about the horizontal shift, and their residuals are not what the noise model expects
-/// (±20 mm at the true pose on frames without noise, BENCHMARKS.md, twelfth session): the
-/// estimate is biased there and its uncertainty too small. What must hold: a camera 15 mm off
-/// does not pass.
+/// On the facing cells a true camera's estimate leans a few millimetres along the floor; a camera
+/// moved 15 mm the way it leans must not pass (issue 13; README, Calibration check). With a
+/// window's plane fitted across a depth step it did, on 3 of the 6 tried here (leans of 6-9 mm,
+/// estimates 5-8 mm, σ 0.5-2 mm): such pairs carry most of what a facing view says about the
+/// horizontal shift. With the halves of the window at steps (`src/calibration/surface.rs`) the
+/// leans are 2-5 mm here and none of the moved cameras passes.
 #[test]
-#[ignore = "known failure (issue 13): a facing camera moved along its estimate's bias passes"]
 fn a_facing_camera_moved_along_its_bias_does_not_pass() {
+    moved_along_the_lean_does_not_pass(15..=20);
+}
+
+/// The same on the facing cells drawn after the half windows were settled (seeds 21-26): 3 of
+/// the 6 cameras moved still pass (leans 7-8 mm, estimates 6-8 mm), a known failure kept as its
+/// reproduction (BENCHMARKS.md, fifteenth session).
+#[test]
+#[ignore = "known failure (issue 13): on some held-out facing cells a camera moved along its lean passes"]
+fn a_facing_camera_moved_along_its_bias_does_not_pass_on_held_out_cells() {
+    moved_along_the_lean_does_not_pass(21..=26);
+}
+
+fn moved_along_the_lean_does_not_pass(seeds: std::ops::RangeInclusive<u64>) {
     let mut wrong_passes = Vec::new();
-    for i in 15..=20u64 {
+    for i in seeds {
         let cell = facing_cell(i);
         let report = check(&cell.rig, &cell.frame);
         for c in report.cameras.iter().filter(|c| c.verdict == Verdict::Passed) {

@@ -54,8 +54,15 @@ pub struct LocalPlane {
 /// points, whose normal tilts toward the ray where depth noise exceeds the window's extent (far,
 /// grazing surfaces). The sums come from integral images, O(1) per pixel.
 ///
-/// The normal comes from the `(2 r + 1)²` window, the point from the same fit over the inner
-/// window of half-width `⌈r / 2⌉` (less curvature bias, see below).
+/// Next to a depth step the window holds two surfaces and its plane lies between them, leaning
+/// the registration where a view's edges carry most of what it says (a camera facing the
+/// principal one, across the floor). So each pixel is fitted over the whole window and over
+/// its four halves (the rows or columns from the pixel to one side, the pixel's own line
+/// included), and the lowest-residual half is used where the whole window's mean square
+/// residual exceeds [`STEP_RMS_RATIO`] times that half's, or where the whole window yields no
+/// plane: the pixel's own side of the step. The normal comes from the chosen window, the point
+/// from the same fit over its inner part, each extent `⌈e / 2⌉` (less curvature bias, see
+/// below). This is not in the paper (which has no calibration check).
 ///
 /// A plane is kept when the window is at least half surface, its points lie within
 /// `2 σ(z) + 2 mm` RMS of it (a window across a depth edge does not) and the camera sees it
@@ -66,6 +73,12 @@ pub struct SurfacePlanes {
     /// Row-major, `None` where no plane was kept.
     planes: Vec<Option<LocalPlane>>,
 }
+
+/// A window's fit gives way to its best half's when its mean square residual is this many times
+/// the half's. On a plane under noise alone the two agree to within sampling (the best of four
+/// halves reads a little low), and a step of a few σ is well past it; 1.5 was the first value
+/// tried, on the tuning cells (seeds 0-20), and kept.
+const STEP_RMS_RATIO: f64 = 1.5;
 
 /// The channels summed: count, `u, v, w`, `uu, uv, vv, uw, vw, ww` (`w = 1/z`).
 const CHANNELS: usize = 10;
@@ -100,18 +113,37 @@ impl SurfacePlanes {
                     return None;
                 }
                 let (x, y) = (idx % width, idx / width);
-                let sums = |r: usize| -> [f64; CHANNELS] {
-                    let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(width));
-                    let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(height));
+                // The sums over the window reaching `(left, right, up, down)` pixels from the pixel.
+                let sums = |(l, rt, u, d): (usize, usize, usize, usize)| -> ([f64; CHANNELS], usize) {
+                    let (x0, x1) = (x.saturating_sub(l), (x + rt + 1).min(width));
+                    let (y0, y1) = (y.saturating_sub(u), (y + d + 1).min(height));
                     let at = |xx: usize, yy: usize| &integral[yy * stride + xx];
-                    let (a, b, c, d) = (at(x1, y1), at(x0, y1), at(x1, y0), at(x0, y0));
-                    std::array::from_fn(|k| a[k] - b[k] - c[k] + d[k])
+                    let (a, b, c, dd) = (at(x1, y1), at(x0, y1), at(x1, y0), at(x0, y0));
+                    (std::array::from_fn(|k| a[k] - b[k] - c[k] + dd[k]), (l + rt + 1) * (u + d + 1))
                 };
-                let mut plane = fit_plane(&sums(r), (2 * r + 1) * (2 * r + 1), uv(x, y), per_m2, floor_m)?;
+                let fit = |extent: (usize, usize, usize, usize)| {
+                    let (s, window) = sums(extent);
+                    fit_plane(&s, window, uv(x, y), per_m2, floor_m)
+                };
+                let shrink = |(l, rt, u, d): (usize, usize, usize, usize)| {
+                    let inner = |e: usize| e.div_ceil(2);
+                    (inner(l), inner(rt), inner(u), inner(d))
+                };
+                // The whole window, or the half of it on the pixel's own side of a depth step: a
+                // window across a step fits a plane between the two surfaces.
+                let halves = [(r, 0, r, r), (0, r, r, r), (r, r, r, 0), (r, r, 0, r)];
+                let whole = fit((r, r, r, r)).map(|f| (f, (r, r, r, r)));
+                let best_half =
+                    halves.into_iter().filter_map(|e| fit(e).map(|f| (f, e))).min_by(|a, b| a.0.1.total_cmp(&b.0.1));
+                let ((mut plane, _), extent) = match (whole, best_half) {
+                    (Some(w), Some(h)) if w.0.1 * w.0.1 > STEP_RMS_RATIO * h.0.1 * h.0.1 => h,
+                    (Some(w), _) => w,
+                    (None, Some(h)) => h,
+                    (None, None) => return None,
+                };
                 // The point from the inner window: on a curved surface a plane's offset at the
                 // centre is off by about h² / (6 R) for a window of half-width h.
-                let inner = r.div_ceil(2);
-                let near = fit_plane(&sums(inner), (2 * inner + 1) * (2 * inner + 1), uv(x, y), per_m2, floor_m)?;
+                let (near, _) = fit(shrink(extent))?;
                 plane.point = near.point;
                 plane.sigma = near.sigma;
                 Some(plane)
@@ -134,7 +166,7 @@ fn fit_plane(
     (u0, v0): (f64, f64),
     per_m2: f64,
     floor_m: f64,
-) -> Option<LocalPlane> {
+) -> Option<(LocalPlane, f64)> {
     let n = s[0];
     if 2.0 * n < window as f64 || n < 6.0 {
         return None;
@@ -175,7 +207,8 @@ fn fit_plane(
     let in_plane = DMat3::IDENTITY - DMat3::from_cols(normal * normal.x, normal * normal.y, normal * normal.z);
     // The normal is −T θ / |T θ|: dn = −(I − n nᵀ) T dθ / |T θ|.
     let normal_covariance = in_plane * covariance * in_plane * (1.0 / (length * length));
-    Some(LocalPlane { point, normal, sigma: z0 * z0 * sigma_w * inverse.z_axis.z.sqrt(), normal_covariance })
+    let plane = LocalPlane { point, normal, sigma: z0 * z0 * sigma_w * inverse.z_axis.z.sqrt(), normal_covariance };
+    Some((plane, rms_m))
 }
 
 /// A secondary camera's surface pixel as a point in the principal camera frame.
@@ -222,4 +255,89 @@ pub fn samples(
         }
     }
     out
+}
+
+// The random scene needs the seeded generator, which comes with the scenes.
+#[cfg(all(test, feature = "scene"))]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use crate::scene::rng::SplitMix64;
+
+    /// Two parallel planes meeting at a step across the image (vertical or horizontal, random
+    /// tilt and depth, a step of 4-8 σ): the pixels on either side of the step keep planes whose
+    /// points lie on their own surface, not between the two, and the pixels a window away are
+    /// within the fit's noise. Single pixels at a step of a few σ can still take the other side
+    /// (a half across the step fits about as well as theirs), so the step's pixels are judged
+    /// by their median.
+    #[test]
+    fn a_pixel_next_to_a_depth_step_gets_its_own_surface() {
+        let intrinsics = Intrinsics { fx: 70.0, fy: 70.0, cx: 39.5, cy: 29.5, width: 80, height: 60 };
+        let camera = Camera { name: "step".into(), intrinsics, depth_scale: 1e-3, world_from_camera: Pose::IDENTITY };
+        let (per_m2, floor_m, window_px) = (5e-4, 1e-3, 5);
+        let (width, height) = (80usize, 60usize);
+        for seed in 0..8u64 {
+            let mut rng = SplitMix64::new(0x5e9_0000 + seed);
+            let vertical = seed % 2 == 0;
+            let tilt = DVec3::new(rng.range(-0.6, 0.6), rng.range(-0.6, 0.6), 0.0);
+            let normal = (tilt - DVec3::Z).normalize();
+            let near_m = rng.range(1.5, 3.0);
+            let step_m = rng.range(4.0, 8.0) * depth_sigma(near_m, per_m2, 0.0);
+            let edge = if vertical { 40 } else { 30 };
+            // `n · X = −h`; the far side is `step_m` further along the normal.
+            let offset = |x: usize, y: usize| {
+                let beyond = if vertical { x >= edge } else { y >= edge };
+                near_m + if beyond { step_m } else { 0.0 }
+            };
+            let truth = |x: usize, y: usize| {
+                let ray = DVec3::new((x as f64 - 39.5) / 70.0, (y as f64 - 29.5) / 70.0, 1.0);
+                -offset(x, y) / normal.dot(ray)
+            };
+            let depth: Vec<f32> = (0..width * height)
+                .map(|i| {
+                    let z = truth(i % width, i / width);
+                    (z + depth_sigma(z, per_m2, 0.0) * rng.normal()) as f32
+                })
+                .collect();
+            let planes = SurfacePlanes::new(&camera, &depth, &vec![true; width * height], window_px, per_m2, floor_m);
+            // Relative errors of the pixels on either side of the step, and of those within a
+            // window of it.
+            let (mut adjacent, mut near, mut lost) = (Vec::new(), Vec::new(), 0);
+            for y in window_px..height - window_px {
+                for x in window_px..width - window_px {
+                    let along = if vertical { x } else { y };
+                    let from_step = if along < edge { edge - 1 - along } else { along - edge };
+                    let Some(p) = planes.plane(x, y) else {
+                        lost += usize::from(from_step == 0);
+                        continue;
+                    };
+                    let error = p.point.z - truth(x, y);
+                    match from_step {
+                        0 => adjacent.push(error.abs() / step_m),
+                        f if f < window_px => near.push(error.abs() / step_m),
+                        _ => assert!(
+                            error.abs() <= 4.0 * p.sigma + 5e-4,
+                            "seed {seed}, pixel ({x}, {y}), away from the step: point {:.1} mm off (σ {:.2} mm)",
+                            error * 1e3,
+                            p.sigma * 1e3
+                        ),
+                    }
+                }
+            }
+            let median = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            let (at, next) = (median(&mut adjacent), median(&mut near));
+            eprintln!(
+                "seed {seed}: step {:.1} mm, median error at it {at:.3} step, within a window {next:.3}, {lost} lost",
+                step_m * 1e3
+            );
+            // A window across the step puts these points about half the step off (0.45-0.53 on
+            // these seeds with the whole window alone); the halves 0.04-0.09.
+            assert!(at <= 0.2, "seed {seed}: points at the step {at:.2} of the step off (median)");
+            assert!(next <= 0.15, "seed {seed}: points within a window of the step {next:.2} of the step off (median)");
+            assert!(lost * 10 <= adjacent.len() + lost, "seed {seed}: {lost} pixels at the step lost their plane");
+        }
+    }
 }
