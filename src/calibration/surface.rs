@@ -121,9 +121,10 @@ impl SurfacePlanes {
                     let (a, b, c, dd) = (at(x1, y1), at(x0, y1), at(x1, y0), at(x0, y0));
                     (std::array::from_fn(|k| a[k] - b[k] - c[k] + dd[k]), (l + rt + 1) * (u + d + 1))
                 };
+                // A window's plane and RMS residual (metres), with the window.
                 let fit = |extent: (usize, usize, usize, usize)| {
                     let (s, window) = sums(extent);
-                    fit_plane(&s, window, uv(x, y), per_m2, floor_m)
+                    fit_plane(&s, window, uv(x, y), per_m2, floor_m).map(|(plane, rms)| (plane, rms, extent))
                 };
                 let shrink = |(l, rt, u, d): (usize, usize, usize, usize)| {
                     let inner = |e: usize| e.div_ceil(2);
@@ -132,18 +133,15 @@ impl SurfacePlanes {
                 // The whole window, or the half of it on the pixel's own side of a depth step: a
                 // window across a step fits a plane between the two surfaces.
                 let halves = [(r, 0, r, r), (0, r, r, r), (r, r, r, 0), (r, r, 0, r)];
-                let whole = fit((r, r, r, r)).map(|f| (f, (r, r, r, r)));
-                let best_half =
-                    halves.into_iter().filter_map(|e| fit(e).map(|f| (f, e))).min_by(|a, b| a.0.1.total_cmp(&b.0.1));
-                let ((mut plane, _), extent) = match (whole, best_half) {
-                    (Some(w), Some(h)) if w.0.1 * w.0.1 > STEP_RMS_RATIO * h.0.1 * h.0.1 => h,
-                    (Some(w), _) => w,
-                    (None, Some(h)) => h,
-                    (None, None) => return None,
+                let best_half = halves.into_iter().filter_map(&fit).min_by(|a, b| a.1.total_cmp(&b.1));
+                let (mut plane, _, extent) = match (fit((r, r, r, r)), best_half) {
+                    (Some(whole), Some(half)) if whole.1 * whole.1 > STEP_RMS_RATIO * half.1 * half.1 => half,
+                    (Some(whole), _) => whole,
+                    (None, half) => half?,
                 };
                 // The point from the inner window: on a curved surface a plane's offset at the
                 // centre is off by about h² / (6 R) for a window of half-width h.
-                let (near, _) = fit(shrink(extent))?;
+                let (near, ..) = fit(shrink(extent))?;
                 plane.point = near.point;
                 plane.sigma = near.sigma;
                 Some(plane)
