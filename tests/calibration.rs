@@ -573,16 +573,23 @@ fn a_camera_that_sees_nothing_the_principal_sees_is_undecided() {
 
 /// The bundled rig and its committed frame.
 fn bundled() -> (Rig, Frame) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
-    let rig = Rig::load(&dir.join("rig.toml")).unwrap();
-    let frame = Frame::load_dir(&rig, &dir.join("frame")).unwrap();
+    let rig = Rig::load(&bundled_dir().join("rig.toml")).unwrap();
+    let frame = Frame::load_dir(&rig, &bundled_dir().join("frame")).unwrap();
     (rig, frame)
+}
+
+fn bundled_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled")
 }
 
 /// The bundled frame: two cameras 120° apart whose shared view (floor, back wall, table, one
 /// person) constrains the left camera's translation along world `y` only through the person's
 /// outline, so the check may say undecided but must never fail the true rig, and the rotation,
-/// which it does constrain, must fail when turned by 2°.
+/// which it does constrain, must fail when turned by 2°, with the turn estimated within 30 %.
+/// The turned rig's frame is loaded as a user of that rig has it: the same depth images, the
+/// robot's body rendered (from `joints.csv`) where the turned rig puts it. A frame whose body
+/// was rendered at the true poses agrees with no correction of the turned rig, and pulled the
+/// estimate of the turn about `y` to 1.44°.
 #[test]
 fn bundled_rig_is_not_failed_and_fails_when_turned() {
     let (rig, frame) = bundled();
@@ -590,12 +597,19 @@ fn bundled_rig_is_not_failed_and_fails_when_turned() {
     eprintln!("bundled:\n{}", report.table());
     assert_ne!(report.cameras[0].verdict, Verdict::Failed, "{}", report.table());
     let k = rig.cameras.iter().position(|c| c.name == "left").unwrap();
-    for axis in [DVec3::X, DVec3::Y] {
+    let mut worst = (0.0, 0.0);
+    for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
         let change = Pose { rotation: DMat3::from_axis_angle(axis, 2f64.to_radians()), translation: DVec3::ZERO };
-        let report = check(&perturbed(&rig, k, change), &frame);
+        let wrong = perturbed(&rig, k, change);
+        let frame = Frame::load_dir(&wrong, &bundled_dir().join("frame")).unwrap();
+        let report = check(&wrong, &frame);
+        let c = &report.cameras[0];
         eprintln!("bundled, 2° about {axis}:\n{}", report.table());
-        assert_eq!(report.cameras[0].verdict, Verdict::Failed, "2° about {axis}: {}", report.cameras[0].reason);
+        assert_eq!(c.verdict, Verdict::Failed, "2° about {axis}: {}", c.reason);
+        let applied = PoseCorrection::between(&wrong.cameras[k].world_from_camera, &rig.cameras[k].world_from_camera);
+        assert_estimate(&format!("bundled, 2° about {axis}"), c, &applied, &mut worst);
     }
+    eprintln!("bundled turns: worst rotation {:.1} %", worst.0 * 100.0);
 }
 
 /// A robot base placed 5 cm off in the rig: the principal camera's own view of the arm says so,
@@ -606,8 +620,7 @@ fn a_misplaced_robot_base_is_not_used_against_the_cameras() {
     let (mut rig, _) = bundled();
     let robot = rig.robot.as_mut().unwrap();
     robot.world_from_base.translation += DVec3::new(0.05, 0.0, 0.0);
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
-    let frame = Frame::load_dir(&rig, &dir.join("frame")).unwrap();
+    let frame = Frame::load_dir(&rig, &bundled_dir().join("frame")).unwrap();
     let report = check(&rig, &frame);
     eprintln!("bundled, robot base 5 cm off:\n{}", report.table());
     for c in &report.cameras {

@@ -190,14 +190,17 @@ fn hovering_a_cell_shows_its_indices_span_and_verdicts() {
     harness.get_by_label_contains("left: ");
 }
 
-/// The bundled rig with the secondary camera ("left") turned 2° about its own `y` axis; the
-/// frames are still those of the true rig.
+/// The bundled rig with the secondary camera ("left") turned 2° about its own `y` axis, as a
+/// user with that rig file loads it: the depth images are the true rig's, the robot's body is
+/// rendered where the turned rig puts it.
 fn rotated_left(degrees: f64) -> Inputs {
     let mut inputs = bundled();
     let k = inputs.rig.cameras.iter().position(|c| c.name == "left").unwrap();
     let pose = &mut inputs.rig.cameras[k].world_from_camera;
     let turn = Pose { rotation: DMat3::from_axis_angle(DVec3::Y, degrees.to_radians()), translation: DVec3::ZERO };
     *pose = pose.compose(&turn);
+    let (_, scene, _) = depthgrid::scene::bundled::scene();
+    inputs.frame = inputs.frame.with_robot_body(&inputs.rig, scene.robot.as_ref().unwrap());
     inputs.source = format!("bundled scene, left turned {degrees}°");
     inputs
 }

@@ -53,8 +53,10 @@
 //! else), and a second run starts at the final gate, which stays at a pose the data already fit.
 //! The run kept is the one with the lower [`robust_cost`] over all samples, which charges a
 //! sample left in the space the principal camera sees through ten times one hidden behind its
-//! surface: the slid pose put 3 600 samples there, the true one none. At the final gate a step
-//! that undoes the last is halved (the association flipping between two sets of samples).
+//! surface: the slid pose put 3 600 samples there, the true one none; where the two runs end
+//! within the final gate of each other and only one converged, that one (the same least, reached
+//! slowly by the other). At the final gate a step that undoes the last is halved (the
+//! association flipping between two sets of samples).
 //!
 //! **The robot.** A [`View`] may match a camera's samples against the robot's body rendered at
 //! the rig's pose for that camera ([`PlanesOf::Robot`]): exact planes, so the normal test against
@@ -510,11 +512,16 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
     let local = iterate(&problem, centre, scale_m, floor_gate, floor_gate);
     let (correction, iterations, converged) = match (wide, local) {
         (Some(w), Some(l)) => {
-            if robust_cost(&problem, &l.0, floor_gate) < robust_cost(&problem, &w.0, floor_gate) {
-                l
+            let (best, other) = if robust_cost(&problem, &l.0, floor_gate) < robust_cost(&problem, &w.0, floor_gate) {
+                (l, w)
             } else {
-                w
-            }
+                (w, l)
+            };
+            // Two runs that end within the final gate of each other found the same least; where
+            // only one of them converged (the final gate alone creeps toward a pose degrees
+            // away, 40 iterations on the bundled rig turned 2°), it is the one that says so.
+            let same = displacement(&other.0.inverse().compose(&best.0), centre, scale_m) < floor_gate;
+            if !best.2 && other.2 && same { other } else { best }
         }
         (Some(run), None) | (None, Some(run)) => run,
         (None, None) => (Pose::IDENTITY, options.max_iterations, false),
