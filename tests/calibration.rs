@@ -612,6 +612,35 @@ fn bundled_rig_is_not_failed_and_fails_when_turned() {
     eprintln!("bundled turns: worst rotation {:.1} %", worst.0 * 100.0);
 }
 
+/// The criterion on the bundled rig: `left` turned 1° and 2° about random axes and moved
+/// 2 cm and 5 cm along random directions, each frame loaded for the perturbed rig; each fails with
+/// the estimate within 30 %, and its refined rig is within the thresholds and passes. (In a
+/// scratch run of four such rounds, all 16 failed, worst 4.3 % rotation and 7.9 % translation,
+/// and every refined rig landed 0.04° and 1.5 mm from the truth, the true rig's own estimate.)
+#[test]
+fn bundled_rig_perturbed_fails_with_the_applied_error_and_refines() {
+    let (rig, _) = bundled();
+    let k = rig.cameras.iter().position(|c| c.name == "left").unwrap();
+    let truth = rig.cameras[k].world_from_camera;
+    let load = |rig: &Rig| Frame::load_dir(rig, &bundled_dir().join("frame")).unwrap();
+    let mut worst = (0.0, 0.0);
+    for (what, change) in perturbations(&mut SplitMix64::new(0x5C2A_7C01)) {
+        let wrong = perturbed(&rig, k, change);
+        let frame = load(&wrong);
+        let report = check(&wrong, &frame);
+        let c = &report.cameras[0];
+        let label = format!("bundled, left {what}");
+        eprintln!("{label}: {}", c.reason);
+        assert_eq!(c.verdict, Verdict::Failed, "{label}: {}", c.reason);
+        assert!(c.determined, "{label}: {}", c.reason);
+        let applied = PoseCorrection::between(&wrong.cameras[k].world_from_camera, &truth);
+        assert_estimate(&label, c, &applied, &mut worst);
+        let fixed = refined_rig(&wrong, &report);
+        assert_refined(&label, &fixed, k, &truth, &load(&fixed));
+    }
+    eprintln!("bundled perturbed: worst rotation {:.1} %, translation {:.1} %", worst.0 * 100.0, worst.1 * 100.0);
+}
+
 /// A robot base placed 5 cm off in the rig: the principal camera's own view of the arm says so,
 /// the robot views are left out (every reason says why), and the cameras, right relative to each
 /// other, are judged as without the robot.
