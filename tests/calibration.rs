@@ -431,6 +431,24 @@ fn cameras_facing_each_other_never_get_the_wrong_verdict() {
     eprintln!("facing: {passed} of {true_total} true cameras passed, {failed} of {perturbed_total} perturbed failed");
 }
 
+/// Facing cells rendered without noise (seeds 15-26): no true camera fails. On such frames the
+/// residuals at the true pose are all but zero, and on `0xca110016` the fit still drifted 1.2°
+/// and 63 mm along what the shared floor leaves nearly free, to a pose whose robust cost was
+/// above the rig's (454,546 against 444,220), and failed the camera; a failure now needs the
+/// correction to explain the samples better than the rig's pose (`verdict.rs`).
+#[test]
+fn a_true_facing_camera_without_noise_is_never_failed() {
+    let exact = NoiseModel { sigma_per_m2: 0.0, quantization_m: 0.0, dropout: 0.0, blobs: 0, blob_radius_px: 0.0 };
+    for i in 15..=26u64 {
+        let seed = 0xCA11_0000 + i;
+        let (rig, scene) = random_rig_and_scene(seed, cameras_of(i), FACING, None);
+        let report = check(&rig, &render(&rig, &scene, exact, seed));
+        for c in &report.cameras {
+            assert_ne!(c.verdict, Verdict::Failed, "{seed:#x}, without noise: a true camera failed: {}", c.reason);
+        }
+    }
+}
+
 /// Cameras facing each other (90°-170°) with the bundled arm in view, known from its URDF: the
 /// robot's links pin down what the floor leaves free, so the criteria hold there too.
 #[test]

@@ -109,6 +109,10 @@ pub struct Registration {
     /// `Σ wᵢ rᵢ² / (n − 6)` over the `n` samples of all views within their final gate, at the
     /// final pose: 1 when the noise model holds.
     pub chi2_per_dof: f64,
+    /// [`robust_cost`] of every sample at the final gate, at the rig's pose and at the corrected
+    /// one.
+    pub cost_at_rig: f64,
+    pub cost_corrected: f64,
 }
 
 /// A step below this displacement (metres, at distance `L` from the centre) ends the iteration.
@@ -541,5 +545,7 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
         scale_m,
         centre: moved_centre,
         chi2_per_dof: if e.all_inliers > 6 { e.chi2 / (e.all_inliers - 6) as f64 } else { f64::NAN },
+        cost_at_rig: robust_cost(&problem, &Pose::IDENTITY, floor_gate),
+        cost_corrected: robust_cost(&problem, &correction, floor_gate),
     }
 }

@@ -19,6 +19,10 @@
 //! 3. `undecided` when the iteration did not converge;
 //! 4. `failed` when the rotation or the camera-centre correction exceeds its threshold by more
 //!    than `c σ`, `passed` when both are within their thresholds, else `undecided`.
+//!
+//! A `failed` of 2 or 4 becomes `undecided` when the corrected pose explains the samples no
+//! better than the rig's by [`super::icp`]'s robust cost (its `cost_corrected` against
+//! `cost_at_rig`): a failure needs the data to prefer the correction, not only the fit.
 
 use glam::{DMat3, DVec3};
 
@@ -398,10 +402,29 @@ fn judge(
         o.max_rotation_deg,
         o.max_translation_m * 1e3
     );
+    // A correction that explains the samples no better than the rig's pose (by the robust cost,
+    // which also charges samples left unmatched or in the principal camera's free space) is the
+    // fit drifting along what the view leaves nearly free, not evidence of an error: a true
+    // facing camera, rendered without noise, was so failed at 1.2° and 63 mm (BENCHMARKS.md,
+    // sixteenth session).
+    let unexplained = reg.cost_corrected >= reg.cost_at_rig;
+    let not_explained = || {
+        (
+            Verdict::Undecided,
+            format!(
+                "the correction found explains the samples no better than the rig's pose (robust cost {:.0} against \
+                 {:.0} at the rig's pose), so the shared view does not settle it: {numbers}.",
+                reg.cost_corrected, reg.cost_at_rig
+            ),
+        )
+    };
     if !seen.all_determined {
         // Each determined direction has `confidence_sigmas σ ≤ 1` threshold: beyond 2 thresholds
         // the error exceeds its threshold by more than that.
         if reg.converged && (seen.determined_rotation > 2.0 || seen.determined_translation > 2.0) {
+            if unexplained {
+                return not_explained();
+            }
             return (
                 Verdict::Failed,
                 format!(
@@ -438,7 +461,7 @@ fn judge(
     if estimate.rotation_deg > o.max_rotation_deg + c * rotation_sigma_deg
         || estimate.translation_m > o.max_translation_m + c * seen.translation_sigma
     {
-        (Verdict::Failed, format!("pose is off: {numbers}."))
+        if unexplained { not_explained() } else { (Verdict::Failed, format!("pose is off: {numbers}.")) }
     } else if estimate.rotation_deg <= o.max_rotation_deg && estimate.translation_m <= o.max_translation_m {
         (Verdict::Passed, format!("agrees with the principal camera: {numbers}."))
     } else {
