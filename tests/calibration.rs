@@ -591,13 +591,16 @@ fn a_camera_that_sees_nothing_the_principal_sees_is_undecided() {
 
 /// The bundled rig and its committed frame.
 fn bundled() -> (Rig, Frame) {
-    let rig = Rig::load(&bundled_dir().join("rig.toml")).unwrap();
-    let frame = Frame::load_dir(&rig, &bundled_dir().join("frame")).unwrap();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled");
+    let rig = Rig::load(&dir.join("rig.toml")).unwrap();
+    let frame = bundled_frame(&rig);
     (rig, frame)
 }
 
-fn bundled_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled")
+/// The bundled frame as a user of `rig` loads it: its depth images, the robot's body rendered
+/// (from `joints.csv`) where `rig` puts it.
+fn bundled_frame(rig: &Rig) -> Frame {
+    Frame::load_dir(rig, &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bundled/frame")).unwrap()
 }
 
 /// The bundled frame: two cameras 120° apart whose shared view (floor, back wall, table, one
@@ -619,8 +622,7 @@ fn bundled_rig_is_not_failed_and_fails_when_turned() {
     for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
         let change = Pose { rotation: DMat3::from_axis_angle(axis, 2f64.to_radians()), translation: DVec3::ZERO };
         let wrong = perturbed(&rig, k, change);
-        let frame = Frame::load_dir(&wrong, &bundled_dir().join("frame")).unwrap();
-        let report = check(&wrong, &frame);
+        let report = check(&wrong, &bundled_frame(&wrong));
         let c = &report.cameras[0];
         eprintln!("bundled, 2° about {axis}:\n{}", report.table());
         assert_eq!(c.verdict, Verdict::Failed, "2° about {axis}: {}", c.reason);
@@ -640,12 +642,10 @@ fn bundled_rig_perturbed_fails_with_the_applied_error_and_refines() {
     let (rig, _) = bundled();
     let k = rig.cameras.iter().position(|c| c.name == "left").unwrap();
     let truth = rig.cameras[k].world_from_camera;
-    let load = |rig: &Rig| Frame::load_dir(rig, &bundled_dir().join("frame")).unwrap();
     let mut worst = (0.0, 0.0);
     for (what, change) in perturbations(&mut SplitMix64::new(0x5C2A_7C01)) {
         let wrong = perturbed(&rig, k, change);
-        let frame = load(&wrong);
-        let report = check(&wrong, &frame);
+        let report = check(&wrong, &bundled_frame(&wrong));
         let c = &report.cameras[0];
         let label = format!("bundled, left {what}");
         eprintln!("{label}: {}", c.reason);
@@ -654,7 +654,7 @@ fn bundled_rig_perturbed_fails_with_the_applied_error_and_refines() {
         let applied = PoseCorrection::between(&wrong.cameras[k].world_from_camera, &truth);
         assert_estimate(&label, c, &applied, &mut worst);
         let fixed = refined_rig(&wrong, &report);
-        assert_refined(&label, &fixed, k, &truth, &load(&fixed));
+        assert_refined(&label, &fixed, k, &truth, &bundled_frame(&fixed));
     }
     eprintln!("bundled perturbed: worst rotation {:.1} %, translation {:.1} %", worst.0 * 100.0, worst.1 * 100.0);
 }
@@ -667,8 +667,7 @@ fn a_misplaced_robot_base_is_not_used_against_the_cameras() {
     let (mut rig, _) = bundled();
     let robot = rig.robot.as_mut().unwrap();
     robot.world_from_base.translation += DVec3::new(0.05, 0.0, 0.0);
-    let frame = Frame::load_dir(&rig, &bundled_dir().join("frame")).unwrap();
-    let report = check(&rig, &frame);
+    let report = check(&rig, &bundled_frame(&rig));
     eprintln!("bundled, robot base 5 cm off:\n{}", report.table());
     for c in &report.cameras {
         assert!(c.reason.contains("the robot was not used"), "{}", c.reason);

@@ -514,21 +514,24 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
     // fits a part of the samples; the one whose pose fits more of them wins.
     let wide = iterate(&problem, centre, scale_m, options.initial_gate_m, floor_gate);
     let local = iterate(&problem, centre, scale_m, floor_gate, floor_gate);
-    let (correction, iterations, converged) = match (wide, local) {
+    // Each run with its robust cost, computed once: it chooses, and the verdict compares it with
+    // the rig's pose.
+    let cost = |run: Option<(Pose, usize, bool)>| run.map(|r| (robust_cost(&problem, &r.0, floor_gate), r));
+    let ((cost_corrected, (correction, iterations, converged)), cost_at_rig) = match (cost(wide), cost(local)) {
         (Some(w), Some(l)) => {
-            let (best, other) = if robust_cost(&problem, &l.0, floor_gate) < robust_cost(&problem, &w.0, floor_gate) {
-                (l, w)
-            } else {
-                (w, l)
-            };
+            let (best, other) = if l.0 < w.0 { (l, w) } else { (w, l) };
             // Two runs that end within the final gate of each other found the same least; where
             // only one of them converged (the final gate alone creeps toward a pose degrees
             // away, 40 iterations on the bundled rig turned 2°), it is the one that says so.
-            let same = displacement(&other.0.inverse().compose(&best.0), centre, scale_m) < floor_gate;
-            if !best.2 && other.2 && same { other } else { best }
+            let same = displacement(&other.1.0.inverse().compose(&best.1.0), centre, scale_m) < floor_gate;
+            let kept = if !best.1.2 && other.1.2 && same { other } else { best };
+            (kept, robust_cost(&problem, &Pose::IDENTITY, floor_gate))
         }
-        (Some(run), None) | (None, Some(run)) => run,
-        (None, None) => (Pose::IDENTITY, options.max_iterations, false),
+        (Some(run), None) | (None, Some(run)) => (run, robust_cost(&problem, &Pose::IDENTITY, floor_gate)),
+        (None, None) => {
+            let at_rig = robust_cost(&problem, &Pose::IDENTITY, floor_gate);
+            ((at_rig, (Pose::IDENTITY, options.max_iterations, false)), at_rig)
+        }
     };
     let moved_centre = correction.transform_point(centre);
     let e = normal_equations(&problem, &correction, floor_gate, moved_centre, scale_m, true);
@@ -545,7 +548,7 @@ pub fn register(views: &[View], options: &CalibrationOptions) -> Registration {
         scale_m,
         centre: moved_centre,
         chi2_per_dof: if e.all_inliers > 6 { e.chi2 / (e.all_inliers - 6) as f64 } else { f64::NAN },
-        cost_at_rig: robust_cost(&problem, &Pose::IDENTITY, floor_gate),
-        cost_corrected: robust_cost(&problem, &correction, floor_gate),
+        cost_at_rig,
+        cost_corrected,
     }
 }
